@@ -1,0 +1,166 @@
+"""The mission as frozen typed values. Vectors are in the paper frame (ENU, z up) unless named."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+Vec3 = tuple[float, float, float]
+LeaderLaw = Literal["finite-time", "pd"]
+FollowerMode = Literal["leader", "consensus"]
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    mass_kg: float
+    drag_n_s_m: float  # K of (2.1)
+    gravity_m_s2: float
+    hover_thrust: float  # PX4 MPC_THR_HOVER
+    max_tilt_deg: float
+    thrust_min: float
+    thrust_max: float
+
+    @property
+    def drag_per_mass_1_s(self) -> float:
+        return self.drag_n_s_m / self.mass_kg
+
+
+@dataclass(frozen=True)
+class CosineTerm:
+    axis: int  # 0 x, 1 y, 2 z
+    amplitude_m: float
+    omega_rad_s: float
+    phase_rad: float
+
+
+@dataclass(frozen=True)
+class Reference:
+    """p_d(t) = offset + rate t + Σ amplitude cos(omega t + phase), per axis."""
+
+    offset_m: Vec3
+    rate_m_s: Vec3
+    cosines: tuple[CosineTerm, ...]
+
+
+@dataclass(frozen=True)
+class ExogenousLeader:
+    name: str
+    initial_position_m: Vec3
+    tracker_kp_1_s2: float
+    tracker_kd_1_s: float
+
+
+@dataclass(frozen=True)
+class LeaderGains:
+    k1: float
+    k2: float
+    alpha1: float
+    alpha2: float
+
+    def as_pd(self) -> LeaderGains:
+        """Remark 3.1: the same law with α1 = α2 = 1 is the PD baseline."""
+        return LeaderGains(self.k1, self.k2, 1.0, 1.0)
+
+
+@dataclass(frozen=True)
+class LeaderSpec:
+    name: str
+    offset_m: Vec3  # Δ_i
+    initial_position_m: Vec3
+    b: float  # weight of the link from l0 (0 when it does not hear l0)
+
+
+@dataclass(frozen=True)
+class Edge:
+    a: str
+    b: str
+    weight: float
+
+
+@dataclass(frozen=True)
+class FollowerGains:
+    mode: FollowerMode
+    upsilon: float  # Υ, input saturation per axis
+    zeta: float  # ζ of the Riccati equation
+    iota: float  # ι of the Riccati equation
+    vartheta: float  # ϑ_f, leakage of α_f
+    gamma: float  # Γ_f = γ I
+    chi: float  # χ_f
+    theta: float  # θ_f
+    varrho: float  # ϱ_f
+    alpha0_diag: float
+    alpha0_offdiag: float
+    beta0: float
+
+
+@dataclass(frozen=True)
+class FollowerSpec:
+    name: str
+    d: float  # d_fl, weight of the link from the cluster leader
+    slot_offset_m: Vec3  # start position relative to the leader
+
+
+@dataclass(frozen=True)
+class Cluster:
+    leader: str
+    followers: tuple[FollowerSpec, ...]
+    edges: tuple[Edge, ...]
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """d(t) = amplitude ⊙ sin(omega t + phase), paper frame, added to every vehicle's accel."""
+
+    enabled: bool
+    amplitude_m_s2: Vec3
+    omega_rad_s: Vec3
+    phase_rad: Vec3
+
+
+@dataclass(frozen=True)
+class Objectives:
+    settle_threshold_m: float
+    settle_within_s: float
+    steady_error_max_m: float
+    follower_velocity_error_max_m_s: float
+    min_separation_m: float
+
+
+@dataclass(frozen=True)
+class Mission:
+    name: str
+    source: str
+    duration_s: float
+    control_rate_hz: float
+    sim_dt_s: float
+    formation_origin_alt_m: float
+    yaw_ned_rad: float
+    vehicle: VehicleParams
+    reference: Reference
+    exogenous: ExogenousLeader
+    leader_law: LeaderLaw
+    leader_gains: LeaderGains
+    leaders: tuple[LeaderSpec, ...]
+    leader_edges: tuple[Edge, ...]
+    follower_gains: FollowerGains
+    clusters: tuple[Cluster, ...]
+    disturbance: Disturbance
+    objectives: Objectives
+
+    @property
+    def followers(self) -> tuple[FollowerSpec, ...]:
+        return tuple(f for c in self.clusters for f in c.followers)
+
+    @property
+    def agent_names(self) -> tuple[str, ...]:
+        """Every aircraft in fleet order: l0, the leaders, then followers cluster by cluster.
+
+        Vehicle i of the fleet (MAVLink sysid i + 1) flies agent_names[i].
+        """
+        return (self.exogenous.name, *(l.name for l in self.leaders), *(f.name for f in self.followers))
+
+    def leader_of(self, follower: str) -> str:
+        for cluster in self.clusters:
+            if any(f.name == follower for f in cluster.followers):
+                return cluster.leader
+        raise KeyError(follower)

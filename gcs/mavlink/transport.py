@@ -1,0 +1,115 @@
+"""Datagram links, one per vehicle: the small `Link` Protocol and its asyncio UDP implementation.
+
+URLs as MAVSDK spells them:
+- `udpin://0.0.0.0:14540`: bind there and reply to whoever sent last (PX4 SITL: instance i
+  sends its offboard link to 14540+i).
+- `udpout://host:port` or `udp://host:port`: send to a known address from an ephemeral port.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal, Protocol
+from urllib.parse import urlsplit
+
+log = logging.getLogger(__name__)
+
+Receiver = Callable[[bytes], None]
+
+
+class Link(Protocol):
+    """Moves whole datagrams; knows nothing of MAVLink. Tests substitute `FakeLink`."""
+
+    def send(self, data: bytes) -> None: ...
+
+    def set_receiver(self, receiver: Receiver | None) -> None: ...
+
+    def close(self) -> None: ...
+
+
+@dataclass(frozen=True)
+class LinkUrl:
+    mode: Literal["in", "out"]
+    host: str
+    port: int
+
+    @classmethod
+    def parse(cls, url: str) -> LinkUrl:
+        parts = urlsplit(url)
+        modes = {"udpin": "in", "udpout": "out", "udp": "out"}
+        if parts.scheme not in modes or not parts.hostname or parts.port is None:
+            raise ValueError(
+                f"bad link URL {url!r}: expected udpin://HOST:PORT, udpout://HOST:PORT or udp://HOST:PORT"
+            )
+        return cls(modes[parts.scheme], parts.hostname, parts.port)  # type: ignore[arg-type]
+
+
+class _Protocol(asyncio.DatagramProtocol):
+    def __init__(self, link: UdpLink) -> None:
+        self._link = link
+
+    def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
+        self._link._on_datagram(data, addr)
+
+    def error_received(self, exc: Exception) -> None:
+        # ICMP port unreachable on loopback when the vehicle is not up yet: not fatal.
+        log.debug("udp error on %s: %s", self._link.url, exc)
+
+
+class UdpLink:
+    """One UDP socket for one vehicle. Open with `await UdpLink.open(url)`; close when done."""
+
+    def __init__(self, url: str) -> None:
+        self.url = url
+        self._target = LinkUrl.parse(url)
+        self._transport: asyncio.DatagramTransport | None = None
+        self._receiver: Receiver | None = None
+        self._peer: tuple[str, int] | None = None
+        if self._target.mode == "out":
+            self._peer = (self._target.host, self._target.port)
+        self.unsent_no_peer = 0  # udpin sends before the vehicle was heard from
+
+    @classmethod
+    async def open(cls, url: str) -> UdpLink:
+        link = cls(url)
+        loop = asyncio.get_running_loop()
+        local = (link._target.host, link._target.port) if link._target.mode == "in" else None
+        if local is None:
+            local = ("127.0.0.1" if link._target.host in ("127.0.0.1", "localhost") else "0.0.0.0", 0)
+        link._transport, _ = await loop.create_datagram_endpoint(lambda: _Protocol(link), local_addr=local)
+        log.debug("link %s open on %s", url, link.local_address)
+        return link
+
+    @property
+    def local_address(self) -> tuple[str, int]:
+        assert self._transport is not None, "link not open"
+        return self._transport.get_extra_info("sockname")[:2]
+
+    @property
+    def peer(self) -> tuple[str, int] | None:
+        return self._peer
+
+    def set_receiver(self, receiver: Receiver | None) -> None:
+        self._receiver = receiver
+
+    def send(self, data: bytes) -> None:
+        if self._transport is None or self._transport.is_closing():
+            return
+        if self._peer is None:
+            self.unsent_no_peer += 1
+            return
+        self._transport.sendto(data, self._peer)
+
+    def close(self) -> None:
+        if self._transport is not None:
+            self._transport.close()
+            self._transport = None
+
+    def _on_datagram(self, data: bytes, addr: tuple[str, int]) -> None:
+        if self._target.mode == "in":
+            self._peer = addr[:2]  # PX4 convention: answer whoever talked to us last
+        if self._receiver is not None:
+            self._receiver(data)

@@ -1,0 +1,119 @@
+"""The UDP link on loopback (ephemeral ports only) and the channel's counters and tap."""
+
+import asyncio
+
+import pytest
+
+from gcs.clock import SimClock
+from gcs.mavlink.channel import MavlinkChannel
+from gcs.mavlink.codec import Encoder
+from gcs.mavlink.fake_link import FakeLink
+from gcs.mavlink.transport import LinkUrl, UdpLink
+
+pytestmark = pytest.mark.timeout(10)
+
+
+def test_url_parsing():
+    assert LinkUrl.parse("udpin://0.0.0.0:14540") == LinkUrl("in", "0.0.0.0", 14540)
+    assert LinkUrl.parse("udpout://127.0.0.1:14580") == LinkUrl("out", "127.0.0.1", 14580)
+    assert LinkUrl.parse("udp://10.0.0.2:14541") == LinkUrl("out", "10.0.0.2", 14541)
+    for bad in ("tcp://1.2.3.4:5", "udpin://0.0.0.0", "14540"):
+        with pytest.raises(ValueError, match="bad link URL"):
+            LinkUrl.parse(bad)
+
+
+async def _wait_for(pred, timeout_s=2.0):
+    async with asyncio.timeout(timeout_s):
+        while not pred():
+            await asyncio.sleep(0.005)
+
+
+def test_udpin_answers_whoever_sent_last():
+    asyncio.run(_udpin_answers_whoever_sent_last())
+
+
+async def _udpin_answers_whoever_sent_last():
+    server = await UdpLink.open("udpin://127.0.0.1:0")
+    port = server.local_address[1]
+    client = await UdpLink.open(f"udpout://127.0.0.1:{port}")
+    try:
+        got_server, got_client = [], []
+        server.set_receiver(got_server.append)
+        client.set_receiver(got_client.append)
+        server.send(b"before anyone spoke")  # no peer yet: dropped and counted
+        assert server.unsent_no_peer == 1
+        client.send(b"ping")
+        await _wait_for(lambda: got_server)
+        assert server.peer == client.local_address
+        server.send(b"pong")
+        await _wait_for(lambda: got_client)
+        assert (got_server, got_client) == ([b"ping"], [b"pong"])
+    finally:
+        server.close()
+        client.close()
+
+
+def test_channel_counts_sent_received_lost_and_bad_and_taps_both_ways():
+    asyncio.run(_channel_counts_sent_received_lost_and_bad_and_taps_both_ways())
+
+
+async def _channel_counts_sent_received_lost_and_bad_and_taps_both_ways():
+    clock = SimClock(start_s=5.0)
+    gcs_end, vehicle_end = FakeLink.pair()
+    taps, frames = [], []
+    channel = MavlinkChannel(gcs_end, clock, on_frame=frames.append, tap=lambda *a: taps.append(a))
+    vehicle = Encoder(sysid=3, compid=1)
+    vehicle_end.send(vehicle.heartbeat())  # seq 0
+    vehicle.heartbeat()  # seq 1 and 2 never sent: lost
+    vehicle.heartbeat()
+    vehicle_end.send(vehicle.heartbeat())  # seq 3
+    vehicle_end.send(b"\xfd\x01garbage")
+    channel.send(Encoder().heartbeat())
+    c = channel.counters()
+    assert (c.frames_sent, c.frames_received, c.frames_lost, c.frames_bad) == (1, 2, 2, 1)
+    assert c.lost_by_sysid == {3: 2}
+    assert [f.seq for f in frames] == [0, 3]
+    assert [(d, t, s) for d, t, s, _ in taps] == [("rx", 5.0, 3), ("rx", 5.0, 3), ("tx", 5.0, 3)]
+    assert taps[0][3] == frames[0].raw
+
+
+def test_tap_failure_does_not_break_the_link(caplog):
+    asyncio.run(_tap_failure_does_not_break_the_link(caplog))
+
+
+async def _tap_failure_does_not_break_the_link(caplog):
+    gcs_end, vehicle_end = FakeLink.pair()
+    frames = []
+
+    def broken_tap(*_):
+        raise RuntimeError("recorder full")
+
+    MavlinkChannel(gcs_end, SimClock(), on_frame=frames.append, tap=broken_tap)
+    vehicle_end.send(Encoder(sysid=1, compid=1).heartbeat())
+    assert len(frames) == 1
+    assert "frame tap failed" in caplog.text
+
+
+def test_fake_link_loss_is_seeded_and_latency_delays():
+    asyncio.run(_fake_link_loss_is_seeded_and_latency_delays())
+
+
+async def _fake_link_loss_is_seeded_and_latency_delays():
+    def run(seed):
+        a, b = FakeLink.pair(loss=0.3, seed=seed)
+        got = []
+        b.set_receiver(got.append)
+        for i in range(200):
+            a.send(bytes([i]))
+        return got
+
+    assert run(1) == run(1)
+    assert 100 < len(run(1)) < 180
+    assert run(1) != run(2)
+
+    a, b = FakeLink.pair(latency_s=0.05)
+    got = []
+    b.set_receiver(got.append)
+    a.send(b"x")
+    assert got == []
+    await _wait_for(lambda: got, timeout_s=1.0)

@@ -6,6 +6,7 @@ stage is a handful of numpy operations, whatever the number of agents.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
@@ -40,8 +41,12 @@ def simulate_ideal(
     disturbance: bool | None = None,
     duration_s: float | None = None,
     dt_s: float | None = None,
+    progress: Callable[[float], None] | None = None,
 ) -> Trace:
-    """Integrate the whole hierarchy; `disturbance=None` takes the mission's setting."""
+    """Integrate the whole hierarchy; `disturbance=None` takes the mission's setting.
+
+    `progress`, if given, is called with the simulated time now and then.
+    """
     h = build_hierarchy(mission)
     gains = mission.leader_gains if law == "finite-time" else mission.leader_gains.as_pd()
     fg = mission.follower_gains
@@ -70,7 +75,7 @@ def simulate_ideal(
         d_t = d_amp * np.sin(d_omega * t + d_phase)
         p0, v0, u0, _ = l0_state(t, y)
         p, v = y[s["p"]].reshape(m, 3), y[s["v"]].reshape(m, 3)
-        pf, vf = y[s["pf"]].reshape(n, 3), y[s["vf"]].reshape(n, 3)
+        vf = y[s["vf"]].reshape(n, 3)
         alpha, beta = y[s["al"]].reshape(n, 3, 3), y[s["be"]]
         # l0's own commanded input is the feedforward (K/m) v_d + v̇_d when it tracks exactly.
         u = leader_formation_input(p, v, h.leader_edges, h.b, h.offsets_m, center, p0, v0, u0, gains)
@@ -90,7 +95,7 @@ def simulate_ideal(
 
     duration = mission.duration_s if duration_s is None else duration_s
     dt = mission.sim_dt_s if dt_s is None else dt_s
-    steps = int(round(duration / dt))
+    steps = round(duration / dt)
     y = np.zeros(lay.size)
     y[s["p0"]] = mission.exogenous.initial_position_m
     leader_start = np.array([l.initial_position_m for l in mission.leaders])
@@ -106,6 +111,8 @@ def simulate_ideal(
         out.store(k, t, y, lay, sample)
         if k == steps:
             break
+        if progress is not None and k % 500 == 0:
+            progress(t)
         k2, _ = derivative(t + dt / 2, y + dt / 2 * k1)
         k3, _ = derivative(t + dt / 2, y + dt / 2 * k2)
         k4, _ = derivative(t + dt, y + dt * k3)

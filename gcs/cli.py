@@ -1,0 +1,90 @@
+"""`gcs`: thin command line over the library. Parses, sets up logging, calls, prints."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.logging import RichHandler
+
+from gcs.mission import MissionConfigError, load_mission
+from gcs.report_table import simulation_table
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
+console = Console()
+MissionOpt = Annotated[str, typer.Option("--mission", help="Name in configs/missions/ or a path.")]
+
+
+@app.callback()
+def _root() -> None:
+    """Ground control for finite-time hierarchical quadrotor formations."""
+
+
+def _setup_logging(verbose: bool) -> None:
+    logging.basicConfig(
+        level=logging.DEBUG if verbose else logging.INFO,
+        format="%(message)s",
+        handlers=[RichHandler(console=console, show_path=False)],
+    )
+
+
+def _mission(name: str):  # type: ignore[no-untyped-def]
+    try:
+        return load_mission(name)
+    except MissionConfigError as exc:
+        console.print(f"[red]error:[/red] {exc}")
+        raise typer.Exit(2) from exc
+
+
+def _write_json(path: Path | None, payload: dict[str, Any]) -> None:
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(payload, indent=2) + "\n", encoding="utf-8")
+        console.print(f"summary written to {path}")
+
+
+@app.command()
+def simulate(
+    mission: MissionOpt = "triangle",
+    law: Annotated[str, typer.Option(help="finite-time or pd")] = "finite-time",
+    leader: Annotated[str, typer.Option(help="reference: l0 on the curve; vehicle: l0 tracks it")] = (
+        "reference"
+    ),
+    disturbance: Annotated[bool | None, typer.Option("--disturbance/--no-disturbance")] = None,
+    duration: Annotated[float | None, typer.Option(help="Simulated seconds.")] = None,
+    dt: Annotated[float | None, typer.Option(help="RK4 step, s (default from mission: 1 ms).")] = None,
+    compare: Annotated[bool, typer.Option(help="Run both laws side by side.")] = False,
+    summary_json: Annotated[Path | None, typer.Option(help="Write the summary as JSON.")] = None,
+    verbose: bool = False,
+) -> None:
+    """Ideal-model simulation (models (3.2) and (4.1), RK4), no MAVLink."""
+    from gcs.sim.run import run_ideal, settle_ratios
+
+    _setup_logging(verbose)
+    if law not in ("finite-time", "pd") or leader not in ("reference", "vehicle"):
+        console.print("[red]error:[/red] --law is finite-time or pd; --leader is reference or vehicle")
+        raise typer.Exit(2)
+    m = _mission(mission)
+    laws = ["finite-time", "pd"] if compare else [law]
+    results = {}
+    with console.status("") as status:
+        for name in laws:
+
+            def progress(t: float, name: str = name) -> None:
+                status.update(f"simulating {name}: t = {t:5.1f} s")
+
+            results[name] = run_ideal(m, name, leader, disturbance, duration, dt, progress)  # type: ignore[arg-type]
+    ratios = settle_ratios(results["finite-time"], results["pd"]) if compare else None
+    console.print(simulation_table(m.name, list(results.values()), ratios))
+    if compare:
+        _write_json(summary_json, {**results, "settle_ratio_ft_over_pd": ratios})
+    else:
+        _write_json(summary_json, results[law])
+
+
+def main() -> None:
+    app()

@@ -1,0 +1,54 @@
+"""The per-vehicle state machine's phases and tunables (all times in Clock seconds)."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+from gcs.mavlink import ids
+from gcs.vehicle.commands import CommandPolicy
+from gcs.vehicle.telemetry import Vec3
+
+
+class Phase(enum.Enum):
+    DISCOVER = "discover"  # waiting for the autopilot's first HEARTBEAT
+    CONFIGURE = "configure"  # SET_MESSAGE_INTERVAL, then first position and attitude
+    ARM = "arm"
+    TAKEOFF = "takeoff"  # NAV_TAKEOFF to the start point's height
+    GOTO_START = "goto_start"  # pre-stream position setpoints, OFFBOARD, fly to start
+    READY = "ready"  # holding the start point in OFFBOARD
+    MISSION = "mission"  # the orchestrator's attitude + thrust each tick
+    LANDING = "landing"  # NAV_LAND, then landed and disarmed
+    DONE = "done"
+    LOST = "lost"  # no heartbeat: left to its own failsafe
+    FAILED = "failed"  # `Vehicle.error` holds the typed error
+
+    @property
+    def terminal(self) -> bool:
+        return self in (Phase.DONE, Phase.LOST, Phase.FAILED)
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    name: str
+    start_ned_m: Vec3  # in the shared local NED frame; the takeoff height is -start_ned_m[2]
+    sysid: int | None = None  # None: adopt the first autopilot heard on this link
+    start_yaw_ned_rad: float = 0.0
+    control_rate_hz: float = 50.0  # LOCAL_POSITION_NED and ATTITUDE_QUATERNION rate
+    extra_streams_hz: dict[int, float] = field(default_factory=lambda: {ids.MSG_ID_EXTENDED_SYS_STATE: 5.0})
+    lockstep: bool = False  # True: defer TIMESYNC answers to the period driver
+    command: CommandPolicy = field(default_factory=CommandPolicy)
+    heartbeat_timeout_s: float = 3.0  # silent this long after discovery: LOST
+    discover_timeout_s: float | None = None  # None: wait for the vehicle indefinitely
+    gcs_heartbeat_period_s: float = 1.0
+    # NAV_TAKEOFF param7 = this + start height. PX4 reads AMSL: set it to the home altitude.
+    takeoff_altitude_offset_m: float = 0.0
+    takeoff_tolerance_m: float = 0.5  # close enough in height to go on to the start point
+    takeoff_timeout_s: float = 30.0
+    prestream_s: float = 0.5  # PX4 wants a setpoint stream before it accepts OFFBOARD
+    start_tolerance_m: float = 0.3
+    start_speed_m_s: float = 0.3
+    goto_start_timeout_s: float = 60.0
+    disarm_grace_s: float = 3.0  # landed but still armed this long: disarm ourselves
+    landing_timeout_s: float = 60.0
+    landed_height_m: float = 0.15  # landed test when the autopilot reports no landed state

@@ -1,0 +1,338 @@
+"""A deterministic, tick-driven state machine for one vehicle.
+
+Nothing here runs by itself: the orchestrator feeds every inbound frame to `on_message` and
+calls `on_tick(now_s)` once per control period; both return the frames to send. Given the
+same inputs in the same order the outputs are identical, which keeps lockstep flights
+bit-for-bit reproducible.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import deque
+from collections.abc import Callable, Sequence
+from typing import ClassVar
+
+from gcs.clock import Clock
+from gcs.mavlink import ids
+from gcs.mavlink.codec import (
+    Encoder,
+    Frame,
+    arm_params,
+    land_params,
+    message_interval_params,
+    px4_set_mode_params,
+    takeoff_params,
+)
+from gcs.vehicle.commands import (
+    CommandStep,
+    PendingCommand,
+    PhaseTimeout,
+    VehicleError,
+    VehicleLost,
+)
+from gcs.vehicle.config import Phase, VehicleConfig
+from gcs.vehicle.telemetry import Quat, TelemetryTracker, VehicleTelemetry
+
+log = logging.getLogger(__name__)
+
+
+class Vehicle:
+    def __init__(self, config: VehicleConfig, clock: Clock, encoder: Encoder | None = None):
+        self.config = config
+        self._clock = clock
+        self._enc = encoder or Encoder()
+        self.sysid: int | None = config.sysid
+        self._tracker = TelemetryTracker(config.sysid or 0)
+        self.phase = Phase.DISCOVER
+        self.error: VehicleError | None = None
+        self._phase_since_s = clock.now_s()
+        self._queue: deque[tuple[int, tuple[float, ...]]] = deque()
+        self._pending: PendingCommand | None = None
+        self._last_gcs_heartbeat_s = float("-inf")
+        self._stream_since_s: float | None = None  # GOTO_START: first setpoint sent
+        self._offboard_requested = False
+        self._landed_armed_since_s: float | None = None
+        self._disarm_sent = False
+        self._attitude_sp: tuple[Quat, float] | None = None
+        self._period_ts1_ns: int | None = None
+        self.pending_period_s: float | None = None  # lockstep: period end this vehicle reported
+
+    # --- what the orchestrator reads -------------------------------------------------------
+    @property
+    def name(self) -> str:
+        return self.config.name
+
+    @property
+    def telemetry(self) -> VehicleTelemetry:
+        return self._tracker.telemetry
+
+    @property
+    def active(self) -> bool:
+        """Still taking part: the lockstep driver waits for active vehicles only."""
+        return not self.phase.terminal
+
+    # --- what the orchestrator asks for ----------------------------------------------------
+    def start_mission(self) -> None:
+        if self.phase is not Phase.READY:
+            raise ValueError(f"vehicle {self.name}: cannot start the mission in {self.phase.name}")
+        self._enter(Phase.MISSION)
+
+    def set_attitude_target(self, q_wxyz: Sequence[float], thrust: float) -> None:
+        """This tick's setpoint in MISSION; the last one is repeated until replaced."""
+        q = tuple(float(x) for x in q_wxyz)
+        self._attitude_sp = (q, float(thrust))  # type: ignore[assignment]
+
+    def request_land(self) -> None:
+        """Land from any flying phase (and from FAILED while armed); no-op when terminal."""
+        armed = self.telemetry.armed
+        if self.phase in (Phase.DISCOVER, Phase.CONFIGURE) and not armed:
+            self._enter(Phase.DONE)
+        elif not self.phase.terminal and self.phase is not Phase.LANDING:
+            self._enter(Phase.LANDING)
+        elif self.phase is Phase.FAILED and armed:
+            self._enter(Phase.LANDING)  # keeps `error`: the flight still failed
+
+    def take_period_response(self) -> bytes | None:
+        """Lockstep: the TIMESYNC answer for `pending_period_s`, to send after this tick's
+        setpoints and commands (it releases the fleet into the next period)."""
+        if self._period_ts1_ns is None:
+            return None
+        ts1 = self._period_ts1_ns
+        self._period_ts1_ns = None
+        self.pending_period_s = None
+        return self._enc.timesync(self._own_ns(), ts1)
+
+    # --- inputs ----------------------------------------------------------------------------
+    def on_message(self, frame: Frame) -> list[bytes]:
+        """Feed one inbound frame; returns immediate replies (a realtime TIMESYNC answer)."""
+        if frame.compid != ids.MAV_COMP_ID_AUTOPILOT1:
+            return []
+        if self.sysid is None:
+            if frame.msg_type != "HEARTBEAT" or frame.msg.autopilot == ids.MAV_AUTOPILOT_INVALID:
+                return self._timesync(frame) if frame.msg_type == "TIMESYNC" else []
+            self.sysid = frame.sysid
+            self._tracker.set_sysid(frame.sysid)
+        if frame.sysid != self.sysid:
+            return []
+        self._tracker.apply(frame.msg_type, frame.msg, self._clock.now_s())
+        if frame.msg_type == "COMMAND_ACK":
+            self._on_ack(frame.msg)
+        elif frame.msg_type == "TIMESYNC":
+            return self._timesync(frame)
+        return []
+
+    def on_tick(self, now_s: float) -> list[bytes]:
+        """One control period: advance the phase; returns the frames to send, in order."""
+        if self.phase.terminal and self.phase is not Phase.FAILED:
+            return []
+        out: list[bytes] = []
+        if now_s - self._last_gcs_heartbeat_s >= self.config.gcs_heartbeat_period_s:
+            self._last_gcs_heartbeat_s = now_s
+            out.append(self._enc.heartbeat())
+        if self.phase is Phase.FAILED:
+            return out  # keep our heartbeat going so the autopilot keeps its GCS link
+        try:
+            self._check_alive(now_s)
+            out += self._PHASES[self.phase](self, now_s)
+        except VehicleError as err:
+            self._fail(err)
+        return out
+
+    # --- plumbing --------------------------------------------------------------------------
+    def _own_ns(self) -> int:
+        return max(1, round(self._clock.now_s() * 1e9))  # tc1 must be non-zero
+
+    def _timesync(self, frame: Frame) -> list[bytes]:
+        msg = frame.msg
+        if msg.tc1 != 0:
+            return []  # an answer to someone's request; we send none
+        if self.config.lockstep:
+            self._period_ts1_ns = msg.ts1
+            self.pending_period_s = msg.ts1 / 1e9
+            return []
+        return [self._enc.timesync(self._own_ns(), msg.ts1)]
+
+    def _on_ack(self, msg) -> None:
+        if self._pending is not None and msg.command == self._pending.command:
+            self._pending.on_ack(msg.result, self._clock.now_s())
+
+    def _enter(self, phase: Phase) -> None:
+        log.info("vehicle %s: %s -> %s", self.name, self.phase.name, phase.name)
+        self.phase = phase
+        self._phase_since_s = self._clock.now_s()
+        self._queue.clear()
+        self._pending = None
+        if phase is Phase.CONFIGURE:
+            rate = self.config.control_rate_hz
+            streams = {ids.MSG_ID_LOCAL_POSITION_NED: rate, ids.MSG_ID_ATTITUDE_QUATERNION: rate}
+            streams.update(self.config.extra_streams_hz)
+            self._queue.extend(message_interval_params(m, hz) for m, hz in streams.items())
+        elif phase is Phase.ARM:
+            self._queue.append(arm_params(True))
+        elif phase is Phase.TAKEOFF:
+            height = -self.config.start_ned_m[2]
+            alt = height + self.config.takeoff_altitude_offset_m
+            self._queue.append(takeoff_params(alt, self.config.start_yaw_ned_rad))
+        elif phase is Phase.LANDING:
+            self._queue.append(land_params())
+            self._landed_armed_since_s = None
+            self._disarm_sent = False
+
+    def _fail(self, err: VehicleError) -> None:
+        log.error("%s (in %s)", err, self.phase.name)
+        self.error = err
+        self._queue.clear()
+        self._pending = None
+        if isinstance(err, VehicleLost):
+            self.phase = Phase.LOST
+        else:
+            self.phase = Phase.FAILED
+
+    def _check_alive(self, now_s: float) -> None:
+        last = self.telemetry.last_heartbeat_s
+        if last is None:
+            limit = self.config.discover_timeout_s
+            if limit is not None and now_s - self._phase_since_s > limit:
+                raise VehicleLost(self.name, now_s - self._phase_since_s)
+        elif now_s - last > self.config.heartbeat_timeout_s:
+            raise VehicleLost(self.name, now_s - last)
+
+    def _commands(self, now_s: float) -> tuple[bool, list[bytes]]:
+        """Run the phase's command queue one at a time; True once all were accepted."""
+        if self._pending is not None:
+            step = self._pending.step(now_s)
+            if step is CommandStep.WAIT:
+                return False, []
+            if step is CommandStep.RESEND:
+                return False, [self._send_pending(now_s)]
+            self._pending = None
+        if not self._queue:
+            return True, []
+        command, params = self._queue.popleft()
+        self._pending = PendingCommand(self.name, command, params, self.config.command)
+        return False, [self._send_pending(now_s)]
+
+    def _send_pending(self, now_s: float) -> bytes:
+        p = self._pending
+        assert p is not None and self.sysid is not None
+        confirmation = p.sent(now_s)
+        return self._enc.command_long(self.sysid, p.command, p.params, confirmation=confirmation)
+
+    def _timed_out(self, now_s: float, limit_s: float, waiting_for: str) -> None:
+        if now_s - self._phase_since_s > limit_s:
+            raise PhaseTimeout(self.name, self.phase.name, limit_s, waiting_for)
+
+    def _hold_start(self, now_s: float) -> bytes:
+        assert self.sysid is not None
+        return self._enc.set_position_target_local_ned(
+            int(now_s * 1000),
+            self.sysid,
+            self.config.start_ned_m,
+            (0.0, 0.0, 0.0),
+            self.config.start_yaw_ned_rad,
+        )
+
+    # --- phases ----------------------------------------------------------------------------
+    def _discover(self, now_s: float) -> list[bytes]:
+        if self.telemetry.last_heartbeat_s is not None:
+            self._enter(Phase.CONFIGURE)
+            return self._configure(now_s)
+        return []
+
+    def _configure(self, now_s: float) -> list[bytes]:
+        done, out = self._commands(now_s)
+        tel = self.telemetry
+        if done and tel.pos_ned_m is not None and tel.q_wxyz is not None:
+            self._enter(Phase.ARM)
+            out += self._commands(now_s)[1]
+        return out
+
+    def _arm(self, now_s: float) -> list[bytes]:
+        done, out = self._commands(now_s)
+        if done:
+            self._enter(Phase.TAKEOFF)
+            out += self._commands(now_s)[1]
+        return out
+
+    def _takeoff(self, now_s: float) -> list[bytes]:
+        done, out = self._commands(now_s)
+        height = self.telemetry.height_m
+        target = -self.config.start_ned_m[2]
+        if done and height is not None and height >= target - self.config.takeoff_tolerance_m:
+            self._enter(Phase.GOTO_START)
+            return out + self._goto_start(now_s)
+        self._timed_out(now_s, self.config.takeoff_timeout_s, f"height {target:g} m")
+        return out
+
+    def _goto_start(self, now_s: float) -> list[bytes]:
+        out = [self._hold_start(now_s)]
+        if self._stream_since_s is None:
+            self._stream_since_s = now_s
+            self._offboard_requested = False
+        if not self._offboard_requested and now_s - self._stream_since_s >= self.config.prestream_s:
+            self._offboard_requested = True
+            self._queue.append(px4_set_mode_params(ids.PX4_MAIN_MODE_OFFBOARD))
+        done, cmds = self._commands(now_s)
+        out += cmds
+        if done and self._offboard_requested and self._at_start():
+            self._enter(Phase.READY)
+        else:
+            self._timed_out(now_s, self.config.goto_start_timeout_s, "the start point")
+        return out
+
+    def _at_start(self) -> bool:
+        tel = self.telemetry
+        if tel.pos_ned_m is None or tel.speed_m_s is None:
+            return False
+        err = sum((p - s) ** 2 for p, s in zip(tel.pos_ned_m, self.config.start_ned_m, strict=True)) ** 0.5
+        return err <= self.config.start_tolerance_m and tel.speed_m_s <= self.config.start_speed_m_s
+
+    def _ready(self, now_s: float) -> list[bytes]:
+        return [self._hold_start(now_s)]
+
+    def _mission(self, now_s: float) -> list[bytes]:
+        if self._attitude_sp is None:
+            return [self._hold_start(now_s)]  # no command yet: keep offboard alive safely
+        assert self.sysid is not None
+        q, thrust = self._attitude_sp
+        return [self._enc.set_attitude_target(int(now_s * 1000), self.sysid, q, thrust)]
+
+    def _landing(self, now_s: float) -> list[bytes]:
+        done, out = self._commands(now_s)
+        if not done:
+            return out
+        tel = self.telemetry
+        if self._landed():
+            if not tel.armed:
+                self._enter(Phase.DONE)
+                return out
+            if self._landed_armed_since_s is None:
+                self._landed_armed_since_s = now_s
+            waited = now_s - self._landed_armed_since_s
+            if not self._disarm_sent and waited >= self.config.disarm_grace_s:
+                self._disarm_sent = True  # PX4 normally auto-disarms; this is the fallback
+                self._queue.append(arm_params(False))
+                out += self._commands(now_s)[1]
+        self._timed_out(now_s, self.config.landing_timeout_s, "landed and disarmed")
+        return out
+
+    def _landed(self) -> bool:
+        tel = self.telemetry
+        if tel.landed_state != ids.MAV_LANDED_STATE_UNDEFINED:
+            return tel.landed_state == ids.MAV_LANDED_STATE_ON_GROUND
+        height, speed = tel.height_m, tel.speed_m_s
+        return (
+            height is not None and speed is not None and height < self.config.landed_height_m and speed < 0.2
+        )
+
+    _PHASES: ClassVar[dict[Phase, Callable[[Vehicle, float], list[bytes]]]] = {
+        Phase.DISCOVER: _discover,
+        Phase.CONFIGURE: _configure,
+        Phase.ARM: _arm,
+        Phase.TAKEOFF: _takeoff,
+        Phase.GOTO_START: _goto_start,
+        Phase.READY: _ready,
+        Phase.MISSION: _mission,
+        Phase.LANDING: _landing,
+    }

@@ -1,0 +1,67 @@
+from pathlib import Path
+
+import pytest
+
+from gcs.control.graph import GraphError
+from gcs.control.hierarchy import build_hierarchy
+from gcs.mission import MissionConfigError, load_mission, resolve_mission_path
+
+TRIANGLE = resolve_mission_path("triangle")
+
+
+def variant(tmp_path: Path, old: str, new: str) -> str:
+    text = TRIANGLE.read_text()
+    assert old in text
+    path = tmp_path / "m.toml"
+    path.write_text(text.replace(old, new, 1))
+    return str(path)
+
+
+def test_triangle_has_the_papers_values():
+    m = load_mission("triangle")
+    assert m.agent_names == ("l0", "l1", "l2", "l3", "f1", "f2", "f3", "f4", "f5", "f6", "f7")
+    assert (m.leader_gains.k1, m.leader_gains.k2, m.leader_gains.alpha1) == (3.5, 4.2, 0.8)
+    assert m.leader_gains.alpha2 == pytest.approx(2 * 0.8 / 1.8)
+    assert m.vehicle.mass_kg == 0.468 and m.vehicle.drag_n_s_m == 0.1
+    assert [l.b for l in m.leaders] == [1.0, 0.0, 0.0]
+    assert m.follower_gains.upsilon == 2.0 and m.follower_gains.beta0 == 1.1
+
+
+def test_unknown_key_names_file_and_key(tmp_path):
+    path = variant(tmp_path, "k2 = 4.2", "k2 = 4.2\nk3 = 1.0")
+    with pytest.raises(MissionConfigError, match=r"m\.toml: unknown key\(s\) in \[leaders\]: k3"):
+        load_mission(path)
+
+
+def test_wrong_type_names_key_and_expectation(tmp_path):
+    path = variant(tmp_path, "k1 = 3.5", 'k1 = "fast"')
+    with pytest.raises(MissionConfigError, match=r"key 'leaders.k1': expected a finite number, got 'fast'"):
+        load_mission(path)
+
+
+def test_bad_alpha_is_explained(tmp_path):
+    with pytest.raises(MissionConfigError, match="0 < alpha1 < 1"):
+        load_mission(variant(tmp_path, "alpha1 = 0.8", "alpha1 = 1.5"))
+
+
+def test_edge_to_unknown_follower(tmp_path):
+    with pytest.raises(MissionConfigError, match=r"clusters\[0\]\.edges"):
+        load_mission(variant(tmp_path, 'edges = [["f1", "f2"]]', 'edges = [["f1", "f9"]]'))
+
+
+def test_disconnected_cluster_is_rejected_naming_it(tmp_path):
+    path = variant(tmp_path, 'edges = [["f5", "f6"], ["f6", "f7"]]', 'edges = [["f5", "f6"]]')
+    with pytest.raises(GraphError, match="cluster of leader l3"):
+        build_hierarchy(load_mission(path))
+
+
+def test_unknown_mission_name_lists_known():
+    with pytest.raises(MissionConfigError, match=r"known: .*triangle"):
+        load_mission("hexagon")
+
+
+def test_invalid_toml(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text("[mission\n")
+    with pytest.raises(MissionConfigError, match="not valid TOML"):
+        load_mission(str(path))

@@ -1,0 +1,157 @@
+"""The three kinds of agent: the exogenous leader l0, a cluster leader, a follower.
+
+Each calls the same vectorised law as the ideal model, on its own local graph: row 0 is the
+agent itself, the other rows its neighbours, and only row 0's result is used.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gcs.agents.kinematics import Kinematics, NeighbourState
+from gcs.control.follower_law import RiccatiGain, follower_adaptive_law, initial_alpha, riccati_gain
+from gcs.control.graph import EdgeList
+from gcs.control.hierarchy import Hierarchy
+from gcs.control.leader_law import leader_formation_input
+from gcs.control.reference import ReferenceCurve, tracking_input
+from gcs.mission.model import LeaderLaw, Mission
+
+F64 = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class AgentOutput:
+    u_m_s2: F64  # the (3.1) input to fly, paper frame (saturated for followers)
+    internals: dict[str, Any]  # the law's intermediate values, for the recorder
+
+
+def _star(n_neighbours: int, weights: list[float]) -> EdgeList:
+    """Edges from each neighbour (rows 1..n) into the agent (row 0) only."""
+    return EdgeList(
+        n_neighbours + 1,
+        np.zeros(n_neighbours, dtype=np.int64),
+        np.arange(1, n_neighbours + 1, dtype=np.int64),
+        np.asarray(weights, dtype=np.float64),
+    )
+
+
+class ExogenousLeaderAgent:
+    """l0: flies the reference with its own tracker; needs nobody."""
+
+    def __init__(self, mission: Mission) -> None:
+        self.name = mission.exogenous.name
+        self.neighbours: tuple[str, ...] = ()
+        self._mission = mission
+        self._curve = ReferenceCurve(mission.reference)
+
+    def command(self, t_s: float, own: Kinematics, _: dict[str, NeighbourState]) -> AgentOutput:
+        ref = self._curve.at(t_s)
+        kmv = self._mission.vehicle.drag_per_mass_1_s
+        u = tracking_input(own.pos_m, own.vel_m_s, ref, self._mission.exogenous, kmv)
+        return AgentOutput(u, {"ref_pos_m": ref.pos_m, "tracking_error_m": own.pos_m - ref.pos_m})
+
+
+class LeaderAgent:
+    """A cluster leader: law (3.3) over its leader neighbours, pinned to l0 when b_i > 0."""
+
+    def __init__(self, mission: Mission, hierarchy: Hierarchy, index: int, law: LeaderLaw) -> None:
+        h = hierarchy
+        self.name = h.leader_names[index]
+        edges = h.leader_edges
+        mine = edges.receiver == index
+        self._nbr_index = edges.sender[mine]
+        self._nbr_names = tuple(h.leader_names[j] for j in self._nbr_index)
+        self._edges = _star(len(self._nbr_index), list(edges.weight[mine]))
+        self._b = np.array([h.b[index]] + [0.0] * len(self._nbr_index))
+        self._offsets = h.offsets_m[np.concatenate([[index], self._nbr_index])]
+        self._center = h.formation_center_m
+        self._gains = mission.leader_gains if law == "finite-time" else mission.leader_gains.as_pd()
+        self._l0 = mission.exogenous.name
+        # Every leader reads l0's one message for the feedforward (docs/paper-notes.md).
+        self.neighbours = (*self._nbr_names, self._l0)
+
+    def command(self, t_s: float, own: Kinematics, nbrs: dict[str, NeighbourState]) -> AgentOutput:
+        l0 = nbrs[self._l0]
+        pos = np.stack([own.pos_m, *(nbrs[n].pos_m for n in self._nbr_names)])
+        vel = np.stack([own.vel_m_s, *(nbrs[n].vel_m_s for n in self._nbr_names)])
+        # l0's own commanded input is (K/m) v_d + v̇_d for identical airframes.
+        u = leader_formation_input(
+            pos,
+            vel,
+            self._edges,
+            self._b,
+            self._offsets,
+            self._center,
+            l0.pos_m,
+            l0.vel_m_s,
+            l0.u_m_s2,
+            self._gains,
+        )[0]
+        err = own.pos_m - self._offsets[0] + self._center - l0.pos_m
+        return AgentOutput(u, {"formation_error_m": err, "velocity_error_m_s": own.vel_m_s - l0.vel_m_s})
+
+
+class FollowerAgent:
+    """A follower: adaptive law (4.3)–(4.5) with its own α_f, β_f, integrated at the tick rate."""
+
+    def __init__(self, mission: Mission, hierarchy: Hierarchy, index: int) -> None:
+        h = hierarchy
+        fg = mission.follower_gains
+        self.name = h.follower_names[index]
+        edges = h.follower_edges
+        mine = edges.receiver == index
+        self._nbr_names = tuple(h.follower_names[j] for j in edges.sender[mine])
+        self._edges = _star(len(self._nbr_names), list(edges.weight[mine]))
+        self._d = np.array([h.d[index]])
+        self._leader = h.leader_names[h.leader_of_follower[index]]
+        self._gains = fg
+        self._riccati: RiccatiGain = riccati_gain(mission.vehicle.drag_per_mass_1_s, fg.zeta, fg.iota)
+        self.alpha = initial_alpha(fg, 1)
+        self.beta = np.array([fg.beta0])
+        self._last_t_s: float | None = None
+        hears_leader = fg.mode == "leader" or h.d[index] > 0
+        self.neighbours = (*self._nbr_names, *((self._leader,) if hears_leader else ()))
+
+    def command(self, t_s: float, own: Kinematics, nbrs: dict[str, NeighbourState]) -> AgentOutput:
+        leader_vel = nbrs[self._leader].vel_m_s if self._leader in nbrs else own.vel_m_s
+        vel = np.stack([own.vel_m_s, *(nbrs[n].vel_m_s for n in self._nbr_names)])
+        # The star graph has rows for neighbours too; only row 0 (this follower) is used.
+        n = len(vel)
+        cmd = follower_adaptive_law(
+            vel,
+            np.broadcast_to(leader_vel, (n, 3)),
+            self._edges,
+            np.concatenate([self._d, np.zeros(n - 1)]),
+            np.concatenate([self.alpha, np.zeros((n - 1, 3, 3))]),
+            np.concatenate([self.beta, np.ones(n - 1)]),
+            self._riccati,
+            self._gains,
+        )
+        dt = 0.0 if self._last_t_s is None else t_s - self._last_t_s
+        self._last_t_s = t_s
+        internals = {
+            "alpha": self.alpha[0].copy(),
+            "beta": float(self.beta[0]),
+            "eta_m_s": cmd.eta_m_s[0],
+            "e_fl_m_s": cmd.e_fl_m_s[0],
+            "u_raw_m_s2": cmd.u_m_s2[0],
+            "saturated": bool(np.any(np.abs(cmd.u_m_s2[0]) > self._gains.upsilon)),
+        }
+        # Forward Euler at the control rate: α_f and β_f move slowly next to 50 Hz.
+        self.alpha = self.alpha + dt * cmd.alpha_dot[:1]
+        self.beta = self.beta + dt * cmd.beta_dot[:1]
+        return AgentOutput(cmd.u_sat_m_s2[0], internals)
+
+
+def build_agents(mission: Mission, hierarchy: Hierarchy, law: LeaderLaw) -> dict[str, Any]:
+    """All agents of the mission, keyed by name, in fleet order."""
+    agents: dict[str, Any] = {mission.exogenous.name: ExogenousLeaderAgent(mission)}
+    for i, name in enumerate(hierarchy.leader_names):
+        agents[name] = LeaderAgent(mission, hierarchy, i, law)
+    for i, name in enumerate(hierarchy.follower_names):
+        agents[name] = FollowerAgent(mission, hierarchy, i)
+    return agents

@@ -1,0 +1,68 @@
+"""Each agent, seeing only its neighbours, computes exactly the fleet-wide vectorised law."""
+
+import numpy as np
+import pytest
+
+from gcs.agents.controllers import build_agents
+from gcs.agents.kinematics import Kinematics, MissionFrame, NeighbourState
+from gcs.control.follower_law import follower_adaptive_law, initial_alpha, riccati_gain
+from gcs.control.hierarchy import build_hierarchy
+from gcs.control.leader_law import leader_formation_input
+from gcs.mission import load_mission
+
+MISSION = load_mission("triangle")
+H = build_hierarchy(MISSION)
+
+
+@pytest.mark.parametrize("law", ["finite-time", "pd"])
+def test_agents_match_the_vectorised_laws(law):
+    rng = np.random.default_rng(7)
+    names = MISSION.agent_names
+    pos = {n: rng.normal(size=3) for n in names}
+    vel = {n: rng.normal(size=3) for n in names}
+    u0 = rng.normal(size=3)
+    agents = build_agents(MISSION, H, law)
+
+    published = {n: NeighbourState(pos[n], vel[n], u0 if n == "l0" else np.zeros(3)) for n in names}
+    out = {}
+    for name, agent in agents.items():
+        visible = {k: published[k] for k in agent.neighbours}
+        out[name] = agent.command(0.0, Kinematics(pos[name], vel[name]), visible).u_m_s2
+
+    gains = MISSION.leader_gains if law == "finite-time" else MISSION.leader_gains.as_pd()
+    lp = np.stack([pos[n] for n in H.leader_names])
+    lv = np.stack([vel[n] for n in H.leader_names])
+    want = leader_formation_input(
+        lp, lv, H.leader_edges, H.b, H.offsets_m, H.formation_center_m, pos["l0"], vel["l0"], u0, gains
+    )
+    assert np.allclose(np.stack([out[n] for n in H.leader_names]), want)
+
+    fg = MISSION.follower_gains
+    fv = np.stack([vel[n] for n in H.follower_names])
+    n = len(fv)
+    cmd = follower_adaptive_law(
+        fv,
+        lv[H.leader_of_follower],
+        H.follower_edges,
+        H.d,
+        initial_alpha(fg, n),
+        np.full(n, fg.beta0),
+        riccati_gain(MISSION.vehicle.drag_per_mass_1_s, fg.zeta, fg.iota),
+        fg,
+    )
+    assert np.allclose(np.stack([out[n] for n in H.follower_names]), cmd.u_sat_m_s2)
+
+
+def test_agents_only_listen_to_graph_neighbours():
+    agents = build_agents(MISSION, H, "finite-time")
+    assert agents["l0"].neighbours == ()
+    assert set(agents["l1"].neighbours) == {"l2", "l0"}
+    assert set(agents["l2"].neighbours) == {"l1", "l3", "l0"}
+    assert set(agents["f6"].neighbours) == {"f5", "f7", "l3"}
+
+
+def test_mission_frame_round_trip():
+    frame = MissionFrame(10.0)
+    k = frame.from_ned(np.array([1.0, 2.0, -10.0]), np.array([0.5, 0.0, -1.0]))
+    assert np.allclose(k.pos_m, [2.0, 1.0, 0.0]) and np.allclose(k.vel_m_s, [0.0, 0.5, 1.0])
+    assert np.allclose(frame.to_ned(k.pos_m), [1.0, 2.0, -10.0])

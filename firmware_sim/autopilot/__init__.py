@@ -1,0 +1,1 @@
+"""PX4-like autopilot: commander state machine, navigator, controllers, parameters."""

@@ -1,0 +1,6 @@
+"""Simulated time: wall-clock pacing at a speed factor, and the lockstep coordinator."""
+
+from firmware_sim.clock.lockstep import LockstepCoordinator
+from firmware_sim.clock.pacing import Pacer, WallClock
+
+__all__ = ["LockstepCoordinator", "Pacer", "WallClock"]

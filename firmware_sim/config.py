@@ -1,0 +1,109 @@
+"""Typed, frozen configuration of a simulated fleet.
+
+Everything deeper than this module and `config_toml` reads these dataclasses, never raw dicts.
+Frames: every position is NED in the fleet's common local frame, whose origin is the shared home
+(`HomeConfig`); ground is at down = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+AttitudeModel = Literal["px4", "first_order"]
+ClockMode = Literal["realtime", "lockstep"]
+
+
+@dataclass(frozen=True)
+class ImpairmentConfig:
+    """Seeded impairments of everything a vehicle sends (see docs/firmware_sim.md)."""
+
+    loss_prob: float = 0.0
+    latency_ms: float = 0.0
+    jitter_ms: float = 0.0
+    duplicate_prob: float = 0.0
+
+    @property
+    def is_clean(self) -> bool:
+        return not (self.loss_prob or self.latency_ms or self.jitter_ms or self.duplicate_prob)
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    """One vehicle's physical properties and spawn point; defaults are the paper's quadrotor."""
+
+    spawn_ned_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    spawn_yaw_rad: float = 0.0
+    mass_kg: float = 0.468
+    drag_n_s_m: float = 0.1
+    hover_thrust: float = 0.5
+    attitude_model: AttitudeModel = "px4"
+    attitude_tau_s: float = 0.08
+    paper_disturbance: bool = False
+    wind_ned_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    prearm_ok: bool = True
+    impairment: ImpairmentConfig = field(default_factory=ImpairmentConfig)
+    # Parameter overrides applied at boot, as if stored in the autopilot's flash.
+    params: tuple[tuple[str, float], ...] = ()
+
+
+@dataclass(frozen=True)
+class HomeConfig:
+    """Shared home: the origin of every vehicle's LOCAL_POSITION_NED."""
+
+    lat_deg: float = 47.397742
+    lon_deg: float = 8.545594
+    alt_m: float = 488.0
+
+
+@dataclass(frozen=True)
+class NetworkConfig:
+    """UDP endpoints, PX4 SITL style: vehicle i uses the base ports plus i."""
+
+    host: str = "127.0.0.1"
+    bind_host: str = "127.0.0.1"
+    api_remote_base_port: int = 14540
+    api_local_base_port: int = 14580
+    gcs_enabled: bool = True
+    gcs_remote_port: int = 14550
+    gcs_local_base_port: int = 18570
+
+
+@dataclass(frozen=True)
+class ClockConfig:
+    mode: ClockMode = "realtime"
+    speed: float = 1.0
+    physics_step_us: int = 2500
+    lockstep_period_ms: int = 20
+    lockstep_timeout_ms: int = 500
+
+
+@dataclass(frozen=True)
+class FleetConfig:
+    vehicles: tuple[VehicleConfig, ...] = (VehicleConfig(),)
+    home: HomeConfig = field(default_factory=HomeConfig)
+    network: NetworkConfig = field(default_factory=NetworkConfig)
+    clock: ClockConfig = field(default_factory=ClockConfig)
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not self.vehicles:
+            raise ValueError("a fleet needs at least one vehicle")
+        period_us = self.clock.lockstep_period_ms * 1000
+        if period_us % self.clock.physics_step_us:
+            raise ValueError("lockstep_period_ms must be a whole number of physics steps")
+        if self.clock.physics_step_us > 4000:
+            raise ValueError("physics_step_us above 4000 makes the attitude loop unstable")
+        if self.clock.speed <= 0:
+            raise ValueError("speed must be positive")
+
+
+def default_spawn_ned_m(index: int) -> tuple[float, float, float]:
+    """Vehicles not given a spawn point stand 2 m apart along east, on the ground."""
+    return (0.0, 2.0 * index, 0.0)
+
+
+def fleet_of(n_vehicles: int, **kwargs: object) -> FleetConfig:
+    """Convenience: n default vehicles at the default spawn points."""
+    vehicles = tuple(VehicleConfig(spawn_ned_m=default_spawn_ned_m(i)) for i in range(n_vehicles))
+    return FleetConfig(vehicles=vehicles, **kwargs)  # type: ignore[arg-type]

@@ -1,0 +1,200 @@
+"""The simulated fleet as an asyncio library: `async with Fleet(config) as fleet: ...`.
+
+One task runs the simulation: per period (lockstep_period_ms) it steps the physics, runs the
+50 Hz control tick, emits the streams due on simulated time, then either waits for the lockstep
+clients (docs/lockstep.md) or paces itself against the wall clock at `speed`.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from firmware_sim.autopilot.fleet_control import ControllerGains, FleetController
+from firmware_sim.autopilot.modes import FlightMode
+from firmware_sim.autopilot.requests import MOTORS_OFF
+from firmware_sim.clock import LockstepCoordinator, Pacer, WallClock
+from firmware_sim.config import FleetConfig
+from firmware_sim.counters import VehicleCounters, counters_of
+from firmware_sim.physics import FleetState, PhysicalParams, RigidBodyPhysics
+from firmware_sim.vehicle import SimVehicle
+
+log = logging.getLogger(__name__)
+CONTROL_TICK_US = 20_000  # PX4's position controller runs at about 50 Hz
+
+
+@dataclass(frozen=True)
+class VehicleTruth:
+    """Ground truth of one vehicle, in the common local NED frame (origin: shared home)."""
+
+    sysid: int
+    pos_ned_m: tuple[float, float, float]
+    vel_ned_m_s: tuple[float, float, float]
+    q_body_to_ned: tuple[float, float, float, float]
+    armed: bool
+    mode: FlightMode
+    landed: bool
+    alive: bool
+
+
+def _initial_arrays(config: FleetConfig) -> tuple[FleetState, PhysicalParams, ControllerGains]:
+    v = config.vehicles
+    n = len(v)
+    state = FleetState.at_rest(np.array([c.spawn_ned_m for c in v], float),
+                               np.array([c.spawn_yaw_rad for c in v]))
+    physical = PhysicalParams(
+        mass_kg=np.zeros(n), drag_n_s_m=np.zeros(n), hover_thrust=np.full(n, 0.5),
+        attitude_tau_s=np.full(n, 0.08), att_p=np.zeros((n, 3)), max_rate_rad_s=np.zeros((n, 3)),
+        wind_ned_m_s=np.zeros((n, 3)), paper_disturbance=np.zeros(n, bool),
+    )
+    gains = ControllerGains(np.full(n, 0.5), np.zeros(n), np.zeros(n))
+    return state, physical, gains  # the vehicles' boot parameters fill the rows
+
+
+class Fleet:
+    def __init__(self, config: FleetConfig, wall_clock: WallClock = time.monotonic):
+        self.config = config
+        clock = config.clock
+        self.state, physical, self._gains = _initial_arrays(config)
+        self.lockstep = LockstepCoordinator(clock.lockstep_timeout_ms / 1000)
+        self.vehicles = [
+            SimVehicle(i, config, self.state, physical, self._gains, self.lockstep.on_response)
+            for i in range(len(config.vehicles))
+        ]
+        first_order = np.array([c.attitude_model == "first_order" for c in config.vehicles])
+        self.physics = RigidBodyPhysics(self.state, physical, first_order)
+        self._controller = FleetController(len(self.vehicles))
+        self._pacer = Pacer(clock.speed, wall_clock)
+        self.sim_time_us = 0
+        self._waiters: list[tuple[int, asyncio.Future[None]]] = []
+        self._task: asyncio.Task[None] | None = None
+
+    # ---- lifecycle ---------------------------------------------------------------------------
+    async def __aenter__(self) -> Fleet:
+        await self.start()
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.stop()
+
+    async def start(self) -> None:
+        try:
+            for vehicle in self.vehicles:
+                await vehicle.open()
+        except OSError:
+            self._close_links()
+            raise
+        self._pacer.rebase(self.sim_time_us)
+        self._task = asyncio.create_task(self._run(), name="firmware_sim.fleet")
+
+    async def stop(self) -> None:
+        if self._task is not None:
+            self._task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._task
+            self._task = None
+        self._close_links()
+
+    def _close_links(self) -> None:
+        for vehicle in self.vehicles:
+            vehicle.close()
+        for _, fut in self._waiters:
+            fut.cancel()
+
+    async def run_forever(self) -> None:
+        assert self._task is not None, "start() first"
+        await self._task
+
+    # ---- accessors ---------------------------------------------------------------------------
+    @property
+    def sim_time_s(self) -> float:
+        return self.sim_time_us / 1e6
+
+    def truth(self, index: int) -> VehicleTruth:
+        v = self.vehicles[index]
+        s = self.state
+        return VehicleTruth(
+            v.sysid, tuple(s.pos_ned_m[index].tolist()), tuple(s.vel_ned_m_s[index].tolist()),
+            tuple(s.q_body_to_ned[index].tolist()), v.commander.armed, v.commander.mode,
+            v.commander.landed, v.alive,
+        )
+
+    def counters(self, index: int) -> VehicleCounters:
+        return counters_of(self.vehicles[index])
+
+    def api_address(self, index: int) -> tuple[str, int]:
+        """Where vehicle `index`'s API link listens (its bound local address)."""
+        return self.vehicles[index].api_link.local
+
+    def kill(self, index: int) -> None:
+        """Simulated power loss of one vehicle: silent on every link, motors off."""
+        self.vehicles[index].kill()
+        self.lockstep.leave(index)
+
+    async def wait_sim_time(self, t_s: float) -> None:
+        """Return once simulated time has reached t_s."""
+        target_us = round(t_s * 1e6)
+        if self.sim_time_us >= target_us:
+            return
+        fut: asyncio.Future[None] = asyncio.get_running_loop().create_future()
+        self._waiters.append((target_us, fut))
+        await fut
+
+    # ---- the simulation loop ------------------------------------------------------------------
+    async def _run(self) -> None:
+        clock = self.config.clock
+        step_us, period_us = clock.physics_step_us, clock.lockstep_period_ms * 1000
+        control_every = max(1, CONTROL_TICK_US // step_us)
+        lockstep = clock.mode == "lockstep"
+        steps = 0
+        for vehicle in self.vehicles:
+            vehicle.emit_streams(self.sim_time_us)
+        while True:
+            period_end = self.sim_time_us + period_us
+            while self.sim_time_us < period_end:
+                if steps % control_every == 0:
+                    self._control_tick(step_us * control_every / 1e6)
+                self.physics.step(self._controller.commands, self.sim_time_us / 1e6, step_us / 1e6)
+                steps += 1
+                self.sim_time_us += step_us
+                for vehicle in self.vehicles:
+                    vehicle.emit_streams(self.sim_time_us)
+            self._wake_waiters()
+            if lockstep and await self._lockstep_wait():
+                self._pacer.rebase(self.sim_time_us)
+                await asyncio.sleep(0)
+            else:
+                await self._pacer.wait_until(self.sim_time_us)
+
+    def _control_tick(self, dt_s: float) -> None:
+        now = self.sim_time_us
+        requests = []
+        for vehicle in self.vehicles:
+            vehicle.now_us = now
+            alive = vehicle.alive
+            requests.append(vehicle.commander.update(now, vehicle.view()) if alive else MOTORS_OFF)
+        commands = self._controller.update(requests, self.state, self._gains, dt_s)
+        for vehicle, thrust in zip(self.vehicles, commands.thrust_sp.tolist(), strict=True):
+            vehicle.commander.record_thrust(thrust)
+
+    async def _lockstep_wait(self) -> bool:
+        self.lockstep.begin_period(self.sim_time_us * 1000)
+        for vehicle in self.vehicles:
+            if vehicle.alive:
+                vehicle.request_lockstep(self.sim_time_us)
+        return await self.lockstep.wait()
+
+    def _wake_waiters(self) -> None:
+        keep = []
+        for target_us, fut in self._waiters:
+            if target_us <= self.sim_time_us:
+                if not fut.done():
+                    fut.set_result(None)
+            else:
+                keep.append((target_us, fut))
+        self._waiters = keep

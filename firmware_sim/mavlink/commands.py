@@ -1,0 +1,165 @@
+"""COMMAND_LONG / COMMAND_INT handlers: MAV_CMD id -> function returning a MAV_RESULT.
+
+Unknown commands get UNSUPPORTED; every command gets exactly one COMMAND_ACK (sent by the caller).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from firmware_sim import geo
+from firmware_sim.autopilot.commander import Result
+from firmware_sim.autopilot.modes import FlightMode
+from firmware_sim.mavlink.link import UdpLink
+from firmware_sim.mavlink.telemetry import BUILDERS
+
+if TYPE_CHECKING:
+    from firmware_sim.vehicle import SimVehicle
+
+M = mavlink
+FORCE_MAGIC = 21196
+GLOBAL_RELATIVE_FRAMES = (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+
+
+@dataclass(frozen=True)
+class Command:
+    """COMMAND_LONG and COMMAND_INT in one shape; for COMMAND_INT, p5/p6 are degrees."""
+
+    command: int
+    params: tuple[float, float, float, float, float, float, float]
+    frame: int = M.MAV_FRAME_GLOBAL  # COMMAND_LONG positions are AMSL
+
+    @classmethod
+    def from_message(cls, msg: M.MAVLink_message) -> Command:
+        if msg.get_type() == "COMMAND_INT":
+            lat = msg.x / 1e7 if msg.x != 0 else math.nan
+            lon = msg.y / 1e7 if msg.y != 0 else math.nan
+            return cls(msg.command, (msg.param1, msg.param2, msg.param3, msg.param4, lat, lon,
+                                     msg.z), msg.frame)
+        return cls(msg.command, (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5,
+                                 msg.param6, msg.param7))
+
+
+Handler = Callable[["SimVehicle", UdpLink, Command], Result]
+
+
+def _arm_disarm(v: SimVehicle, link: UdpLink, c: Command) -> Result:
+    force = round(c.params[1]) == FORCE_MAGIC
+    if round(c.params[0]) == 1:
+        return v.commander.arm(v.now_us, force)
+    return v.commander.disarm(force)
+
+
+def _set_mode(v: SimVehicle, link: UdpLink, c: Command) -> Result:
+    base, main, sub = c.params[0], c.params[1], c.params[2]
+    if not int(base) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+        return Result.UNSUPPORTED  # PX4 only knows its custom modes
+    mode = FlightMode.from_main_sub(int(main), int(sub))
+    if mode is None:
+        return Result.UNSUPPORTED
+    return v.commander.set_mode(mode, v.now_us)
+
+
+def _altitude_above_home_m(v: SimVehicle, c: Command, alt: float) -> float | None:
+    if math.isnan(alt):
+        return None
+    if c.frame in GLOBAL_RELATIVE_FRAMES:
+        return alt
+    home_down = (v.commander.home_ned_m or (0.0, 0.0, 0.0))[2]
+    return alt - (v.home.alt_m - home_down)  # PX4: NAV_TAKEOFF param7 is AMSL
+
+
+def _takeoff(v: SimVehicle, link: UdpLink, c: Command) -> Result:
+    return v.commander.takeoff(_altitude_above_home_m(v, c, c.params[6]))
+
+
+def _land(v: SimVehicle, link: UdpLink, c: Command) -> Result:
+    return v.commander.set_mode(FlightMode.LAND, v.now_us)
+
+
+def _rtl(v: SimVehicle, link: UdpLink, c: Command) -> Result:
+    return v.commander.set_mode(FlightMode.RTL, v.now_us)
+
+
+def _reposition(v: SimVehicle, link: UdpLink, c: Command) -> Result:
+    here = v.view().pos_ned_m
+    lat, lon, alt = c.params[4], c.params[5], c.params[6]
+    north, east, _ = here if math.isnan(lat) else geo.global_to_ned(v.home, lat, lon, 0.0)
+    above_home = _altitude_above_home_m(v, c, alt)
+    home_down = (v.commander.home_ned_m or (0.0, 0.0, 0.0))[2]
+    down = here[2] if above_home is None else home_down - above_home
+    return v.commander.reposition((north, east, down))
+
+
+def _set_home(v: SimVehicle, link: UdpLink, c: Command) -> Result:
+    if round(c.params[0]) == 1:
+        v.commander.set_home(v.view().pos_ned_m)
+    else:
+        v.commander.set_home(tuple(geo.global_to_ned(v.home, *c.params[4:7])))  # type: ignore[arg-type]
+    return Result.ACCEPTED
+
+
+def _terminate(v: SimVehicle, link: UdpLink, c: Command) -> Result:
+    return v.commander.terminate() if c.params[0] > 0.5 else Result.ACCEPTED
+
+
+def _set_message_interval(v: SimVehicle, link: UdpLink, c: Command) -> Result:
+    known = v.streams_of(link).set_interval(int(c.params[0]), int(c.params[1]), v.now_us)
+    return Result.ACCEPTED if known else Result.UNSUPPORTED
+
+
+def _get_message_interval(v: SimVehicle, link: UdpLink, c: Command) -> Result:
+    msg_id = int(c.params[0])
+    if msg_id not in BUILDERS:
+        return Result.UNSUPPORTED
+    interval = v.streams_of(link).interval_of(msg_id)
+    v.send(link, M.MAVLink_message_interval_message(msg_id, interval))
+    return Result.ACCEPTED
+
+
+def _request_message(v: SimVehicle, link: UdpLink, c: Command) -> Result:
+    return _send_builder(v, link, int(c.params[0]))
+
+
+def _send_builder(v: SimVehicle, link: UdpLink, msg_id: int) -> Result:
+    if msg_id not in BUILDERS:
+        return Result.UNSUPPORTED
+    v.send(link, BUILDERS[msg_id](v.snapshot()))
+    return Result.ACCEPTED
+
+
+HANDLERS: dict[int, Handler] = {
+    M.MAV_CMD_COMPONENT_ARM_DISARM: _arm_disarm,
+    M.MAV_CMD_DO_SET_MODE: _set_mode,
+    M.MAV_CMD_NAV_TAKEOFF: _takeoff,
+    M.MAV_CMD_NAV_LAND: _land,
+    M.MAV_CMD_NAV_RETURN_TO_LAUNCH: _rtl,
+    M.MAV_CMD_DO_REPOSITION: _reposition,
+    M.MAV_CMD_DO_SET_HOME: _set_home,
+    M.MAV_CMD_DO_FLIGHTTERMINATION: _terminate,
+    M.MAV_CMD_SET_MESSAGE_INTERVAL: _set_message_interval,
+    M.MAV_CMD_GET_MESSAGE_INTERVAL: _get_message_interval,
+    M.MAV_CMD_REQUEST_MESSAGE: _request_message,
+    M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: lambda v, link, c: _send_builder(
+        v, link, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION
+    ),
+    M.MAV_CMD_GET_HOME_POSITION: lambda v, link, c: _send_builder(
+        v, link, M.MAVLINK_MSG_ID_HOME_POSITION
+    ),
+}
+
+
+def execute(v: SimVehicle, link: UdpLink, msg: M.MAVLink_message) -> None:
+    """Run one command and acknowledge it to its sender."""
+    cmd = Command.from_message(msg)
+    handler = HANDLERS.get(cmd.command)
+    result = Result.UNSUPPORTED if handler is None else handler(v, link, cmd)
+    v.send(link, M.MAVLink_command_ack_message(
+        command=cmd.command, result=int(result), progress=0, result_param2=0,
+        target_system=msg.get_srcSystem(), target_component=msg.get_srcComponent(),
+    ))

@@ -1,0 +1,30 @@
+"""A frozen picture of one vehicle at one simulated instant: what telemetry is built from."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from firmware_sim.autopilot.commander import LandedState
+from firmware_sim.autopilot.modes import FlightMode
+from firmware_sim.config import HomeConfig
+
+
+@dataclass(frozen=True)
+class VehicleSnapshot:
+    sysid: int
+    time_us: int
+    pos_ned_m: tuple[float, float, float]
+    vel_ned_m_s: tuple[float, float, float]
+    q_body_to_ned: tuple[float, float, float, float]
+    rate_body_rad_s: tuple[float, float, float]
+    euler_rad: tuple[float, float, float]  # roll, pitch, yaw
+    armed: bool
+    mode: FlightMode
+    landed_state: LandedState
+    prearm_ok: bool
+    home: HomeConfig  # the shared origin of the local frame
+    home_ned_m: tuple[float, float, float] | None  # this vehicle's home (where it armed)
+
+    @property
+    def time_boot_ms(self) -> int:
+        return self.time_us // 1000

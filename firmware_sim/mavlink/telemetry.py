@@ -1,0 +1,143 @@
+"""Telemetry messages built from a VehicleSnapshot: pure functions, time comes in the snapshot.
+
+Values go out as the wire types (float32, scaled integers), which is the discretisation a real
+link has. BUILDERS maps message id -> builder; it is also what REQUEST_MESSAGE can ask for.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from firmware_sim import geo
+from firmware_sim.mavlink.snapshot import VehicleSnapshot
+
+# Simulated wall-clock epoch (2026-01-01T00:00:00Z) so SYSTEM_TIME is deterministic too.
+SIM_EPOCH_UNIX_US = 1_767_225_600_000_000
+SENSORS = (
+    mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO
+    | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+    | mavlink.MAV_SYS_STATUS_SENSOR_3D_MAG
+    | mavlink.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+    | mavlink.MAV_SYS_STATUS_SENSOR_GPS
+    | mavlink.MAV_SYS_STATUS_AHRS
+    | mavlink.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+)
+PREARM = mavlink.MAV_SYS_STATUS_PREARM_CHECK
+AUTOPILOT_CAPABILITIES = (
+    mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+    | mavlink.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
+    | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+)
+PX4_VERSION = 0x010F0400 | 255  # v1.15.4, release
+
+
+def heartbeat(s: VehicleSnapshot) -> mavlink.MAVLink_message:
+    base = s.mode.base_mode_flags | (mavlink.MAV_MODE_FLAG_SAFETY_ARMED if s.armed else 0)
+    status = mavlink.MAV_STATE_ACTIVE if s.armed else mavlink.MAV_STATE_STANDBY
+    return mavlink.MAVLink_heartbeat_message(
+        type=mavlink.MAV_TYPE_QUADROTOR, autopilot=mavlink.MAV_AUTOPILOT_PX4, base_mode=base,
+        custom_mode=s.mode.custom_mode, system_status=status, mavlink_version=3,
+    )
+
+
+def sys_status(s: VehicleSnapshot) -> mavlink.MAVLink_message:
+    health = SENSORS | (PREARM if s.prearm_ok else 0)
+    return mavlink.MAVLink_sys_status_message(
+        onboard_control_sensors_present=SENSORS | PREARM,
+        onboard_control_sensors_enabled=SENSORS | PREARM,
+        onboard_control_sensors_health=health, load=200, voltage_battery=16200,
+        current_battery=-1, battery_remaining=100, drop_rate_comm=0, errors_comm=0,
+        errors_count1=0, errors_count2=0, errors_count3=0, errors_count4=0,
+    )
+
+
+def extended_sys_state(s: VehicleSnapshot) -> mavlink.MAVLink_message:
+    return mavlink.MAVLink_extended_sys_state_message(
+        vtol_state=mavlink.MAV_VTOL_STATE_UNDEFINED, landed_state=int(s.landed_state)
+    )
+
+
+def attitude(s: VehicleSnapshot) -> mavlink.MAVLink_message:
+    return mavlink.MAVLink_attitude_message(s.time_boot_ms, *s.euler_rad, *s.rate_body_rad_s)
+
+
+def attitude_quaternion(s: VehicleSnapshot) -> mavlink.MAVLink_message:
+    return mavlink.MAVLink_attitude_quaternion_message(
+        s.time_boot_ms, *s.q_body_to_ned, *s.rate_body_rad_s, repr_offset_q=[0.0, 0.0, 0.0, 0.0]
+    )
+
+
+def local_position_ned(s: VehicleSnapshot) -> mavlink.MAVLink_message:
+    return mavlink.MAVLink_local_position_ned_message(s.time_boot_ms, *s.pos_ned_m, *s.vel_ned_m_s)
+
+
+def global_position_int(s: VehicleSnapshot) -> mavlink.MAVLink_message:
+    lat, lon, alt = geo.ned_to_global(s.home, s.pos_ned_m)
+    home_down = (s.home_ned_m or (0.0, 0.0, 0.0))[2]
+    heading = math.degrees(s.euler_rad[2]) % 360.0
+    return mavlink.MAVLink_global_position_int_message(
+        s.time_boot_ms, round(lat * 1e7), round(lon * 1e7), round(alt * 1000),
+        round((home_down - s.pos_ned_m[2]) * 1000),
+        *(round(v * 100) for v in s.vel_ned_m_s), round(heading * 100) % 36000,
+    )
+
+
+def home_position(s: VehicleSnapshot) -> mavlink.MAVLink_message:
+    home = s.home_ned_m or s.pos_ned_m
+    lat, lon, alt = geo.ned_to_global(s.home, home)
+    return mavlink.MAVLink_home_position_message(
+        latitude=round(lat * 1e7), longitude=round(lon * 1e7), altitude=round(alt * 1000),
+        x=home[0], y=home[1], z=home[2], q=[1.0, 0.0, 0.0, 0.0], approach_x=0.0,
+        approach_y=0.0, approach_z=0.0, time_usec=s.time_us,
+    )
+
+
+def odometry(s: VehicleSnapshot) -> mavlink.MAVLink_message:
+    nan21 = [math.nan] + [0.0] * 20
+    return mavlink.MAVLink_odometry_message(
+        time_usec=s.time_us, frame_id=mavlink.MAV_FRAME_LOCAL_NED,
+        child_frame_id=mavlink.MAV_FRAME_BODY_FRD, x=s.pos_ned_m[0], y=s.pos_ned_m[1],
+        z=s.pos_ned_m[2], q=list(s.q_body_to_ned), vx=s.vel_ned_m_s[0], vy=s.vel_ned_m_s[1],
+        vz=s.vel_ned_m_s[2], rollspeed=s.rate_body_rad_s[0], pitchspeed=s.rate_body_rad_s[1],
+        yawspeed=s.rate_body_rad_s[2], pose_covariance=nan21, velocity_covariance=nan21,
+        reset_counter=0, estimator_type=mavlink.MAV_ESTIMATOR_TYPE_NAIVE, quality=100,
+    )
+
+
+def system_time(s: VehicleSnapshot) -> mavlink.MAVLink_message:
+    return mavlink.MAVLink_system_time_message(SIM_EPOCH_UNIX_US + s.time_us, s.time_boot_ms)
+
+
+def timesync_request(s: VehicleSnapshot) -> mavlink.MAVLink_message:
+    return mavlink.MAVLink_timesync_message(tc1=0, ts1=s.time_us * 1000)
+
+
+def autopilot_version(s: VehicleSnapshot) -> mavlink.MAVLink_message:
+    return mavlink.MAVLink_autopilot_version_message(
+        capabilities=AUTOPILOT_CAPABILITIES, flight_sw_version=PX4_VERSION,
+        middleware_sw_version=PX4_VERSION, os_sw_version=0, board_version=0,
+        flight_custom_version=[0] * 8, middleware_custom_version=[0] * 8,
+        os_custom_version=[0] * 8, vendor_id=0, product_id=0, uid=0x5F51_0000 + s.sysid,
+    )
+
+
+Builder = Callable[[VehicleSnapshot], mavlink.MAVLink_message]
+BUILDERS: dict[int, Builder] = {
+    mavlink.MAVLINK_MSG_ID_HEARTBEAT: heartbeat,
+    mavlink.MAVLINK_MSG_ID_SYS_STATUS: sys_status,
+    mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: extended_sys_state,
+    mavlink.MAVLINK_MSG_ID_ATTITUDE: attitude,
+    mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: attitude_quaternion,
+    mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: local_position_ned,
+    mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: global_position_int,
+    mavlink.MAVLINK_MSG_ID_HOME_POSITION: home_position,
+    mavlink.MAVLINK_MSG_ID_ODOMETRY: odometry,
+    mavlink.MAVLINK_MSG_ID_SYSTEM_TIME: system_time,
+    mavlink.MAVLINK_MSG_ID_TIMESYNC: timesync_request,
+    mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION: autopilot_version,
+}

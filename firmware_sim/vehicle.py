@@ -1,0 +1,188 @@
+"""One simulated vehicle: its parameters, commander and MAVLink links, over the fleet's arrays."""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from firmware_sim.autopilot.commander import Commander
+from firmware_sim.autopilot.fleet_control import ControllerGains
+from firmware_sim.autopilot.params import ParamStore, wire_value
+from firmware_sim.autopilot.requests import VehicleView
+from firmware_sim.config import FleetConfig, VehicleConfig
+from firmware_sim.mavlink import codec, inbound
+from firmware_sim.mavlink.link import UdpLink
+from firmware_sim.mavlink.snapshot import VehicleSnapshot
+from firmware_sim.mavlink.streams import GCS_RATES_HZ, ONBOARD_RATES_HZ, StreamSchedule
+from firmware_sim.mavlink.telemetry import BUILDERS
+from firmware_sim.physics.state import FleetState, PhysicalParams
+from flightmath import quaternion
+
+log = logging.getLogger(__name__)
+COMPID = mavlink.MAV_COMP_ID_AUTOPILOT1
+API_LINK, GCS_LINK = 0, 1
+
+
+def boot_params(config: VehicleConfig, sysid: int) -> dict[str, float]:
+    """The airframe's config as parameters, then the config's explicit overrides."""
+    wind = config.wind_ned_m_s
+    values = {
+        "MAV_SYS_ID": sysid, "SIM_MASS": config.mass_kg, "SIM_DRAG": config.drag_n_s_m,
+        "SIM_THR_HOVER": config.hover_thrust, "MPC_THR_HOVER": config.hover_thrust,
+        "SIM_ATT_TAU": config.attitude_tau_s, "SIM_WIND_N": wind[0], "SIM_WIND_E": wind[1],
+        "SIM_WIND_D": wind[2], "SIM_DIST_EN": int(config.paper_disturbance),
+    }
+    values.update(dict(config.params))
+    return values
+
+
+class SimVehicle:
+    def __init__(
+        self, index: int, fleet: FleetConfig, state: FleetState, physical: PhysicalParams,
+        gains: ControllerGains, on_lockstep_answer: Callable[[int, int], None],
+    ):
+        self.index = index
+        self.sysid = index + 1
+        self.config = fleet.vehicles[index]
+        self.home = fleet.home
+        self.now_us = 0
+        self._state, self._physical, self._gains = state, physical, gains
+        self._on_lockstep_answer = on_lockstep_answer
+        self.params = ParamStore({}, self._apply_param)
+        for name, value in boot_params(self.config, self.sysid).items():
+            self.params.set(name, value)
+        self.commander = Commander(self.params, self.config.prearm_ok, self._notify)
+        self.alive = True
+        net, seed = fleet.network, fleet.seed
+        self.api_link = UdpLink(
+            f"v{self.sysid}/api", (net.bind_host, net.api_local_base_port + index),
+            (net.host, net.api_remote_base_port + index), self.config.impairment,
+            (seed, index, API_LINK), self._on_datagram,
+        )
+        self.links = [self.api_link]
+        streamable = set(BUILDERS)
+        self._streams = {id(self.api_link): StreamSchedule(ONBOARD_RATES_HZ, streamable)}
+        if net.gcs_enabled:
+            gcs = UdpLink(
+                f"v{self.sysid}/gcs", (net.bind_host, net.gcs_local_base_port + index),
+                (net.host, net.gcs_remote_port), self.config.impairment,
+                (seed, index, GCS_LINK), self._on_datagram,
+            )
+            self.links.append(gcs)
+            self._streams[id(gcs)] = StreamSchedule(GCS_RATES_HZ, streamable)
+
+    # ---- parameters -> live arrays ----------------------------------------------------------
+    def _apply_param(self, name: str, value: float) -> None:
+        i, p, g = self.index, self._physical, self._gains
+        rows: dict[str, tuple[np.ndarray, tuple[int, ...], float]] = {
+            "SIM_MASS": (p.mass_kg, (i,), 1.0), "SIM_DRAG": (p.drag_n_s_m, (i,), 1.0),
+            "SIM_THR_HOVER": (p.hover_thrust, (i,), 1.0),
+            "SIM_ATT_TAU": (p.attitude_tau_s, (i,), 1.0),
+            "SIM_WIND_N": (p.wind_ned_m_s, (i, 0), 1.0),
+            "SIM_WIND_E": (p.wind_ned_m_s, (i, 1), 1.0),
+            "SIM_WIND_D": (p.wind_ned_m_s, (i, 2), 1.0),
+            "MC_ROLL_P": (p.att_p, (i, 0), 1.0), "MC_PITCH_P": (p.att_p, (i, 1), 1.0),
+            "MC_YAW_P": (p.att_p, (i, 2), 1.0),
+            "MC_ROLLRATE_MAX": (p.max_rate_rad_s, (i, 0), math.pi / 180),
+            "MC_PITCHRATE_MAX": (p.max_rate_rad_s, (i, 1), math.pi / 180),
+            "MC_YAWRATE_MAX": (p.max_rate_rad_s, (i, 2), math.pi / 180),
+            "MPC_THR_HOVER": (g.hover_thrust, (i,), 1.0),
+            "MPC_XY_CRUISE": (g.xy_cruise_m_s, (i,), 1.0),
+            "MPC_TILTMAX_AIR": (g.tilt_max_rad, (i,), math.pi / 180),
+        }
+        if name == "SIM_DIST_EN":
+            p.paper_disturbance[i] = value != 0
+        elif name in rows:
+            array, where, scale = rows[name]
+            array[where] = value * scale
+
+    def send_param(self, link: UdpLink, name: str) -> None:
+        spec = self.params.spec(name)
+        self.send(link, mavlink.MAVLink_param_value_message(
+            param_id=name.encode(), param_value=wire_value(self.params[name], spec.param_type),
+            param_type=spec.param_type, param_count=len(self.params),
+            param_index=self.params.index_of(name),
+        ))
+
+    # ---- state views ------------------------------------------------------------------------
+    def view(self) -> VehicleView:
+        s, i = self._state, self.index
+        q = s.q_body_to_ned[i]
+        yaw = math.atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))
+        return VehicleView(tuple(s.pos_ned_m[i].tolist()), tuple(s.vel_ned_m_s[i].tolist()),
+                           yaw, bool(s.on_ground[i]))
+
+    def snapshot(self) -> VehicleSnapshot:
+        s, i, c = self._state, self.index, self.commander
+        roll, pitch, yaw = quaternion.to_euler(s.q_body_to_ned[i])
+        return VehicleSnapshot(
+            sysid=self.sysid, time_us=self.now_us, pos_ned_m=tuple(s.pos_ned_m[i].tolist()),
+            vel_ned_m_s=tuple(s.vel_ned_m_s[i].tolist()),
+            q_body_to_ned=tuple(s.q_body_to_ned[i].tolist()),
+            rate_body_rad_s=tuple(s.rate_body_rad_s[i].tolist()),
+            euler_rad=(float(roll), float(pitch), float(yaw)), armed=c.armed, mode=c.mode,
+            landed_state=c.landed_state, prearm_ok=c.prearm_ok, home=self.home,
+            home_ned_m=c.home_ned_m,
+        )
+
+    # ---- MAVLink ----------------------------------------------------------------------------
+    def streams_of(self, link: UdpLink) -> StreamSchedule:
+        return self._streams[id(link)]
+
+    def send(self, link: UdpLink, msg: mavlink.MAVLink_message, impaired: bool = True) -> None:
+        frame = codec.encode(msg, sysid=self.sysid, compid=COMPID, seq=link.next_seq())
+        link.send(frame, self.now_us, impaired)
+
+    def emit_streams(self, now_us: int) -> None:
+        """Send every stream message due by now_us, and release delayed datagrams."""
+        self.now_us = now_us
+        snapshot = None
+        for link in self.links:
+            for msg_id in self._streams[id(link)].due(now_us):
+                snapshot = snapshot or self.snapshot()
+                self.send(link, BUILDERS[msg_id](snapshot))
+            link.flush(now_us)
+
+    def request_lockstep(self, period_end_us: int) -> None:
+        """The end-of-period TIMESYNC request of docs/lockstep.md; exempt from impairments."""
+        msg = mavlink.MAVLink_timesync_message(tc1=0, ts1=period_end_us * 1000)
+        self.send(self.api_link, msg, impaired=False)
+
+    def on_timesync_response(self, ts1_ns: int) -> None:
+        self._on_lockstep_answer(self.index, ts1_ns)
+
+    def _on_datagram(self, link: UdpLink, data: bytes) -> None:
+        decoded = codec.decode_datagram(data)
+        link.counters.rx_bad_crc += decoded.bad_crc
+        link.counters.rx_malformed += decoded.malformed
+        for msg in decoded.messages:
+            if not codec.is_for(msg, self.sysid, COMPID):
+                link.counters.rx_other_target += 1
+                continue
+            link.counters.rx_messages += 1
+            inbound.dispatch(self, link, msg)
+
+    def _notify(self, severity: int, text: str) -> None:
+        log.info("vehicle %d: %s", self.sysid, text)
+        for link in self.links:
+            self.send(link, mavlink.MAVLink_statustext_message(severity, text.encode()[:50]))
+
+    # ---- lifecycle --------------------------------------------------------------------------
+    async def open(self) -> None:
+        for link in self.links:
+            await link.open()
+
+    def kill(self) -> None:
+        """Simulated power loss: links go deaf and mute, motors stop."""
+        self.alive = False
+        for link in self.links:
+            link.alive = False
+        self.commander.terminate()
+
+    def close(self) -> None:
+        for link in self.links:
+            link.close()

@@ -171,8 +171,11 @@ class Vehicle:
         elif phase is Phase.ARM:
             self._queue.append(arm_params(True))
         elif phase is Phase.TAKEOFF:
-            height = -self.config.start_ned_m[2]
-            alt = height + self.config.takeoff_altitude_offset_m
+            home = self.telemetry.home_alt_amsl_m
+            if home is None:
+                home = self.config.home_alt_amsl_m
+                log.warning("vehicle %s: home altitude unknown, assuming %g m AMSL", self.name, home)
+            alt = home - self.config.start_ned_m[2]
             self._queue.append(takeoff_params(alt, self.config.start_yaw_ned_rad))
         elif phase is Phase.LANDING:
             self._queue.append(land_params())

@@ -36,6 +36,7 @@ class VehicleTelemetry:
     px4_main_mode: int = 0
     px4_sub_mode: int = 0
     landed_state: int = ids.MAV_LANDED_STATE_UNDEFINED
+    home_alt_amsl_m: float | None = None  # for NAV_TAKEOFF, whose altitude PX4 reads as AMSL
     system_status: int = 0
     last_heartbeat_s: float | None = None
     heartbeats: int = 0
@@ -98,6 +99,15 @@ def _extended_sys_state(tel: VehicleTelemetry, msg: Any, _now_s: float) -> Vehic
     return dataclasses.replace(tel, landed_state=msg.landed_state)
 
 
+def _global_position(tel: VehicleTelemetry, msg: Any, _now_s: float) -> VehicleTelemetry:
+    # alt is AMSL and relative_alt is above home, both in mm: their difference is home.
+    return dataclasses.replace(tel, home_alt_amsl_m=(msg.alt - msg.relative_alt) / 1000.0)
+
+
+def _home_position(tel: VehicleTelemetry, msg: Any, _now_s: float) -> VehicleTelemetry:
+    return dataclasses.replace(tel, home_alt_amsl_m=msg.altitude / 1000.0)
+
+
 def _statustext(tel: VehicleTelemetry, msg: Any, _now_s: float) -> VehicleTelemetry:
     log.info("vehicle %d says: %s", tel.sysid, msg.text)
     return tel
@@ -112,6 +122,8 @@ HANDLERS: dict[str, Handler] = {
     "LOCAL_POSITION_NED": _local_position,
     "ATTITUDE_QUATERNION": _attitude_quaternion,
     "EXTENDED_SYS_STATE": _extended_sys_state,
+    "GLOBAL_POSITION_INT": _global_position,
+    "HOME_POSITION": _home_position,
     "STATUSTEXT": _statustext,
     # The state machine reads these itself.
     "COMMAND_ACK": _ignore,
@@ -121,7 +133,7 @@ HANDLERS: dict[str, Handler] = {
         name: _ignore
         for name in (
             "ATTITUDE", "ATTITUDE_TARGET", "POSITION_TARGET_LOCAL_NED", "SYS_STATUS",
-            "GLOBAL_POSITION_INT", "ODOMETRY", "HOME_POSITION", "GPS_RAW_INT", "VFR_HUD",
+            "ODOMETRY", "GPS_RAW_INT", "VFR_HUD",
             "ALTITUDE", "BATTERY_STATUS", "ESTIMATOR_STATUS", "EXTENDED_SYS_STATE_EXT",
             "AUTOPILOT_VERSION", "PARAM_VALUE", "SYSTEM_TIME", "PING", "VIBRATION",
             "HIGHRES_IMU", "SCALED_IMU", "SERVO_OUTPUT_RAW", "UTM_GLOBAL_POSITION",

@@ -1,0 +1,147 @@
+"""The vehicle state machine against a hand-stepped fake autopilot, in lockstep."""
+
+import math
+
+import pytest
+from fake_autopilot import FakeAutopilot
+from harness import Flight, config, fly_to_ready
+
+from gcs.vehicle.commands import CommandRefused, CommandTimeout, VehicleLost
+from gcs.vehicle.config import Phase
+
+pytestmark = pytest.mark.timeout(30)
+
+FLOW = [
+    Phase.DISCOVER, Phase.CONFIGURE, Phase.ARM, Phase.TAKEOFF, Phase.GOTO_START, Phase.READY,
+]  # fmt: skip
+
+
+def test_full_flow_discover_to_done_in_order():
+    ap = FakeAutopilot(sysid=1)
+    flight = Flight.make([config()], [ap])
+    vehicle = flight.vehicles[0]
+    fly_to_ready(flight)
+    assert flight.phases[0] == FLOW
+    # commands in order: three stream rates, arm, takeoff to 488 m AMSL + 3 m, offboard
+    assert [c[1] for c in ap.commands] == [511, 511, 511, 400, 22, 176]
+    assert {c[3][0] for c in ap.commands[:3]} == {31.0, 32.0, 245.0}
+    assert ap.commands[0][3][1] == 20_000.0  # 50 Hz
+    assert ap.commands[4][3][6] == pytest.approx(491.0)
+    assert math.dist(vehicle.telemetry.pos_ned_m, (2.0, 1.0, -3.0)) < 0.3
+
+    vehicle.start_mission()
+    assert vehicle.phase is Phase.MISSION
+
+    def mission(t):
+        vehicle.set_attitude_target((1, 0, 0, 0), 0.5)
+        return t > 3.0
+
+    flight.run(200, mission)
+    assert ap.setpoints[-1][1] == "SET_ATTITUDE_TARGET"
+    vehicle.request_land()
+    flight.run(1500, lambda t: vehicle.phase is Phase.DONE)
+    assert flight.phases[0][-2:] == [Phase.LANDING, Phase.DONE]
+    assert ap.commands[-1][1] == 21 and not ap.armed and vehicle.error is None
+
+
+def test_offboard_is_asked_only_after_half_a_second_of_setpoints():
+    ap = FakeAutopilot(sysid=1)
+    fly_to_ready(Flight.make([config()], [ap]))
+    first_setpoint_s = ap.setpoints[0][0]
+    offboard_s = next(t for t, cmd, *_ in ap.commands if cmd == 176)
+    assert offboard_s - first_setpoint_s >= 0.5 - 1e-9
+    # and the stream did not stop: one setpoint every period in between
+    between = [t for t, _ in ap.setpoints if t <= offboard_s]
+    assert len(between) >= 25
+
+
+def test_timesync_answer_is_sent_after_the_periods_setpoints():
+    ap = FakeAutopilot(sysid=1)
+    flight = Flight.make([config()], [ap])
+    fly_to_ready(flight)
+    assert ap.timesync_answers[:3] == [20_000_000, 40_000_000, 60_000_000]
+    # per period: the datagram carrying the answer is the last one the fake got
+    order = ap.received
+    last_sp = max(i for i, m in enumerate(order) if m == "SET_POSITION_TARGET_LOCAL_NED")
+    assert order[last_sp + 1] == "TIMESYNC"
+
+
+def test_arm_refusal_is_a_typed_error_naming_vehicle_and_command():
+    aps = [FakeAutopilot(sysid=1, refuse_arm=True), FakeAutopilot(sysid=2)]
+    flight = Flight.make([config("leader1", 1), config("f2", 2)], aps)
+    flight.run(400, lambda t: flight.vehicles[1].phase is Phase.READY)
+    bad, good = flight.vehicles
+    assert bad.phase is Phase.FAILED and good.phase is Phase.READY
+    assert isinstance(bad.error, CommandRefused)
+    assert "leader1" in str(bad.error) and "ARM_DISARM (400)" in str(bad.error)
+    assert "DENIED" in str(bad.error)
+    assert [c[1] for c in aps[0].commands].count(400) == 1  # a refusal is not retried
+
+
+def test_unacknowledged_command_is_retried_then_times_out():
+    ap = FakeAutopilot(sysid=1, ignore_commands=frozenset({400}))
+    flight = Flight.make([config()], [ap])
+    vehicle = flight.vehicles[0]
+    flight.run(400, lambda t: vehicle.phase is Phase.FAILED)
+    arms = [(t, conf) for t, cmd, conf, _ in ap.commands if cmd == 400]
+    assert [conf for _, conf in arms] == [0, 1, 2]
+    assert arms[1][0] - arms[0][0] == pytest.approx(1.0, abs=0.03)
+    assert isinstance(vehicle.error, CommandTimeout)
+    assert "f1" in str(vehicle.error) and "not acknowledged after 3 x 1 s" in str(vehicle.error)
+
+
+def test_silent_vehicle_is_lost_and_the_others_fly_on():
+    aps = [FakeAutopilot(sysid=1), FakeAutopilot(sysid=2)]
+    flight = Flight.make([config("a", 1, heartbeat_timeout_s=2.0), config("b", 2)], aps)
+    fly_to_ready(flight)
+    aps[0].silent = True
+    flight.run(400, lambda t: flight.vehicles[0].phase is Phase.LOST)
+    lost, other = flight.vehicles
+    assert lost.phase is Phase.LOST and isinstance(lost.error, VehicleLost)
+    assert 2.0 < lost.error.silent_s <= 2.0 + 0.021  # declared on the first tick past 2 s
+    assert other.phase is Phase.READY
+    other.request_land()
+    lost.request_land()  # no-op: a lost vehicle is left to its failsafe
+    flight.run(1500, lambda t: other.phase is Phase.DONE)
+    assert other.phase is Phase.DONE and lost.phase is Phase.LOST
+
+
+def test_disarms_itself_when_the_autopilot_does_not():
+    ap = FakeAutopilot(sysid=1, auto_disarm_s=None)
+    flight = Flight.make([config(disarm_grace_s=1.0)], [ap])
+    fly_to_ready(flight)
+    flight.vehicles[0].request_land()
+    flight.run(1500, lambda t: flight.vehicles[0].phase is Phase.DONE)
+    assert flight.vehicles[0].phase is Phase.DONE
+    assert ap.commands[-1][1] == 400 and ap.commands[-1][3][0] == 0.0
+
+
+def test_sysid_is_adopted_from_the_first_autopilot_heartbeat():
+    ap = FakeAutopilot(sysid=7)
+    flight = Flight.make([config(sysid=None)], [ap])
+    flight.run(20)
+    assert flight.vehicles[0].sysid == 7 and flight.vehicles[0].phase is not Phase.DISCOVER
+
+
+def test_land_before_arming_is_just_done():
+    ap = FakeAutopilot(sysid=1, silent=True)
+    flight = Flight.make([config()], [ap])
+    vehicle = flight.vehicles[0]
+    vehicle.request_land()
+    assert vehicle.phase is Phase.DONE
+
+
+def test_mission_only_from_ready():
+    flight = Flight.make([config()], [FakeAutopilot(sysid=1)])
+    with pytest.raises(ValueError, match="f1: cannot start the mission in DISCOVER"):
+        flight.vehicles[0].start_mission()
+
+
+def test_two_runs_send_identical_bytes():
+    def run():
+        aps = [FakeAutopilot(sysid=1), FakeAutopilot(sysid=2, spawn_ned_m=(0, 3, 0))]
+        flight = Flight.make([config("a", 1), config("b", 2)], aps)
+        fly_to_ready(flight)
+        return flight.sent
+
+    assert run() == run()

@@ -1,0 +1,73 @@
+import pytest
+from fake_autopilot import FakeAutopilot
+
+from gcs.clock import SimClock
+from gcs.mavlink._dialect import mav
+from gcs.mavlink.codec import Decoder
+from gcs.vehicle.config import VehicleConfig
+from gcs.vehicle.state_machine import Vehicle
+from gcs.vehicle.telemetry import HANDLERS, TelemetryTracker
+
+
+def frames_from(ap: FakeAutopilot, dt_s=0.02):
+    return Decoder().decode(b"".join(ap.period(dt_s)))
+
+
+def test_telemetry_is_converted_with_vehicle_time_and_clock_heartbeat_time():
+    ap = FakeAutopilot(sysid=4, spawn_ned_m=(1.0, -2.0, -0.5))
+    tracker = TelemetryTracker(4)
+    for f in frames_from(ap):
+        tracker.apply(f.msg_type, f.msg, now_s=123.0)
+    tel = tracker.telemetry
+    assert tel.pos_ned_m == (1.0, -2.0, -0.5) and tel.height_m == 0.5
+    assert tel.vel_ned_m_s == (0.0, 0.0, 0.0) and tel.speed_m_s == 0.0
+    assert tel.q_wxyz == (1.0, 0.0, 0.0, 0.0)
+    assert tel.time_s == tel.pos_time_s == tel.att_time_s == pytest.approx(0.02)
+    assert tel.last_heartbeat_s == 123.0 and tel.heartbeats == 1
+    assert (tel.armed, tel.px4_main_mode, tel.px4_sub_mode) == (False, 4, 3)
+    assert tel.landed_state == 2  # spawned 0.5 m up: in air
+    assert tel.home_alt_amsl_m == pytest.approx(488.0)
+    assert tracker.unhandled == {}
+
+
+def test_armed_and_offboard_from_heartbeat():
+    ap = FakeAutopilot(sysid=1)
+    ap.armed, ap.main_mode, ap.sub_mode = True, 6, 0
+    tracker = TelemetryTracker(1)
+    for f in frames_from(ap):
+        tracker.apply(f.msg_type, f.msg, 0.0)
+    assert tracker.telemetry.armed and tracker.telemetry.px4_main_mode == 6
+
+
+def test_known_ignored_types_are_no_ops_and_unknown_ones_are_counted():
+    tracker = TelemetryTracker(1)
+    before = tracker.telemetry
+    assert tracker.apply("SYS_STATUS", object(), 1.0) is before
+    assert tracker.apply("UNKNOWN_9999", object(), 1.0) is before
+    tracker.apply("UNKNOWN_9999", object(), 1.0)
+    assert tracker.unhandled == {"UNKNOWN_9999": 2}
+    assert "COMMAND_ACK" in HANDLERS and "TIMESYNC" in HANDLERS
+
+
+def test_realtime_answers_timesync_at_once_and_lockstep_defers():
+    request = Decoder().decode(bytes(mav.MAVLink_timesync_message(0, 777).pack(mav.MAVLink(None, 1, 1))))[0]
+    clock = SimClock(start_s=2.5)
+    realtime = Vehicle(VehicleConfig("rt", (0, 0, -1), sysid=1), clock)
+    (reply,) = realtime.on_message(request)
+    (answer,) = Decoder().decode(reply)
+    assert (answer.msg.tc1, answer.msg.ts1) == (2_500_000_000, 777)
+    assert realtime.pending_period_s is None
+
+    lockstep = Vehicle(VehicleConfig("ls", (0, 0, -1), sysid=1, lockstep=True), clock)
+    assert lockstep.on_message(request) == []
+    assert lockstep.pending_period_s == pytest.approx(777e-9)
+    (answer,) = Decoder().decode(lockstep.take_period_response())
+    assert (answer.msg.tc1, answer.msg.ts1) == (2_500_000_000, 777)
+    assert lockstep.pending_period_s is None and lockstep.take_period_response() is None
+
+
+def test_frames_from_other_systems_or_components_are_ignored():
+    vehicle = Vehicle(VehicleConfig("v", (0, 0, -1), sysid=1), SimClock())
+    for f in frames_from(FakeAutopilot(sysid=2)):
+        vehicle.on_message(f)
+    assert vehicle.telemetry.heartbeats == 0

@@ -1,0 +1,1 @@
+"""Flight recording to MCAP: raw MAVLink both ways plus decoded JSON channels."""

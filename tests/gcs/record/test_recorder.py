@@ -1,0 +1,46 @@
+import os
+
+import pytest
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink.dialects.v20 import common
+
+from gcs.record.reader import RecordingTruncated, read_messages, read_metadata
+from gcs.record.recorder import FlightRecorder
+
+
+def frames(n):
+    mav = common.MAVLink(None, srcSystem=1, srcComponent=1)
+    return [mav.heartbeat_encode(2, 12, 0, 0, 3).pack(mav) for _ in range(n)]
+
+
+def test_round_trip_raw_frames_decode_and_counts_match(tmp_path):
+    path = tmp_path / "f.mcap"
+    rec = FlightRecorder(path, {"mission": "triangle"}, {"mission.toml": "x = 1"})
+    sent = frames(500)
+    for i, raw in enumerate(sent):
+        rec.raw("l0", "rx", i * 0.02, raw)
+    rec.json("/events", "gcs.Event", {"type": "object"}, 1.0, {"event": "armed"})
+    rec.close()
+    msgs = list(read_messages(path, strict=True))
+    raw = [m for m in msgs if m.topic == "/mavlink/l0/rx"]
+    assert [m.data for m in raw] == sent
+    assert rec.counts["/mavlink/l0/rx"] == 500
+    mav = common.MAVLink(None)
+    assert all(mav.parse_char(m.data).get_type() == "HEARTBEAT" for m in raw)
+    assert read_metadata(path)["flight"] == {"mission": "triangle"}
+
+
+def test_cut_file_reads_up_to_the_cut_with_a_clear_message(tmp_path):
+    path = tmp_path / "f.mcap"
+    rec = FlightRecorder(path, {}, {})
+    for i, raw in enumerate(frames(20000)):
+        rec.raw("l1", "tx", i * 0.001, raw)
+    rec.close()
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    readable = list(read_messages(cut))
+    assert 0 < len(readable) < 20000
+    with pytest.raises(RecordingTruncated, match=r"truncated or corrupt after \d+ messages"):
+        list(read_messages(cut, strict=True))

@@ -55,7 +55,8 @@ class Vehicle:
         self._landed_armed_since_s: float | None = None
         self._disarm_sent = False
         self._attitude_sp: tuple[Quat, float] | None = None
-        self._period_ts1_ns: int | None = None
+        self._period_ts1_ns: int | None = None  # the request to answer
+        self._last_period_ns: int | None = None  # the latest request seen
         self.pending_period_s: float | None = None  # lockstep: period end this vehicle reported
 
     # --- what the orchestrator reads -------------------------------------------------------
@@ -148,6 +149,11 @@ class Vehicle:
         if msg.tc1 != 0:
             return []  # an answer to someone's request; we send none
         if self.config.lockstep:
+            # PX4 (and the mock) also stream TIMESYNC requests at 10 Hz; one that repeats a
+            # period already reported is not a new period end, so it must not tick us twice.
+            if self._last_period_ns is not None and msg.ts1 <= self._last_period_ns:
+                return []
+            self._last_period_ns = msg.ts1
             self._period_ts1_ns = msg.ts1
             self.pending_period_s = msg.ts1 / 1e9
             return []
@@ -165,7 +171,12 @@ class Vehicle:
         self._pending = None
         if phase is Phase.CONFIGURE:
             rate = self.config.control_rate_hz
-            streams = {ids.MSG_ID_LOCAL_POSITION_NED: rate, ids.MSG_ID_ATTITUDE_QUATERNION: rate}
+            streams: dict[int, float] = {}
+            if self.config.lockstep:
+                # A streamed request can overtake the rest of its period's telemetry and tick
+                # us early; only the fleet's period-end requests should.
+                streams[ids.MSG_ID_TIMESYNC] = 0.0
+            streams |= {ids.MSG_ID_LOCAL_POSITION_NED: rate, ids.MSG_ID_ATTITUDE_QUATERNION: rate}
             streams.update(self.config.extra_streams_hz)
             self._queue.extend(message_interval_params(m, hz) for m, hz in streams.items())
         elif phase is Phase.ARM:

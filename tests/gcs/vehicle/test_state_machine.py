@@ -22,11 +22,13 @@ def test_full_flow_discover_to_done_in_order():
     vehicle = flight.vehicles[0]
     fly_to_ready(flight)
     assert flight.phases[0] == FLOW
-    # commands in order: three stream rates, arm, takeoff to 488 m AMSL + 3 m, offboard
-    assert [c[1] for c in ap.commands] == [511, 511, 511, 400, 22, 176]
-    assert {c[3][0] for c in ap.commands[:3]} == {31.0, 32.0, 245.0}
-    assert ap.commands[0][3][1] == 20_000.0  # 50 Hz
-    assert ap.commands[4][3][6] == pytest.approx(491.0)
+    # in order: TIMESYNC stream off (lockstep), three stream rates, arm, takeoff to
+    # 488 m AMSL + 3 m, offboard
+    assert [c[1] for c in ap.commands] == [511, 511, 511, 511, 400, 22, 176]
+    assert [c[3][:2] for c in ap.commands[:4]] == [
+        (111.0, -1.0), (32.0, 20_000.0), (31.0, 20_000.0), (245.0, 200_000.0)
+    ]  # fmt: skip
+    assert ap.commands[5][3][6] == pytest.approx(491.0)
     assert math.dist(vehicle.telemetry.pos_ned_m, (2.0, 1.0, -3.0)) < 0.3
 
     vehicle.start_mission()

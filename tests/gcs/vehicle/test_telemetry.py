@@ -64,6 +64,8 @@ def test_realtime_answers_timesync_at_once_and_lockstep_defers():
     (answer,) = Decoder().decode(lockstep.take_period_response())
     assert (answer.msg.tc1, answer.msg.ts1) == (2_500_000_000, 777)
     assert lockstep.pending_period_s is None and lockstep.take_period_response() is None
+    # the same period again (PX4's 10 Hz TIMESYNC stream coinciding with it) is no new period
+    assert lockstep.on_message(request) == [] and lockstep.pending_period_s is None
 
 
 def test_frames_from_other_systems_or_components_are_ignored():

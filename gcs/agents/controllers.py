@@ -2,6 +2,11 @@
 
 Each calls the same vectorised law as the ideal model, on its own local graph: row 0 is the
 agent itself, the other rows its neighbours, and only row 0's result is used.
+
+Missing or stale neighbours (docs/bus.md): a stale or absent peer contributes nothing, as if its
+edge were cut (its row is filled so that its term is exactly zero); a stale or absent *leader*
+(l0 for a cluster leader, the cluster leader for a follower) is replaced by the last state
+received from it, so the agent holds its course rather than chase a frozen or missing value.
 """
 
 from __future__ import annotations
@@ -27,6 +32,10 @@ F64 = NDArray[np.float64]
 class AgentOutput:
     u_m_s2: F64  # the (3.1) input to fly, paper frame (saturated for followers)
     internals: dict[str, Any]  # the law's intermediate values, for the recorder
+
+
+def _fresh(nbrs: dict[str, NeighbourState], name: str) -> bool:
+    return name in nbrs and not nbrs[name].stale
 
 
 def _star(n_neighbours: int, weights: list[float]) -> EdgeList:
@@ -73,11 +82,20 @@ class LeaderAgent:
         self._l0 = mission.exogenous.name
         # Every leader reads l0's one message for the feedforward (docs/paper-notes.md).
         self.neighbours = (*self._nbr_names, self._l0)
+        self._last_l0: NeighbourState | None = None
 
     def command(self, t_s: float, own: Kinematics, nbrs: dict[str, NeighbourState]) -> AgentOutput:
-        l0 = nbrs[self._l0]
-        pos = np.stack([own.pos_m, *(nbrs[n].pos_m for n in self._nbr_names)])
-        vel = np.stack([own.vel_m_s, *(nbrs[n].vel_m_s for n in self._nbr_names)])
+        if _fresh(nbrs, self._l0) or self._last_l0 is None:
+            self._last_l0 = nbrs.get(self._l0) or NeighbourState(own.pos_m, own.vel_m_s, np.zeros(3))
+        l0 = self._last_l0
+        # An absent neighbour's row is placed exactly in formation with us: zero contribution.
+        pos = [own.pos_m]
+        vel = [own.vel_m_s]
+        for k, n in enumerate(self._nbr_names, start=1):
+            fresh = _fresh(nbrs, n)
+            pos.append(nbrs[n].pos_m if fresh else own.pos_m - self._offsets[0] + self._offsets[k])
+            vel.append(nbrs[n].vel_m_s if fresh else own.vel_m_s)
+        pos, vel = np.stack(pos), np.stack(vel)
         # l0's own commanded input is (K/m) v_d + v̇_d for identical airframes.
         u = leader_formation_input(
             pos,
@@ -113,12 +131,17 @@ class FollowerAgent:
         self.alpha = initial_alpha(fg, 1)
         self.beta = np.array([fg.beta0])
         self._last_t_s: float | None = None
+        self._last_leader_vel: NDArray[np.float64] | None = None
         hears_leader = fg.mode == "leader" or h.d[index] > 0
         self.neighbours = (*self._nbr_names, *((self._leader,) if hears_leader else ()))
 
     def command(self, t_s: float, own: Kinematics, nbrs: dict[str, NeighbourState]) -> AgentOutput:
-        leader_vel = nbrs[self._leader].vel_m_s if self._leader in nbrs else own.vel_m_s
-        vel = np.stack([own.vel_m_s, *(nbrs[n].vel_m_s for n in self._nbr_names)])
+        if _fresh(nbrs, self._leader) or (self._last_leader_vel is None and self._leader in nbrs):
+            self._last_leader_vel = nbrs[self._leader].vel_m_s
+        leader_vel = own.vel_m_s if self._last_leader_vel is None else self._last_leader_vel
+        vel = np.stack(
+            [own.vel_m_s, *(nbrs[n].vel_m_s if _fresh(nbrs, n) else own.vel_m_s for n in self._nbr_names)]
+        )
         # The star graph has rows for neighbours too; only row 0 (this follower) is used.
         n = len(vel)
         cmd = follower_adaptive_law(

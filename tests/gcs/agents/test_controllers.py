@@ -66,3 +66,23 @@ def test_mission_frame_round_trip():
     k = frame.from_ned(np.array([1.0, 2.0, -10.0]), np.array([0.5, 0.0, -1.0]))
     assert np.allclose(k.pos_m, [2.0, 1.0, 0.0]) and np.allclose(k.vel_m_s, [0.0, 0.5, 1.0])
     assert np.allclose(frame.to_ned(k.pos_m), [1.0, 2.0, -10.0])
+
+
+def test_a_missing_peer_contributes_nothing_and_a_missing_leader_is_held():
+    agents = build_agents(MISSION, H, "finite-time")
+    l2 = agents["l2"]
+    rng = np.random.default_rng(3)
+    own = Kinematics(rng.normal(size=3), rng.normal(size=3))
+    l0 = NeighbourState(rng.normal(size=3), rng.normal(size=3), rng.normal(size=3))
+    l1 = NeighbourState(rng.normal(size=3), rng.normal(size=3), np.zeros(3))
+    cut = build_agents(MISSION, H, "finite-time")["l2"]
+    with_l1 = l2.command(0.0, own, {"l0": l0, "l1": l1})
+    stale_l1 = NeighbourState(l1.pos_m, l1.vel_m_s, l1.u_m_s2, stale=True)
+    without_l1 = cut.command(0.0, own, {"l0": l0, "l1": stale_l1})
+    assert not np.allclose(with_l1.u_m_s2, without_l1.u_m_s2)
+    # l3 absent in both calls; l1 absent: the same as l2 seeing l1 exactly in formation.
+    in_formation = NeighbourState(own.pos_m - H.offsets_m[1] + H.offsets_m[0], own.vel_m_s, np.zeros(3))
+    assert np.allclose(without_l1.u_m_s2, l2.command(0.0, own, {"l0": l0, "l1": in_formation}).u_m_s2)
+    # l0 goes missing: the last l0 state is held.
+    held = l2.command(0.0, own, {"l1": in_formation})
+    assert np.allclose(held.u_m_s2, without_l1.u_m_s2)

@@ -1,0 +1,84 @@
+"""One control tick of every agent: read own telemetry, exchange states, run the laws."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flightmath.thrust_attitude import ThrustLimits
+from gcs.agents.controllers import AgentOutput
+from gcs.agents.kinematics import Kinematics, MissionFrame, NeighbourState
+from gcs.control.setpoint import attitude_setpoint
+from gcs.vehicle.state_machine import Vehicle
+
+F64 = NDArray[np.float64]
+
+
+class StateExchange(Protocol):
+    """How agents see each other (the zenoh bus in a flight, memory in unit tests)."""
+
+    def publish(self, name: str, stamp_s: float, state: NeighbourState) -> None: ...
+
+    async def gather(self, names: tuple[str, ...], stamp_s: float) -> dict[str, NeighbourState]: ...
+
+
+@dataclass(frozen=True)
+class TickResult:
+    own: dict[str, Kinematics]
+    outputs: dict[str, AgentOutput]
+    thrust: dict[str, float]
+    limited: dict[str, bool]
+
+
+def kinematics_of(vehicle: Vehicle, frame: MissionFrame) -> Kinematics | None:
+    tel = vehicle.telemetry
+    if tel.pos_ned_m is None or tel.vel_ned_m_s is None:
+        return None
+    return frame.from_ned(np.asarray(tel.pos_ned_m), np.asarray(tel.vel_ned_m_s))
+
+
+async def formation_tick(
+    t_mission_s: float,
+    stamp_s: float,
+    agents: dict[str, Any],
+    vehicles: dict[str, Vehicle],
+    flying: set[str],
+    frame: MissionFrame,
+    exchange: StateExchange,
+    limits: ThrustLimits,
+    yaw_ned_rad: float,
+    last_u: dict[str, F64],
+) -> TickResult:
+    """Publish, gather, compute and hand each flying vehicle its attitude setpoint.
+
+    l0 needs no one, so it computes first and publishes its current input (the leaders'
+    feedforward); every other agent publishes its kinematics, then waits for its neighbours'
+    states of this same tick, so a lockstep flight is deterministic.
+    """
+    own = {n: k for n in flying if (k := kinematics_of(vehicles[n], frame)) is not None}
+    outputs: dict[str, AgentOutput] = {}
+    for name in own:
+        agent = agents[name]
+        if not agent.neighbours:
+            outputs[name] = agent.command(t_mission_s, own[name], {})
+            last_u[name] = outputs[name].u_m_s2
+    for name, kin in own.items():
+        u = last_u.get(name, np.zeros(3))
+        exchange.publish(name, stamp_s, NeighbourState(kin.pos_m, kin.vel_m_s, u, stamp_s))
+    for name in own:
+        agent = agents[name]
+        if agent.neighbours:
+            seen = await exchange.gather(agent.neighbours, stamp_s)
+            outputs[name] = agent.command(t_mission_s, own[name], seen)
+            last_u[name] = outputs[name].u_m_s2
+    thrust, limited = {}, {}
+    if outputs:
+        names = list(outputs)
+        q, th, lim = attitude_setpoint(np.stack([outputs[n].u_m_s2 for n in names]), yaw_ned_rad, limits)
+        for i, name in enumerate(names):
+            vehicles[name].set_attitude_target(q[i], float(th[i]))
+            thrust[name], limited[name] = float(th[i]), bool(lim[i])
+    return TickResult(own, outputs, thrust, limited)

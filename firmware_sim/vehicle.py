@@ -52,9 +52,7 @@ class SimVehicle:
         self.now_us = 0
         self._state, self._physical, self._gains = state, physical, gains
         self._on_lockstep_answer = on_lockstep_answer
-        self.params = ParamStore({}, self._apply_param)
-        for name, value in boot_params(self.config, self.sysid).items():
-            self.params.set(name, value)
+        self.params = ParamStore(boot_params(self.config, self.sysid), self._apply_param)
         self.commander = Commander(self.params, self.config.prearm_ok, self._notify)
         self.alive = True
         net, seed = fleet.network, fleet.seed
@@ -139,7 +137,7 @@ class SimVehicle:
 
     def emit_streams(self, now_us: int) -> None:
         """Send every stream message due by now_us, and release delayed datagrams."""
-        self.now_us = now_us
+        self.now_us = self.commander.now_us = now_us
         snapshot = None
         for link in self.links:
             for msg_id in self._streams[id(link)].due(now_us):

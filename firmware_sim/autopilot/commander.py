@@ -70,6 +70,8 @@ class Commander:
         self._took_off = False
         self._last_thrust = 0.0
         self._view: VehicleView | None = None
+        self.now_us = 0
+        self.events: list[tuple[int, str]] = []  # (sim time us, text): what STATUSTEXT said
 
     # ---- state readers -------------------------------------------------------------------
     @property
@@ -86,6 +88,14 @@ class Commander:
             return LandedState.LANDING
         return LandedState.IN_AIR
 
+    @property
+    def last_setpoint_us(self) -> int:
+        return self._sp_times_us[1]
+
+    def _say(self, severity: int, text: str) -> None:
+        self.events.append((self.now_us, text))
+        self._notify(severity, text)
+
     def stream_ok(self, now_us: int) -> bool:
         previous, last = self._sp_times_us
         return now_us - last <= STREAM_MAX_GAP_US and last - previous <= STREAM_MAX_GAP_US
@@ -97,12 +107,12 @@ class Commander:
         if not force:
             reason = self._prearm_failure(now_us)
             if reason:
-                self._notify(3, f"Arming denied: {reason}")
+                self._say(3, f"Arming denied: {reason}")
                 return Result.DENIED
         self.armed, self._armed_at_us, self._took_off = True, now_us, False
         if self._view is not None:
             self.home_ned_m = self._view.pos_ned_m  # PX4 sets home where it arms
-        self._notify(6, "Armed")
+        self._say(6, "Armed")
         return Result.ACCEPTED
 
     def _prearm_failure(self, now_us: int) -> str | None:
@@ -116,24 +126,24 @@ class Commander:
 
     def disarm(self, force: bool) -> Result:
         if self.armed and not force and not self.landed:
-            self._notify(3, "Disarming denied: not landed")
+            self._say(3, "Disarming denied: not landed")
             return Result.DENIED
         self._disarm("commanded")
         return Result.ACCEPTED
 
     def _disarm(self, why: str) -> None:
         if self.armed:
-            self._notify(6, f"Disarmed ({why})")
+            self._say(6, f"Disarmed ({why})")
         self.armed = False
 
     def set_mode(self, mode: FlightMode, now_us: int) -> Result:
         if mode.needs_rc:
-            self._notify(3, f"Switching to {mode.name} denied: no RC")
+            self._say(3, f"Switching to {mode.name} denied: no RC")
             return Result.DENIED
         if mode == FlightMode.MISSION:
             return Result.DENIED  # no mission support in the mock
         if mode == FlightMode.OFFBOARD and not self.stream_ok(now_us):
-            self._notify(3, "Switching to Offboard denied: no setpoint stream")
+            self._say(3, "Switching to Offboard denied: no setpoint stream")
             return Result.DENIED
         if mode == FlightMode.TAKEOFF:
             return self.takeoff(None)
@@ -142,7 +152,7 @@ class Commander:
 
     def takeoff(self, alt_above_home_m: float | None) -> Result:
         if not self.armed or self._view is None:
-            self._notify(3, "Takeoff denied: disarmed")
+            self._say(3, "Takeoff denied: disarmed")
             return Result.DENIED
         alt = self.params["MIS_TAKEOFF_ALT"] if alt_above_home_m is None else alt_above_home_m
         home_down = (self.home_ned_m or self._view.pos_ned_m)[2]
@@ -161,7 +171,7 @@ class Commander:
         self.home_ned_m = pos_ned_m
 
     def terminate(self) -> Result:
-        self._notify(0, "Flight termination")
+        self._say(0, "Flight termination")
         self._disarm("terminated")
         return Result.ACCEPTED
 
@@ -191,7 +201,7 @@ class Commander:
 
     # ---- control tick --------------------------------------------------------------------
     def update(self, now_us: int, view: VehicleView) -> ControlRequest:
-        self._view = view
+        self._view, self.now_us = view, now_us
         was_landed = self.landed
         landed = self.land_detector.update(now_us, view.on_ground, view.speed_m_s)
         if not landed:
@@ -224,7 +234,7 @@ class Commander:
         if now_us - self._sp_times_us[1] <= self.params["COM_OF_LOSS_T"] * 1e6:
             return
         action = int(self.params["COM_OBL_RC_ACT"])
-        self._notify(4, f"Failsafe: offboard lost, action {action}")
+        self._say(4, f"Failsafe: offboard lost, action {action}")
         target = OFFBOARD_LOSS_ACTION.get(action, FlightMode.POSCTL)
         if target is not None:
             self._enter(target)

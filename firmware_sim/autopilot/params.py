@@ -71,13 +71,16 @@ def from_wire(value: float, param_type: int) -> float:
 
 
 class ParamStore:
-    """Values by name, in SPECS order; `on_change(name, value)` runs after every set."""
+    """Values by name, in SPECS order; `on_change(name, value)` runs for every boot value and
+    after every set."""
 
     def __init__(self, overrides: dict[str, float], on_change: Callable[[str, float], None]):
         self._values = {spec.name: float(spec.default) for spec in SPECS}
         self._on_change = on_change
         for name, value in overrides.items():
             self.set(name, value)
+        for name in self._values.keys() - overrides.keys():
+            on_change(name, self._values[name])  # defaults reach the live arrays too
 
     def __getitem__(self, name: str) -> float:
         return self._values[name]

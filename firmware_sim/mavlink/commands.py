@@ -5,6 +5,7 @@ Unknown commands get UNSUPPORTED; every command gets exactly one COMMAND_ACK (se
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,6 +22,7 @@ from firmware_sim.mavlink.telemetry import BUILDERS
 if TYPE_CHECKING:
     from firmware_sim.vehicle import SimVehicle
 
+log = logging.getLogger(__name__)
 M = mavlink
 FORCE_MAGIC = 21196
 GLOBAL_RELATIVE_FRAMES = (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
@@ -48,18 +50,23 @@ class Command:
 Handler = Callable[["SimVehicle", UdpLink, Command], Result]
 
 
+def as_int(value: float, default: int = -1) -> int:
+    """A float parameter as an integer; NaN/inf (MAVLink's 'unset') give the default."""
+    return round(value) if math.isfinite(value) else default
+
+
 def _arm_disarm(v: SimVehicle, link: UdpLink, c: Command) -> Result:
-    force = round(c.params[1]) == FORCE_MAGIC
-    if round(c.params[0]) == 1:
+    force = as_int(c.params[1]) == FORCE_MAGIC
+    if as_int(c.params[0]) == 1:
         return v.commander.arm(v.now_us, force)
     return v.commander.disarm(force)
 
 
 def _set_mode(v: SimVehicle, link: UdpLink, c: Command) -> Result:
-    base, main, sub = c.params[0], c.params[1], c.params[2]
-    if not int(base) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+    base, main, sub = (as_int(p, 0) for p in c.params[:3])
+    if not base & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
         return Result.UNSUPPORTED  # PX4 only knows its custom modes
-    mode = FlightMode.from_main_sub(int(main), int(sub))
+    mode = FlightMode.from_main_sub(main, sub)
     if mode is None:
         return Result.UNSUPPORTED
     return v.commander.set_mode(mode, v.now_us)
@@ -97,7 +104,7 @@ def _reposition(v: SimVehicle, link: UdpLink, c: Command) -> Result:
 
 
 def _set_home(v: SimVehicle, link: UdpLink, c: Command) -> Result:
-    if round(c.params[0]) == 1:
+    if as_int(c.params[0]) == 1:
         v.commander.set_home(v.view().pos_ned_m)
     else:
         v.commander.set_home(tuple(geo.global_to_ned(v.home, *c.params[4:7])))  # type: ignore[arg-type]
@@ -109,12 +116,12 @@ def _terminate(v: SimVehicle, link: UdpLink, c: Command) -> Result:
 
 
 def _set_message_interval(v: SimVehicle, link: UdpLink, c: Command) -> Result:
-    known = v.streams_of(link).set_interval(int(c.params[0]), int(c.params[1]), v.now_us)
+    known = v.streams_of(link).set_interval(as_int(c.params[0]), as_int(c.params[1], 0), v.now_us)
     return Result.ACCEPTED if known else Result.UNSUPPORTED
 
 
 def _get_message_interval(v: SimVehicle, link: UdpLink, c: Command) -> Result:
-    msg_id = int(c.params[0])
+    msg_id = as_int(c.params[0])
     if msg_id not in BUILDERS:
         return Result.UNSUPPORTED
     interval = v.streams_of(link).interval_of(msg_id)
@@ -123,7 +130,7 @@ def _get_message_interval(v: SimVehicle, link: UdpLink, c: Command) -> Result:
 
 
 def _request_message(v: SimVehicle, link: UdpLink, c: Command) -> Result:
-    return _send_builder(v, link, int(c.params[0]))
+    return _send_builder(v, link, as_int(c.params[0]))
 
 
 def _send_builder(v: SimVehicle, link: UdpLink, msg_id: int) -> Result:
@@ -158,7 +165,12 @@ def execute(v: SimVehicle, link: UdpLink, msg: M.MAVLink_message) -> None:
     """Run one command and acknowledge it to its sender."""
     cmd = Command.from_message(msg)
     handler = HANDLERS.get(cmd.command)
-    result = Result.UNSUPPORTED if handler is None else handler(v, link, cmd)
+    try:
+        result = Result.UNSUPPORTED if handler is None else handler(v, link, cmd)
+    except Exception:  # a command must never go unanswered, whatever its parameters
+        log.exception("vehicle %d: command %d failed", v.sysid, cmd.command)
+        link.counters.handler_errors += 1
+        result = Result.FAILED
     v.send(link, M.MAVLink_command_ack_message(
         command=cmd.command, result=int(result), progress=0, result_param2=0,
         target_system=msg.get_srcSystem(), target_component=msg.get_srcComponent(),

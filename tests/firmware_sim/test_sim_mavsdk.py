@@ -1,0 +1,125 @@
+"""MAVSDK (native asyncio binding, unmodified) flies a 3-vehicle fleet as it would fly PX4 SITL.
+
+One Mavsdk instance listens on each vehicle's API port (udpin), as it would for SITL instances.
+Stopping the offboard stream is done the way a crashed client stops it: the instance is
+destroyed; a second instance (a restarted ground station) then lands and disarms.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+
+import pytest
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+from mavsdk.asyncio.plugins.action import ActionAsync
+from mavsdk.asyncio.plugins.offboard import Attitude, OffboardAsync
+from mavsdk.asyncio.plugins.telemetry import LandedState, TelemetryAsync
+from sim_testkit import fleet_config
+
+from firmware_sim.config import ClockConfig
+from firmware_sim.fleet import Fleet
+
+N = 3
+SPEED = 2.0  # simulated seconds per wall second; MAVSDK's own timers run on wall time
+MAVSDK_STREAM_PERIOD_S = 0.05  # MAVSDK re-sends offboard setpoints at 20 Hz (wall)
+ROLL_DEG, THRUST = 8.0, 0.52
+
+
+async def _connect(fleet: Fleet) -> tuple[Mavsdk, list]:
+    mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    port0 = fleet.config.network.api_remote_base_port
+    for i in range(N):
+        await mavsdk.add_any_connection(f"udpin://127.0.0.1:{port0 + i}")
+    deadline = time.monotonic() + 10
+    while len(await mavsdk.get_systems()) < N:
+        assert time.monotonic() < deadline, "MAVSDK did not discover every vehicle"
+        await asyncio.sleep(0.05)
+    systems = {await s.get_system_id(): s for s in await mavsdk.get_systems()}
+    assert sorted(systems) == [1, 2, 3]
+    return mavsdk, [systems[i + 1] for i in range(N)]
+
+
+async def _first(gen, predicate=lambda _: True, timeout_s: float = 10.0):
+    async def scan():
+        async for item in gen:
+            if predicate(item):
+                return item
+        raise AssertionError("stream ended")
+
+    return await asyncio.wait_for(scan(), timeout_s)
+
+
+async def _take_off_and_go_offboard(fleet: Fleet, systems: list) -> None:
+    for i, system in enumerate(systems):
+        telemetry, action = TelemetryAsync(system), ActionAsync(system)
+        position = await _first(telemetry.subscribe_position())
+        assert abs(position.relative_altitude_m) < 0.1
+        await _first(telemetry.subscribe_health(), lambda h: h.is_armable)
+        await action.arm()
+        await _first(telemetry.subscribe_armed(), lambda armed: armed)
+        await action.takeoff()
+        assert fleet.truth(i).armed
+    for system in systems:
+        await _first(TelemetryAsync(system).subscribe_position(),
+                     lambda p: p.relative_altitude_m > 2.0, timeout_s=15)
+    start_east = [fleet.truth(i).pos_ned_m[1] for i in range(N)]
+    for system in systems:
+        offboard = OffboardAsync(system)
+        await offboard.set_attitude(Attitude(ROLL_DEG, 0.0, 0.0, THRUST))
+        await offboard.start()
+    for i, system in enumerate(systems):
+        euler = await _first(TelemetryAsync(system).subscribe_attitude_euler(),
+                             lambda e: abs(e.roll_deg - ROLL_DEG) < 0.5)
+        assert abs(euler.pitch_deg) < 0.5
+        # Rolled right (FRD), the vehicle accelerates east.
+        await _first(TelemetryAsync(system).subscribe_velocity_ned(), lambda v: v.east_m_s > 0.3)
+        assert fleet.truth(i).pos_ned_m[1] > start_east[i] + 0.02
+
+
+def _assert_failsafe_timely(fleet: Fleet) -> None:
+    for i, vehicle in enumerate(fleet.vehicles):
+        commander = vehicle.commander
+        loss_t = commander.params["COM_OF_LOSS_T"]
+        failsafe = [t for t, text in commander.events if text.startswith("Failsafe: offboard")]
+        assert failsafe, f"vehicle {i + 1} never failed safe"
+        delay_s = (failsafe[0] - commander.last_setpoint_us) / 1e6
+        assert loss_t <= delay_s <= loss_t + MAVSDK_STREAM_PERIOD_S * SPEED, delay_s
+        assert fleet.truth(i).mode.name == "POSCTL"  # COM_OBL_RC_ACT = 0: Position
+
+
+async def _land_and_disarm(fleet: Fleet, systems: list) -> None:
+    for system in systems:
+        await ActionAsync(system).land()
+    for i, system in enumerate(systems):
+        telemetry = TelemetryAsync(system)
+        await _first(telemetry.subscribe_landed_state(), lambda s: s == LandedState.ON_GROUND,
+                     timeout_s=20)
+        await ActionAsync(system).disarm()
+        await _first(telemetry.subscribe_armed(), lambda armed: not armed)
+        truth = fleet.truth(i)
+        assert not truth.armed and truth.landed and truth.pos_ned_m[2] == 0.0
+
+
+async def _scenario() -> None:
+    async with Fleet(fleet_config(N, ClockConfig(speed=SPEED))) as fleet:
+        mavsdk, systems = await _connect(fleet)
+        try:
+            await _take_off_and_go_offboard(fleet, systems)
+        finally:
+            mavsdk.destroy()  # the offboard stream stops here
+        loss_t = fleet.vehicles[0].commander.params["COM_OF_LOSS_T"]
+        await fleet.wait_sim_time(fleet.sim_time_s + loss_t + 0.5)
+        _assert_failsafe_timely(fleet)
+        mavsdk, systems = await _connect(fleet)
+        try:
+            await _land_and_disarm(fleet, systems)
+        finally:
+            mavsdk.destroy()
+        assert all(math.isfinite(c) for c in fleet.truth(0).pos_ned_m)
+
+
+@pytest.mark.timeout(90)
+def test_mavsdk_flies_three_vehicles_like_px4() -> None:
+    asyncio.run(asyncio.wait_for(_scenario(), 80))

@@ -1,0 +1,226 @@
+"""The flight: links, vehicles, agents and the period loop, from take-off to disarm."""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gcs.agents.controllers import build_agents
+from gcs.agents.kinematics import MissionFrame
+from gcs.clock import SimClock, WallClock
+from gcs.control.hierarchy import build_hierarchy
+from gcs.control.setpoint import thrust_limits
+from gcs.flight.formation_step import StateExchange, formation_tick
+from gcs.flight.plan import flight_plan
+from gcs.flight.trace_builder import TraceBuilder
+from gcs.mavlink.channel import MavlinkChannel
+from gcs.mavlink.transport import UdpLink
+from gcs.mission.model import LeaderLaw, Mission
+from gcs.vehicle.config import Phase, VehicleConfig
+from gcs.vehicle.driver import LockstepDriver, RealtimeDriver, VehicleLink
+from gcs.vehicle.state_machine import Vehicle
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class FlyOptions:
+    mission: Mission
+    law: LeaderLaw = "finite-time"
+    lockstep: bool = True
+    duration_s: float | None = None
+    connect: tuple[str, ...] = ()  # empty: start the mission's mock fleet in-process
+    api_base_port: int = 14540  # PX4 SITL: vehicle i talks to 14540 + i
+    fleet_base_port: int = 14580
+    gcs_link: bool = True  # the mock fleet's QGroundControl link to 14550
+    seed: int = 0
+    refuse_arm: tuple[str, ...] = ()  # mock fleet: these aircraft fail pre-arm checks
+    kill_at_s: dict[str, float] = field(default_factory=dict)  # mock fleet: power loss
+    heartbeat_timeout_s: float = 3.0
+    recorder: Any = None  # gcs.record.recorder.FlightRecorder, or None
+    exchange: StateExchange | None = None  # None: the zenoh bus of the mission
+
+
+@dataclass
+class FlightResult:
+    law: str
+    phases: dict[str, str]
+    errors: dict[str, str]
+    trace: Any
+    mission_start_s: float | None
+    sim_time_s: float
+    wall_time_s: float
+    messages: dict[str, dict[str, int]]
+    saturated_ticks: int = 0
+    limited_ticks: int = 0
+
+
+ProgressFn = Callable[[str, float, float | None], None]
+
+
+async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightResult:
+    mission = opts.mission
+    plan = flight_plan(mission)
+    hierarchy = build_hierarchy(mission)
+    duration = mission.duration_s if opts.duration_s is None else opts.duration_s
+    clock: SimClock | WallClock = SimClock() if opts.lockstep else WallClock()
+    started_wall = time.perf_counter()
+    async with contextlib.AsyncExitStack() as stack:
+        fleet = None
+        if not opts.connect:
+            from gcs.flight.fleet_launcher import mission_fleet
+
+            fleet = mission_fleet(
+                mission, plan, opts.lockstep, opts.api_base_port, opts.fleet_base_port,
+                opts.gcs_link, opts.seed, opts.refuse_arm,
+            )  # fmt: skip
+            await stack.enter_async_context(fleet)
+        urls = opts.connect or tuple(f"udpin://127.0.0.1:{opts.api_base_port + i}" for i in range(len(plan)))
+        if len(urls) != len(plan):
+            raise ValueError(f"--connect gave {len(urls)} links for {len(plan)} aircraft")
+        links: list[VehicleLink] = []
+        for p, url in zip(plan, urls, strict=True):
+            udp = await UdpLink.open(url)
+            stack.callback(udp.close)
+            tap = _tap(opts.recorder, p.name)
+            channel = MavlinkChannel(udp, clock, tap=tap, vehicle_sysid=p.sysid)
+            config = VehicleConfig(
+                name=p.name, start_ned_m=p.start_ned_m, sysid=p.sysid,
+                start_yaw_ned_rad=mission.yaw_ned_rad, control_rate_hz=mission.control_rate_hz,
+                lockstep=opts.lockstep, heartbeat_timeout_s=opts.heartbeat_timeout_s,
+            )  # fmt: skip
+            links.append(VehicleLink(Vehicle(config, clock), channel))
+        vehicles = {lk.vehicle.name: lk.vehicle for lk in links}
+        driver = (
+            LockstepDriver(links, clock)  # type: ignore[arg-type]
+            if opts.lockstep
+            else RealtimeDriver(links, clock, mission.control_rate_hz)
+        )
+        exchange = opts.exchange or await _zenoh_exchange(stack, mission)
+        result = await _loop(opts, mission, hierarchy, duration, driver, vehicles, exchange, fleet, progress)
+        result.wall_time_s = time.perf_counter() - started_wall
+        result.messages = {
+            lk.vehicle.name: {
+                "sent": lk.channel.counters().frames_sent,
+                "received": lk.channel.counters().frames_received,
+                "lost": lk.channel.counters().frames_lost,
+            }
+            for lk in links
+        }
+        return result
+
+
+def _tap(recorder: Any, name: str):  # type: ignore[no-untyped-def]
+    if recorder is None:
+        return None
+    return lambda direction, t_s, _sysid, raw: recorder.raw(name, direction, t_s, raw)
+
+
+async def _zenoh_exchange(stack: contextlib.AsyncExitStack, mission: Mission) -> StateExchange:
+    from gcs.flight.zenoh_exchange import open_zenoh_exchange
+
+    return await open_zenoh_exchange(stack, mission)
+
+
+async def _loop(
+    opts: FlyOptions, mission: Mission, hierarchy, duration: float, driver, vehicles: dict[str, Vehicle],
+    exchange: StateExchange, fleet, progress: ProgressFn | None,
+) -> FlightResult:  # fmt: skip
+    agents = build_agents(mission, hierarchy, opts.law)
+    frame = MissionFrame(mission.formation_origin_alt_m)
+    limits = thrust_limits(mission.vehicle)
+    trace = TraceBuilder(mission.exogenous.name, hierarchy)
+    last_u: dict[str, np.ndarray] = {}
+    mission_start: float | None = None
+    landing = False
+    killed: set[str] = set()
+    saturated = limited = 0
+    t = 0.0
+    names = list(vehicles)
+    while True:
+        t = await driver.next_period()
+        phases = {n: v.phase for n, v in vehicles.items()}
+        if mission_start is None and not landing:
+            failed = [n for n, p in phases.items() if p in (Phase.FAILED, Phase.LOST)]
+            if failed:
+                log.error("before the mission: %s", "; ".join(_why(vehicles[n]) for n in failed))
+                _land_all(vehicles)
+                landing = True
+            elif all(p is Phase.READY for p in phases.values()):
+                for v in vehicles.values():
+                    v.start_mission()
+                mission_start = t
+                log.info("all %d aircraft at their start points: mission starts", len(vehicles))
+        if mission_start is not None and not landing:
+            tau = t - mission_start
+            for name, at in opts.kill_at_s.items():
+                if tau >= at and name not in killed and fleet is not None:
+                    fleet.kill(names.index(name))
+                    killed.add(name)
+                    log.warning("killed %s at mission time %.2f s (test)", name, tau)
+            flying = {n for n, v in vehicles.items() if v.phase is Phase.MISSION}
+            tick = await formation_tick(
+                tau, t, agents, vehicles, flying, frame, exchange, limits, mission.yaw_ned_rad, last_u
+            )
+            trace.add(tau, tick, agents)
+            saturated += sum(bool(o.internals.get("saturated")) for o in tick.outputs.values())
+            limited += sum(tick.limited.values())
+            _record_tick(opts.recorder, t, tick)
+            if tau >= duration or not flying:
+                _land_all(vehicles)
+                landing = True
+                log.info("mission time %.1f s reached: landing", tau)
+        driver.finish_period(t)
+        if progress is not None:
+            phase = "mission" if mission_start is not None and not landing else _phase_summary(phases)
+            progress(phase, t, None if mission_start is None else t - mission_start)
+        if all(v.phase.terminal for v in vehicles.values()):
+            break
+    return FlightResult(
+        law=opts.law,
+        phases={n: v.phase.value for n, v in vehicles.items()},
+        errors={n: str(v.error) for n, v in vehicles.items() if v.error is not None},
+        trace=trace.build() if len(trace) > 1 else None,
+        mission_start_s=mission_start,
+        sim_time_s=t,
+        wall_time_s=0.0,
+        messages={},
+        saturated_ticks=saturated,
+        limited_ticks=limited,
+    )
+
+
+def _why(vehicle: Vehicle) -> str:
+    return str(vehicle.error) if vehicle.error else f"{vehicle.name} is {vehicle.phase.value}"
+
+
+def _land_all(vehicles: dict[str, Vehicle]) -> None:
+    for v in vehicles.values():
+        v.request_land()
+
+
+def _phase_summary(phases: dict[str, Phase]) -> str:
+    counts: dict[str, int] = {}
+    for p in phases.values():
+        counts[p.value] = counts.get(p.value, 0) + 1
+    return ", ".join(f"{k} {n}" for k, n in sorted(counts.items()))
+
+
+def _record_tick(recorder: Any, t_s: float, tick) -> None:  # type: ignore[no-untyped-def]
+    if recorder is None:
+        return
+    from gcs.record.channels import record_tick
+
+    record_tick(recorder, t_s, tick)
+
+
+def default_log_path(mission: str, law: str) -> Path:
+    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    return Path("logs") / f"{stamp}-{mission}-{law}.mcap"

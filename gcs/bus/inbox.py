@@ -8,7 +8,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
-from gcs.bus.payload import AgentState
+from gcs.bus.payload import AgentState, check_agent_name, encode
 
 
 @dataclass(frozen=True)
@@ -108,3 +108,24 @@ class NeighbourInbox:
         return NeighbourState(
             name, state, age_s, fresh=state.stamp_s >= stamp_s, stale=age_s > self.stale_after_s
         )
+
+
+class InboxBus:
+    """What MemoryBus and ZenohBus share; subclasses only move the bytes."""
+
+    def __init__(self, agent: str, stale_after_s: float) -> None:
+        self.agent = check_agent_name(agent)
+        self._inbox = NeighbourInbox(stale_after_s)
+
+    def _encode_own(self, state: AgentState) -> bytes:
+        if state.name != self.agent:
+            raise ValueError(f"bus of agent {self.agent} cannot publish {state.name}'s state")
+        return encode(state)
+
+    def latest(self, name: str) -> AgentState | None:
+        return self._inbox.latest(name)
+
+    async def gather(
+        self, names: Sequence[str], stamp_s: float, timeout_s: float
+    ) -> dict[str, NeighbourState]:
+        return await self._inbox.gather(names, stamp_s, timeout_s)

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 
-from gcs.bus.inbox import NeighbourInbox, NeighbourState
-from gcs.bus.payload import AgentState, check_agent_name, decode, encode
+from gcs.bus.inbox import InboxBus
+from gcs.bus.payload import AgentState, check_agent_name, decode
 
 
 class MemoryHub:
@@ -16,7 +16,7 @@ class MemoryHub:
         self._buses: list[MemoryBus] = []
 
     def bus(self, agent: str) -> MemoryBus:
-        bus = MemoryBus(self, check_agent_name(agent))
+        bus = MemoryBus(self, agent)
         self._buses.append(bus)
         return bus
 
@@ -31,27 +31,16 @@ class MemoryHub:
             self._buses.remove(bus)
 
 
-class MemoryBus:
+class MemoryBus(InboxBus):
     def __init__(self, hub: MemoryHub, agent: str) -> None:
-        self.agent = agent
+        super().__init__(agent, hub.stale_after_s)
         self._hub = hub
-        self._inbox = NeighbourInbox(hub.stale_after_s)
 
     def publish(self, state: AgentState) -> None:
-        if state.name != self.agent:
-            raise ValueError(f"bus of agent {self.agent} cannot publish {state.name}'s state")
-        self._hub._publish(encode(state))
+        self._hub._publish(self._encode_own(state))
 
     def subscribe(self, names: Iterable[str]) -> None:
         self._inbox.subscribed.update(check_agent_name(n) for n in names)
-
-    def latest(self, name: str) -> AgentState | None:
-        return self._inbox.latest(name)
-
-    async def gather(
-        self, names: Sequence[str], stamp_s: float, timeout_s: float
-    ) -> dict[str, NeighbourState]:
-        return await self._inbox.gather(names, stamp_s, timeout_s)
 
     def close(self) -> None:
         self._hub._remove(self)

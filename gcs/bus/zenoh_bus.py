@@ -11,14 +11,14 @@ import asyncio
 import contextlib
 import json
 import logging
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
 import zenoh
 
-from gcs.bus.inbox import NeighbourInbox, NeighbourState
-from gcs.bus.payload import AgentState, BusPayloadError, check_agent_name, decode, encode
+from gcs.bus.inbox import InboxBus
+from gcs.bus.payload import AgentState, BusPayloadError, check_agent_name, decode
 
 log = logging.getLogger(__name__)
 
@@ -62,7 +62,7 @@ class ZenohSession:
 
     def bus(self, agent: str) -> ZenohBus:
         """An agent's bus; call from inside the running event loop that will await gather."""
-        bus = ZenohBus(self, check_agent_name(agent), asyncio.get_running_loop())
+        bus = ZenohBus(self, agent, asyncio.get_running_loop())
         self._buses.append(bus)
         return bus
 
@@ -81,26 +81,24 @@ class ZenohSession:
         self.close()
 
 
-class ZenohBus:
+class ZenohBus(InboxBus):
     def __init__(self, session: ZenohSession, agent: str, loop: asyncio.AbstractEventLoop) -> None:
-        self.agent = agent
+        super().__init__(agent, session.config.stale_after_s)
         self._owner = session
         self._loop = loop
         self._prefix = session.config.prefix
-        self._inbox = NeighbourInbox(session.config.stale_after_s)
         self._publisher: Any = None
         self._subscribers: dict[str, Any] = {}
         self.bad_payloads = 0
 
     def publish(self, state: AgentState) -> None:
-        if state.name != self.agent:
-            raise ValueError(f"bus of agent {self.agent} cannot publish {state.name}'s state")
+        data = self._encode_own(state)
         if self._publisher is None:
             # express: send at once instead of batching; a tick waits for these samples.
             self._publisher = self._owner._session.declare_publisher(
                 state_key(self._prefix, self.agent), express=True
             )
-        self._publisher.put(encode(state))
+        self._publisher.put(data)
 
     def subscribe(self, names: Iterable[str]) -> None:
         """One subscriber per neighbour key, so nothing else even reaches this agent."""
@@ -111,14 +109,6 @@ class ZenohBus:
             self._subscribers[name] = self._owner._session.declare_subscriber(
                 state_key(self._prefix, name), self._on_sample
             )
-
-    def latest(self, name: str) -> AgentState | None:
-        return self._inbox.latest(name)
-
-    async def gather(
-        self, names: Sequence[str], stamp_s: float, timeout_s: float
-    ) -> dict[str, NeighbourState]:
-        return await self._inbox.gather(names, stamp_s, timeout_s)
 
     def close(self) -> None:
         for sub in self._subscribers.values():

@@ -13,7 +13,7 @@ class MemoryExchange:
     def publish(self, name: str, stamp_s: float, state: NeighbourState) -> None:
         self._latest[name] = state
 
-    async def gather(self, names: tuple[str, ...], stamp_s: float) -> dict[str, NeighbourState]:
+    async def gather(self, agent: str, names: tuple[str, ...], stamp_s: float) -> dict[str, NeighbourState]:
         out = {}
         for name in names:
             state = self._latest.get(name)

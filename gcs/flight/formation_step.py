@@ -71,7 +71,7 @@ async def formation_tick(
     for name in own:
         agent = agents[name]
         if agent.neighbours:
-            seen = await exchange.gather(agent.neighbours, stamp_s)
+            seen = await exchange.gather(name, agent.neighbours, stamp_s)
             outputs[name] = agent.command(t_mission_s, own[name], seen)
             last_u[name] = outputs[name].u_m_s2
     thrust, limited = {}, {}

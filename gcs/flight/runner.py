@@ -103,8 +103,17 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
             if opts.lockstep
             else RealtimeDriver(links, clock, mission.control_rate_hz)
         )
-        exchange = opts.exchange or await _zenoh_exchange(stack, mission)
-        result = await _loop(opts, mission, hierarchy, duration, driver, vehicles, exchange, fleet, progress)
+        agents = build_agents(mission, hierarchy, opts.law)
+        if opts.exchange is not None:
+            exchange = opts.exchange
+        else:
+            from gcs.flight.zenoh_exchange import open_zenoh_exchange
+
+            neighbours = {n: a.neighbours for n, a in agents.items()}
+            exchange = await open_zenoh_exchange(stack, neighbours, opts.lockstep)
+        result = await _loop(
+            opts, mission, hierarchy, agents, duration, driver, vehicles, exchange, fleet, progress
+        )
         result.wall_time_s = time.perf_counter() - started_wall
         result.messages = {
             lk.vehicle.name: {
@@ -123,17 +132,11 @@ def _tap(recorder: Any, name: str):  # type: ignore[no-untyped-def]
     return lambda direction, t_s, _sysid, raw: recorder.raw(name, direction, t_s, raw)
 
 
-async def _zenoh_exchange(stack: contextlib.AsyncExitStack, mission: Mission) -> StateExchange:
-    from gcs.flight.zenoh_exchange import open_zenoh_exchange
-
-    return await open_zenoh_exchange(stack, mission)
-
-
 async def _loop(
-    opts: FlyOptions, mission: Mission, hierarchy, duration: float, driver, vehicles: dict[str, Vehicle],
+    opts: FlyOptions, mission: Mission, hierarchy, agents, duration: float, driver,
+    vehicles: dict[str, Vehicle],
     exchange: StateExchange, fleet, progress: ProgressFn | None,
 ) -> FlightResult:  # fmt: skip
-    agents = build_agents(mission, hierarchy, opts.law)
     frame = MissionFrame(mission.formation_origin_alt_m)
     limits = thrust_limits(mission.vehicle)
     trace = TraceBuilder(mission.exogenous.name, hierarchy)

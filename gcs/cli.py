@@ -86,5 +86,39 @@ def simulate(
         _write_json(summary_json, results[law])
 
 
+@app.command("fly")
+def fly_command(
+    mission: MissionOpt = "triangle",
+    law: Annotated[str, typer.Option(help="finite-time or pd")] = "finite-time",
+    compare: Annotated[bool, typer.Option(help="Fly both laws, one after the other.")] = False,
+    clock: Annotated[str, typer.Option(help="lockstep (as fast as the CPU allows) or realtime")] = (
+        "lockstep"
+    ),
+    duration: Annotated[float | None, typer.Option(help="Mission seconds (default: mission's).")] = None,
+    connect: Annotated[
+        list[str] | None, typer.Option(help="A MAVLink URL per aircraft, in fleet order (real PX4).")
+    ] = None,
+    record: Annotated[
+        Path | None, typer.Option(help="MCAP file (default logs/<time>-<mission>-<law>.mcap).")
+    ] = None,
+    summary_json: Annotated[Path | None, typer.Option(help="Write the summary as JSON.")] = None,
+    base_port: Annotated[int, typer.Option(help="UDP port of aircraft 0; aircraft i uses +i.")] = 14540,
+    verbose: bool = False,
+) -> None:
+    """Fly the formation over MAVLink: against the built-in mock PX4 fleet, or --connect."""
+    from gcs.flight.session import run_fly
+
+    _setup_logging(verbose)
+    if law not in ("finite-time", "pd") or clock not in ("lockstep", "realtime"):
+        console.print("[red]error:[/red] --law is finite-time or pd; --clock is lockstep or realtime")
+        raise typer.Exit(2)
+    m = _mission(mission)
+    code = run_fly(
+        console, m, ["finite-time", "pd"] if compare else [law], clock == "lockstep", duration,
+        tuple(connect or ()), record, summary_json, base_port,
+    )  # fmt: skip
+    raise typer.Exit(code)
+
+
 def main() -> None:
     app()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import logging
 import time
@@ -46,6 +47,7 @@ class FlyOptions:
     heartbeat_timeout_s: float = 3.0
     recorder: Any = None  # gcs.record.recorder.FlightRecorder, or None
     exchange: StateExchange | None = None  # None: the zenoh bus of the mission
+    stop: asyncio.Event | None = None  # set (e.g. on Ctrl-C): land everyone, then return
 
 
 @dataclass
@@ -161,6 +163,10 @@ async def _loop(
                     v.start_mission()
                 mission_start = t
                 log.info("all %d aircraft at their start points: mission starts", len(vehicles))
+        if opts.stop is not None and opts.stop.is_set() and not landing:
+            log.warning("stop requested: landing the fleet")
+            _land_all(vehicles)
+            landing = True
         if mission_start is not None and not landing:
             tau = t - mission_start
             for name, at in opts.kill_at_s.items():

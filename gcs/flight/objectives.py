@@ -1,0 +1,64 @@
+"""The flight summary (the same keys as `gcs simulate`) and the mission's objectives."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from gcs.analysis.metrics import summarize
+from gcs.control.hierarchy import build_hierarchy
+from gcs.flight.runner import FlightResult
+from gcs.mission.model import Mission
+
+
+def flight_summary(mission: Mission, result: FlightResult, log_path: str | None) -> dict[str, Any]:
+    gains = mission.leader_gains if result.law == "finite-time" else mission.leader_gains.as_pd()
+    if result.trace is not None:
+        summary = summarize(
+            result.trace, build_hierarchy(mission), gains, mission.vehicle.drag_per_mass_1_s, result.law
+        )
+    else:
+        summary = {"law": result.law, "settle_time_s": {}, "sim_time_s": 0.0}
+    summary.update(
+        wall_time_s=result.wall_time_s,
+        real_time_factor=result.sim_time_s / result.wall_time_s if result.wall_time_s else None,
+        flight_sim_time_s=result.sim_time_s,
+        messages=result.messages,
+        log=log_path,
+        phases=result.phases,
+        errors=result.errors,
+        saturated_follower_ticks=result.saturated_ticks,
+        limited_setpoint_ticks=result.limited_ticks,
+    )
+    return summary
+
+
+def failed_objectives(mission: Mission, summary: dict[str, Any]) -> list[str]:
+    """One line per objective that did not hold (empty: the mission succeeded)."""
+    o = mission.objectives
+    out = []
+    for name, error in summary["errors"].items():
+        out.append(f"{name}: {error}")
+    lost = [n for n, p in summary["phases"].items() if p == "lost"]
+    if lost:
+        out.append(f"vehicle(s) lost: {', '.join(lost)}")
+    not_done = [n for n, p in summary["phases"].items() if p not in ("done", "lost")]
+    if not_done:
+        out.append(f"not landed and disarmed: {', '.join(not_done)}")
+    if "steady_formation_error_m" not in summary:
+        out.append("the mission never started")
+        return out
+    settle = summary["settle_time_s"].get(str(o.settle_threshold_m))
+    if settle is None or settle > o.settle_within_s:
+        out.append(f"formation did not settle to {o.settle_threshold_m} m within {o.settle_within_s} s")
+    if summary["steady_formation_error_m"] > o.steady_error_max_m:
+        out.append(
+            f"steady formation error {summary['steady_formation_error_m']:.3g} m > {o.steady_error_max_m} m"
+        )
+    if summary["follower_velocity_error_m_s"] > o.follower_velocity_error_max_m_s:
+        out.append(
+            f"follower velocity error {summary['follower_velocity_error_m_s']:.3g} m/s > "
+            f"{o.follower_velocity_error_max_m_s} m/s"
+        )
+    if summary["min_separation_m"] < o.min_separation_m:
+        out.append(f"minimum separation {summary['min_separation_m']:.3g} m < {o.min_separation_m} m")
+    return out

@@ -1,0 +1,127 @@
+"""What `gcs fly` does around a flight: recording, progress, summary table, exit status."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import signal
+import sys
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.table import Table
+
+from gcs.flight.objectives import failed_objectives, flight_summary
+from gcs.flight.runner import FlyOptions, default_log_path, fly
+from gcs.mission.model import Mission
+from gcs.record.recorder import FlightRecorder
+from gcs.report_table import summary_rows
+
+log = logging.getLogger(__name__)
+
+
+def run_fly(
+    console: Console, mission: Mission, laws: list[str], lockstep: bool, duration: float | None,
+    connect: tuple[str, ...], record: Path | None, summary_json: Path | None, base_port: int,
+) -> int:  # fmt: skip
+    summaries, failures = {}, {}
+    for law in laws:
+        path = record if record is not None and len(laws) == 1 else default_log_path(mission.name, law)
+        if record is not None and len(laws) > 1:
+            path = record.with_name(f"{record.stem}-{law}{record.suffix}")
+        summary = asyncio.run(
+            _one_flight(console, mission, law, lockstep, duration, connect, path, base_port)
+        )
+        summaries[law] = summary
+        failures[law] = failed_objectives(mission, summary)
+    console.print(_table(mission.name, summaries))
+    for law, summary in summaries.items():
+        console.print(f"{law}: recording written to {summary['log']}")
+    if summary_json is not None:
+        payload = summaries[laws[0]] if len(laws) == 1 else summaries
+        summary_json.parent.mkdir(parents=True, exist_ok=True)
+        summary_json.write_text(json.dumps(payload, indent=2, default=str) + "\n", encoding="utf-8")
+        console.print(f"summary written to {summary_json}")
+    if len(laws) == 2:
+        ft = summaries["finite-time"]["settle_time_s"].get("0.01")
+        pd = summaries["pd"]["settle_time_s"].get("0.01")
+        console.print(f"settle time at 0.01 m: finite-time {ft} s, PD {pd} s")
+    bad = [f"{law}: {line}" for law, lines in failures.items() for line in lines]
+    if bad:
+        console.print(
+            f"[red]objective failed[/red] {bad[0]}" + (f" (+{len(bad) - 1} more)" if len(bad) > 1 else "")
+        )
+        return 1
+    console.print("[green]all objectives held[/green]")
+    return 0
+
+
+async def _one_flight(
+    console: Console, mission: Mission, law: str, lockstep: bool, duration: float | None,
+    connect: tuple[str, ...], path: Path, base_port: int,
+) -> dict[str, Any]:  # fmt: skip
+    metadata = {"mission": mission.name, "law": law, "clock": "lockstep" if lockstep else "realtime",
+                "command_line": " ".join(sys.argv), "software_version": _version(), "seed": "0"}  # fmt: skip
+    recorder = FlightRecorder(path, metadata, {"mission.toml": Path(mission.source).read_text()})
+    stop = asyncio.Event()
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, stop.set)
+    opts = FlyOptions(
+        mission, law=law, lockstep=lockstep, duration_s=duration, connect=connect,  # type: ignore[arg-type]
+        api_base_port=base_port, recorder=recorder, stop=stop,
+    )  # fmt: skip
+    try:
+        with console.status(f"{law}: starting") as status:
+
+            def progress(phase: str, t_s: float, tau: float | None) -> None:
+                extra = "" if tau is None else f", mission t = {tau:5.1f} s"
+                status.update(f"{law}: {phase}; sim t = {t_s:6.1f} s{extra}")
+
+            result = await fly(opts, progress)
+    finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.remove_signal_handler(sig)
+        recorder.close()
+    return flight_summary(mission, result, str(path))
+
+
+def _version() -> str:
+    from importlib.metadata import version
+
+    return version("formation-gcs")
+
+
+def _table(mission: str, summaries: dict[str, dict[str, Any]]) -> Table:
+    table = Table(title=f"{mission}: full loop over MAVLink")
+    table.add_column("")
+    for law in summaries:
+        table.add_column(law, justify="right")
+    rows = {
+        law: dict(summary_rows(s)) if "steady_formation_error_m" in s else {} for law, s in summaries.items()
+    }
+    first = next(iter(summaries.values()))
+    labels = [label for label, _ in summary_rows(first)] if "steady_formation_error_m" in first else []
+    for label in labels:
+        table.add_row(label, *(rows[law].get(label, "") for law in summaries))
+    table.add_row("real-time factor", *(f"{s['real_time_factor']:.1f}×" for s in summaries.values()))
+    table.add_row(
+        "follower ticks saturated", *(str(s["saturated_follower_ticks"]) for s in summaries.values())
+    )
+    for name in first["messages"]:
+        cells = []
+        for s in summaries.values():
+            m = s["messages"][name]
+            cells.append(f"{m['sent']} / {m['received']} / {m['lost']}")
+        table.add_row(f"{name}: sent / received / lost", *cells)
+    table.add_row("final phases", *(_phases(s["phases"]) for s in summaries.values()))
+    return table
+
+
+def _phases(phases: dict[str, str]) -> str:
+    counts: dict[str, int] = {}
+    for p in phases.values():
+        counts[p] = counts.get(p, 0) + 1
+    return ", ".join(f"{n} {k}" for k, n in counts.items())

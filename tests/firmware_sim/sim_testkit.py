@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import asyncio
 import random
 import socket
+import threading
+from collections.abc import Callable, Coroutine
+from typing import Any, TypeVar
 
 from firmware_sim.config import (
     ClockConfig,
@@ -12,6 +16,9 @@ from firmware_sim.config import (
     VehicleConfig,
     default_spawn_ned_m,
 )
+from firmware_sim.fleet import Fleet
+
+T = TypeVar("T")
 
 
 def _free(port: int) -> bool:
@@ -52,3 +59,40 @@ def fleet_config(n_vehicles: int, clock: ClockConfig | None = None, **vehicle: o
     return FleetConfig(vehicles=vehicles, network=free_network(n_vehicles),
                        clock=clock or ClockConfig())
 
+
+
+class FleetThread:
+    """A Fleet on its own event loop in a thread, so blocking pymavlink clients can talk to it."""
+
+    def __init__(self, config: FleetConfig):
+        self.config = config
+        self.fleet = Fleet(config)
+        self._loop = asyncio.new_event_loop()
+        self._thread = threading.Thread(target=self._loop.run_forever, daemon=True)
+
+    def __enter__(self) -> FleetThread:
+        self._thread.start()
+        self.call(self.fleet.start())
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.call(self.fleet.stop())
+        self._loop.call_soon_threadsafe(self._loop.stop)
+        self._thread.join(5)
+        self._loop.close()
+
+    def call(self, coro: Coroutine[Any, Any, T], timeout_s: float = 30.0) -> T:
+        return asyncio.run_coroutine_threadsafe(coro, self._loop).result(timeout_s)
+
+    def run(self, fn: Callable[[], T]) -> T:
+        """Run fn on the fleet's loop (between simulation periods) and return its result."""
+        async def wrapper() -> T:
+            return fn()
+
+        return self.call(wrapper())
+
+    def sim_time_s(self) -> float:
+        return self.fleet.sim_time_s
+
+    def wait_sim(self, dt_s: float) -> None:
+        self.call(self.fleet.wait_sim_time(self.fleet.sim_time_s + dt_s), timeout_s=60)

@@ -1,0 +1,187 @@
+"""pymavlink client tests of every command the mock autopilot implements, over real UDP."""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Callable, Iterator
+
+import pytest
+from sim_mav_client import NAN, Client, mavlink
+from sim_testkit import FleetThread, fleet_config
+
+from firmware_sim.config import ClockConfig
+
+M = mavlink
+SPEED = 4.0
+ACCEPTED, DENIED, UNSUPPORTED = M.MAV_RESULT_ACCEPTED, M.MAV_RESULT_DENIED, M.MAV_RESULT_UNSUPPORTED
+pytestmark = pytest.mark.timeout(60)
+
+
+def px4_mode(main: int, sub: int = 0) -> int:
+    """PX4's HEARTBEAT custom_mode: main mode in byte 2, sub mode in byte 3."""
+    return main << 16 | sub << 24
+
+
+LOITER, TAKEOFF, LAND, RTL = px4_mode(4, 3), px4_mode(4, 2), px4_mode(4, 6), px4_mode(4, 5)
+POSCTL, OFFBOARD = px4_mode(3), px4_mode(6)
+
+
+@pytest.fixture
+def sim(request: pytest.FixtureRequest) -> Iterator[tuple[FleetThread, Client]]:
+    overrides = getattr(request, "param", {})
+    config = fleet_config(1, ClockConfig(speed=SPEED), **overrides)
+    client = Client(config.network.api_remote_base_port, sysid=1)
+    try:
+        with FleetThread(config) as fleet:
+            client.heartbeat()
+            yield fleet, client
+    finally:
+        client.close()
+
+
+class Streamer:
+    """Sends a setpoint every 50 ms of wall time from a thread, like an offboard client."""
+
+    def __init__(self, send: Callable[[], None]):
+        self._send, self._stop = send, threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        while not self._stop.wait(0.05):
+            self._send()
+
+    def __enter__(self) -> Streamer:
+        self._send()
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join(2)
+
+
+def _take_off(fleet: FleetThread, client: Client, alt_m: float | None = None) -> None:
+    assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == ACCEPTED
+    amsl = NAN if alt_m is None else fleet.config.home.alt_m + alt_m
+    assert client.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, NAN, NAN, NAN, amsl) == ACCEPTED
+    client.wait_mode(LOITER, timeout_s=15)
+
+
+def test_heartbeat_is_px4_quadrotor_in_hold(sim) -> None:
+    _, client = sim
+    hb = client.heartbeat()
+    assert (hb.type, hb.autopilot) == (M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4)
+    assert hb.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    assert not hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+    assert hb.custom_mode == LOITER and hb.get_srcComponent() == 1
+
+
+def test_arm_and_disarm(sim) -> None:
+    fleet, client = sim
+    assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == ACCEPTED
+    client.wait_armed(True)
+    assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 0) == ACCEPTED
+    client.wait_armed(False)
+    assert not fleet.fleet.truth(0).armed
+
+
+@pytest.mark.parametrize("sim", [{"prearm_ok": False}], indirect=True)
+def test_prearm_failure_denies_arming_unless_forced(sim) -> None:
+    _, client = sim
+    sys_status = client.wait("SYS_STATUS")
+    assert not sys_status.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK
+    assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == DENIED
+    assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, 21196) == ACCEPTED
+    client.wait_armed(True)
+
+
+def test_auto_disarm_without_takeoff_follows_com_disarm_prflt(sim) -> None:
+    fleet, client = sim
+    client.set_param("COM_DISARM_PRFLT", 1.5)
+    assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == ACCEPTED
+    armed_at = fleet.sim_time_s()
+    client.wait_armed(False, timeout_s=5)
+    assert 1.5 <= fleet.sim_time_s() - armed_at < 1.5 + 1.0
+
+
+def test_takeoff_hold_and_land(sim) -> None:
+    fleet, client = sim
+    _take_off(fleet, client, alt_m=4.0)
+    fleet.wait_sim(2.0)
+    down = fleet.fleet.truth(0).pos_ned_m[2]
+    assert down == pytest.approx(-4.0, abs=0.3)
+    client.drain()
+    state = client.wait("EXTENDED_SYS_STATE")
+    assert state.landed_state == M.MAV_LANDED_STATE_IN_AIR
+    assert client.command(M.MAV_CMD_NAV_LAND) == ACCEPTED
+    client.wait_mode(LAND)
+    client.wait("EXTENDED_SYS_STATE", lambda m: m.landed_state == M.MAV_LANDED_STATE_ON_GROUND,
+                timeout_s=15)
+    client.wait_armed(False, timeout_s=5)  # COM_DISARM_LAND
+    assert fleet.fleet.truth(0).pos_ned_m[2] == 0.0
+
+
+def test_reposition_then_return_to_launch(sim) -> None:
+    fleet, client = sim
+    _take_off(fleet, client)
+    home = client.wait("HOME_POSITION", timeout_s=5)
+    lat, lon = home.latitude + 100, home.longitude  # about 1.1 m north
+    client.mav.command_int_send(1, 1, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                                M.MAV_CMD_DO_REPOSITION, 0, 0, -1, 0, 0, NAN, lat, lon, 3.0)
+    assert client.wait("COMMAND_ACK", lambda m: m.command == M.MAV_CMD_DO_REPOSITION).result == 0
+    fleet.wait_sim(5.0)
+    north, _, down = fleet.fleet.truth(0).pos_ned_m
+    assert north == pytest.approx(1.11, abs=0.2) and down == pytest.approx(-3.0, abs=0.3)
+    client.set_param("RTL_RETURN_ALT", 5.0)
+    assert client.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH) == ACCEPTED
+    client.wait_mode(RTL)
+    client.wait("GLOBAL_POSITION_INT", lambda m: m.relative_alt > 4700, timeout_s=10)
+    client.wait_armed(False, timeout_s=30)
+    north, east, down = fleet.fleet.truth(0).pos_ned_m
+    assert math.hypot(north, east) < 1.0 and down == 0.0
+
+
+def test_mode_switching_rules(sim) -> None:
+    fleet, client = sim
+    assert client.set_mode(3) == ACCEPTED  # POSCTL
+    client.wait_mode(POSCTL)
+    assert client.set_mode(1) == DENIED  # MANUAL needs RC
+    assert client.set_mode(6) == DENIED  # OFFBOARD without a setpoint stream
+    assert client.set_mode(4, 3) == ACCEPTED
+    client.wait_mode(LOITER)
+    assert client.set_mode(42) == UNSUPPORTED
+
+
+def test_offboard_position_setpoints_and_loss_failsafe(sim) -> None:
+    fleet, client = sim
+    _take_off(fleet, client)
+    with Streamer(lambda: client.send_position_target(2.0, -1.0, -3.0)):
+        fleet.wait_sim(0.5)
+        assert client.set_mode(6) == ACCEPTED
+        client.wait_mode(OFFBOARD)
+        fleet.wait_sim(8.0)
+        truth = fleet.fleet.truth(0)
+        assert truth.pos_ned_m == pytest.approx((2.0, -1.0, -3.0), abs=0.2)
+    client.wait_mode(POSCTL, timeout_s=5)  # COM_OBL_RC_ACT 0: Position
+    commander = fleet.fleet.vehicles[0].commander
+    failsafe_us = next(t for t, text in commander.events if text.startswith("Failsafe"))
+    assert 1.0 <= (failsafe_us - commander.last_setpoint_us) / 1e6 <= 1.0 + 0.05
+
+
+@pytest.mark.parametrize(
+    ("action", "mode", "armed"), [(4, LAND, True), (5, LOITER, True), (7, POSCTL, False)]
+)
+def test_offboard_loss_action_follows_com_obl_rc_act(sim, action: int, mode: int,
+                                                       armed: bool) -> None:
+    fleet, client = sim
+    client.set_param_int("COM_OBL_RC_ACT", action)
+    _take_off(fleet, client)
+    with Streamer(lambda: client.send_position_target(0.0, 0.0, -2.5)):
+        fleet.wait_sim(0.5)
+        assert client.set_mode(6) == ACCEPTED
+        client.wait_mode(OFFBOARD)
+    flag = M.MAV_MODE_FLAG_SAFETY_ARMED
+    client.heartbeat(lambda m: m.custom_mode == mode and bool(m.base_mode & flag) == armed, 5)
+    assert fleet.fleet.truth(0).armed == armed
+

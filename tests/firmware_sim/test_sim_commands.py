@@ -143,7 +143,7 @@ def test_reposition_then_return_to_launch(sim) -> None:
 
 
 def test_mode_switching_rules(sim) -> None:
-    fleet, client = sim
+    _, client = sim
     assert client.set_mode(3) == ACCEPTED  # POSCTL
     client.wait_mode(POSCTL)
     assert client.set_mode(1) == DENIED  # MANUAL needs RC

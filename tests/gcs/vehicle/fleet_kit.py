@@ -1,0 +1,123 @@
+"""Runs gcs Vehicles against the real firmware_sim Fleet over UDP on 127.0.0.1, in lockstep.
+
+Ports: our udpin links are bound first on a random free block and kept (no race); the fleet's
+own block is probed and retried if taken meanwhile. Never the PX4 defaults: other engineers
+run suites on this machine at the same time.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import random
+import socket
+from collections.abc import AsyncIterator, Callable
+from dataclasses import dataclass
+
+# Submodules, not the package: the shared editable install predates firmware_sim/__init__.py,
+# so `firmware_sim` may import as a namespace package without its re-exports.
+from firmware_sim.config import ClockConfig, FleetConfig, NetworkConfig
+from firmware_sim.config import VehicleConfig as SimVehicleConfig
+from firmware_sim.fleet import Fleet
+from gcs.clock import Clock, SimClock, WallClock
+from gcs.mavlink.channel import FrameTap, MavlinkChannel
+from gcs.mavlink.transport import UdpLink
+from gcs.vehicle.config import Phase, VehicleConfig
+from gcs.vehicle.driver import LockstepDriver, RealtimeDriver, VehicleLink
+from gcs.vehicle.state_machine import Vehicle
+
+
+def _udp_port_free(port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        try:
+            sock.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+        return True
+
+
+async def _bind_block(n: int, rng: random.Random) -> tuple[int, list[UdpLink]]:
+    for _ in range(100):
+        base, links = rng.randrange(20000, 60000 - n), []
+        try:
+            for i in range(n):
+                links.append(await UdpLink.open(f"udpin://127.0.0.1:{base + i}"))
+            return base, links
+        except OSError:
+            for link in links:
+                link.close()
+    raise RuntimeError("no free block of UDP ports for the client links")
+
+
+@dataclass
+class FleetFlight:
+    fleet: Fleet
+    clock: Clock
+    links: list[VehicleLink]
+    driver: LockstepDriver | RealtimeDriver
+
+    @property
+    def vehicles(self) -> list[Vehicle]:
+        return [link.vehicle for link in self.links]
+
+    async def run_until(self, done: Callable[[float], bool], max_sim_s: float) -> float:
+        """Fly period by period until done(t) holds (checked before each tick)."""
+        t_s = self.clock.now_s()
+        while t_s < max_sim_s:
+            t_s = await self.driver.next_period()
+            if done(t_s):
+                return t_s
+            self.driver.finish_period(t_s)
+        raise AssertionError(f"not done after {max_sim_s} s: {[v.phase for v in self.vehicles]}")
+
+
+@contextlib.asynccontextmanager
+async def fleet_flight(
+    sim_vehicles: list[SimVehicleConfig],
+    gcs_vehicles: list[VehicleConfig],
+    realtime_speed: float | None = None,  # None: lockstep
+    tap: FrameTap | None = None,
+) -> AsyncIterator[FleetFlight]:
+    rng = random.Random()
+    n = len(sim_vehicles)
+    client_base, udp_links = await _bind_block(n, rng)
+    clock: Clock = SimClock() if realtime_speed is None else WallClock()
+    channels = [MavlinkChannel(link, clock, tap=tap) for link in udp_links]
+    if realtime_speed is None:
+        sim_clock = ClockConfig(mode="lockstep")
+    else:
+        sim_clock = ClockConfig(mode="realtime", speed=realtime_speed)
+    try:
+        fleet = None
+        for _ in range(20):
+            fleet_base = rng.randrange(20000, 60000 - n)
+            if not all(_udp_port_free(fleet_base + i) for i in range(n)):
+                continue
+            network = NetworkConfig(
+                api_remote_base_port=client_base, api_local_base_port=fleet_base, gcs_enabled=False
+            )
+            config = FleetConfig(tuple(sim_vehicles), network=network, clock=sim_clock)
+            fleet = Fleet(config)
+            try:
+                await fleet.start()
+                break
+            except OSError:
+                fleet = None
+        assert fleet is not None, "no free block of UDP ports for the fleet"
+        try:
+            links = [
+                VehicleLink(Vehicle(cfg, clock), ch) for cfg, ch in zip(gcs_vehicles, channels, strict=True)
+            ]
+            if isinstance(clock, SimClock):
+                driver: LockstepDriver | RealtimeDriver = LockstepDriver(links, clock)
+            else:
+                driver = RealtimeDriver(links, clock, rate_hz=50.0)
+            yield FleetFlight(fleet, clock, links, driver)
+        finally:
+            await fleet.stop()
+    finally:
+        for channel in channels:
+            channel.close()
+
+
+def all_in(vehicles: list[Vehicle], *phases: Phase) -> bool:
+    return all(v.phase in phases for v in vehicles)

@@ -1,0 +1,115 @@
+"""The state machine against the real mock fleet over UDP on loopback, in lockstep."""
+
+import asyncio
+import hashlib
+import math
+
+import pytest
+from fleet_kit import all_in, fleet_flight
+
+from firmware_sim.config import VehicleConfig as SimVehicleConfig
+from gcs.vehicle.commands import CommandRefused
+from gcs.vehicle.config import Phase, VehicleConfig
+
+pytestmark = pytest.mark.timeout(60)
+FLIGHT = [
+    Phase.DISCOVER, Phase.CONFIGURE, Phase.ARM, Phase.TAKEOFF, Phase.GOTO_START, Phase.READY,
+    Phase.LANDING, Phase.DONE,
+]  # fmt: skip
+
+
+def sim_vehicle(i: int, **kw) -> SimVehicleConfig:
+    return SimVehicleConfig(spawn_ned_m=(0.0, 2.0 * i, 0.0), **kw)
+
+
+def gcs_vehicle(i: int, lockstep: bool = True) -> VehicleConfig:
+    start = (2.0, 2.0 * i + 1.0, -2.5 - 0.5 * i)
+    return VehicleConfig(name=f"v{i}", sysid=i + 1, start_ned_m=start, lockstep=lockstep)
+
+
+def test_three_vehicles_fly_to_start_hold_and_land_disarmed():
+    async def main():
+        n = 3
+        async with fleet_flight([sim_vehicle(i) for i in range(n)], [gcs_vehicle(i) for i in range(n)]) as f:
+            traces = [[v.phase] for v in f.vehicles]
+
+            def trace(_t):
+                for tr, v in zip(traces, f.vehicles, strict=True):
+                    if tr[-1] is not v.phase:
+                        tr.append(v.phase)
+
+            await f.run_until(lambda t: trace(t) or all_in(f.vehicles, Phase.READY), max_sim_s=30)
+            for i, v in enumerate(f.vehicles):
+                truth = f.fleet.truth(i)
+                assert math.dist(truth.pos_ned_m, v.config.start_ned_m) < 0.35
+                assert v.telemetry.px4_main_mode == 6 and v.telemetry.armed
+            ready_s = f.clock.now_s()
+            await f.run_until(lambda t: t >= ready_s + 1.0, max_sim_s=60)  # hold a second
+            for v in f.vehicles:
+                v.request_land()
+            await f.run_until(lambda t: trace(t) or all_in(f.vehicles, Phase.DONE), max_sim_s=60)
+            for i, (v, link) in enumerate(zip(f.vehicles, f.links, strict=True)):
+                assert traces[i] == FLIGHT, v.name
+                truth = f.fleet.truth(i)
+                assert truth.landed and not truth.armed and v.error is None
+                c = link.channel.counters()
+                assert c.frames_lost == 0 and c.frames_bad == 0 and c.frames_received > 1000
+            assert f.fleet.lockstep.timeouts == 0  # every period was released by our answers
+
+    asyncio.run(main())
+
+
+def test_arm_refusal_fails_that_vehicle_only():
+    async def main():
+        sims = [sim_vehicle(0, prearm_ok=False), sim_vehicle(1)]
+        async with fleet_flight(sims, [gcs_vehicle(0), gcs_vehicle(1)]) as f:
+            bad, good = f.vehicles
+            await f.run_until(lambda t: good.phase is Phase.READY, max_sim_s=30)
+            assert bad.phase is Phase.FAILED
+            assert isinstance(bad.error, CommandRefused) and bad.error.command == 400
+            assert str(bad.error) == (
+                "vehicle v0: MAV_CMD_COMPONENT_ARM_DISARM (400) refused: MAV_RESULT_DENIED"
+            )
+            good.request_land()
+            bad.request_land()  # never armed: nothing to land
+            await f.run_until(lambda t: good.phase is Phase.DONE, max_sim_s=60)
+            assert bad.phase is Phase.FAILED and not f.fleet.truth(1).armed
+
+    asyncio.run(main())
+
+
+def test_lockstep_flights_are_bit_for_bit_reproducible():
+    async def fly_to_ready() -> str:
+        digest = hashlib.sha256()
+
+        def tap(direction, t_s, sysid, raw):
+            digest.update(f"{direction}{t_s!r}{sysid}".encode() + raw)
+
+        sims, gcs = [sim_vehicle(0), sim_vehicle(1)], [gcs_vehicle(0), gcs_vehicle(1)]
+        async with fleet_flight(sims, gcs, tap=tap) as f:
+            await f.run_until(lambda t: all_in(f.vehicles, Phase.READY), max_sim_s=30)
+        return digest.hexdigest()
+
+    assert asyncio.run(fly_to_ready()) == asyncio.run(fly_to_ready())
+
+
+def test_realtime_flight_lands_and_answers_timesync_at_once():
+    async def main():
+        answers = []
+
+        def tap(direction, t_s, sysid, raw):
+            if direction == "tx" and int.from_bytes(raw[7:10], "little") == 111:  # TIMESYNC
+                answers.append(t_s)
+
+        # speed 4: 50 Hz of wall time is 12.5 Hz of simulated time, still a valid stream
+        sims, gcs = [sim_vehicle(0)], [gcs_vehicle(0, lockstep=False)]
+        async with fleet_flight(sims, gcs, realtime_speed=4.0, tap=tap) as f:
+            (v,) = f.vehicles
+            await f.run_until(lambda t: v.phase is Phase.READY, max_sim_s=f.clock.now_s() + 20)
+            v.request_land()
+            await f.run_until(lambda t: v.phase is Phase.DONE, max_sim_s=f.clock.now_s() + 20)
+            assert not f.fleet.truth(0).armed and v.error is None
+            # the fleet streams TIMESYNC requests at 10 Hz of sim time: 40 Hz of wall time here
+            assert len(answers) > 20
+
+    asyncio.run(main())

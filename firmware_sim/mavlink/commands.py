@@ -47,7 +47,9 @@ class Command:
                                  msg.param6, msg.param7))
 
 
-Handler = Callable[["SimVehicle", UdpLink, Command], Result]
+# A handler's result, or its result and the message it answers with (sent after the ACK).
+Outcome = Result | tuple[Result, M.MAVLink_message]
+Handler = Callable[["SimVehicle", UdpLink, Command], Outcome]
 
 
 def as_int(value: float, default: int = -1) -> int:
@@ -120,24 +122,22 @@ def _set_message_interval(v: SimVehicle, link: UdpLink, c: Command) -> Result:
     return Result.ACCEPTED if known else Result.UNSUPPORTED
 
 
-def _get_message_interval(v: SimVehicle, link: UdpLink, c: Command) -> Result:
+def _get_message_interval(v: SimVehicle, link: UdpLink, c: Command) -> Outcome:
     msg_id = as_int(c.params[0])
     if msg_id not in BUILDERS:
         return Result.UNSUPPORTED
     interval = v.streams_of(link).interval_of(msg_id)
-    v.send(link, M.MAVLink_message_interval_message(msg_id, interval))
-    return Result.ACCEPTED
+    return Result.ACCEPTED, M.MAVLink_message_interval_message(msg_id, interval)
 
 
-def _request_message(v: SimVehicle, link: UdpLink, c: Command) -> Result:
-    return _send_builder(v, link, as_int(c.params[0]))
+def _request_message(v: SimVehicle, link: UdpLink, c: Command) -> Outcome:
+    return _reply_with(v, as_int(c.params[0]))
 
 
-def _send_builder(v: SimVehicle, link: UdpLink, msg_id: int) -> Result:
+def _reply_with(v: SimVehicle, msg_id: int) -> Outcome:
     if msg_id not in BUILDERS:
         return Result.UNSUPPORTED
-    v.send(link, BUILDERS[msg_id](v.snapshot()))
-    return Result.ACCEPTED
+    return Result.ACCEPTED, BUILDERS[msg_id](v.snapshot())
 
 
 HANDLERS: dict[int, Handler] = {
@@ -152,11 +152,11 @@ HANDLERS: dict[int, Handler] = {
     M.MAV_CMD_SET_MESSAGE_INTERVAL: _set_message_interval,
     M.MAV_CMD_GET_MESSAGE_INTERVAL: _get_message_interval,
     M.MAV_CMD_REQUEST_MESSAGE: _request_message,
-    M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: lambda v, link, c: _send_builder(
-        v, link, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION
+    M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: lambda v, link, c: _reply_with(
+        v, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION
     ),
-    M.MAV_CMD_GET_HOME_POSITION: lambda v, link, c: _send_builder(
-        v, link, M.MAVLINK_MSG_ID_HOME_POSITION
+    M.MAV_CMD_GET_HOME_POSITION: lambda v, link, c: _reply_with(
+        v, M.MAVLINK_MSG_ID_HOME_POSITION
     ),
 }
 
@@ -165,8 +165,10 @@ def execute(v: SimVehicle, link: UdpLink, msg: M.MAVLink_message) -> None:
     """Run one command and acknowledge it to its sender."""
     cmd = Command.from_message(msg)
     handler = HANDLERS.get(cmd.command)
+    reply = None
     try:
-        result = Result.UNSUPPORTED if handler is None else handler(v, link, cmd)
+        outcome = Result.UNSUPPORTED if handler is None else handler(v, link, cmd)
+        result, reply = outcome if isinstance(outcome, tuple) else (outcome, None)
     except Exception:  # a command must never go unanswered, whatever its parameters
         log.exception("vehicle %d: command %d failed", v.sysid, cmd.command)
         link.counters.handler_errors += 1
@@ -175,3 +177,5 @@ def execute(v: SimVehicle, link: UdpLink, msg: M.MAVLink_message) -> None:
         command=cmd.command, result=int(result), progress=0, result_param2=0,
         target_system=msg.get_srcSystem(), target_component=msg.get_srcComponent(),
     ))
+    if reply is not None:
+        v.send(link, reply)

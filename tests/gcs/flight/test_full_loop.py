@@ -1,0 +1,70 @@
+"""The triangle mission over real UDP MAVLink on loopback, lockstep, against the mock fleet."""
+
+import asyncio
+
+import pytest
+
+from gcs.flight.free_ports import free_port_run
+from gcs.flight.objectives import failed_objectives, flight_summary
+from gcs.flight.runner import FlyOptions, fly
+from gcs.mission import load_mission
+
+MISSION = load_mission("triangle")
+DURATION_S = 25.0
+
+
+def _fly(law="finite-time", **kw):
+    opts = FlyOptions(
+        MISSION, law=law, duration_s=DURATION_S, api_base_port=free_port_run(11),
+        fleet_base_port=free_port_run(11), gcs_link=False, **kw,
+    )  # fmt: skip
+    result = asyncio.run(fly(opts))
+    return result, flight_summary(MISSION, result, None)
+
+
+@pytest.fixture(scope="module")
+def flights():
+    return {law: _fly(law)[1] for law in ("finite-time", "pd")}
+
+
+def test_finite_time_formation_settles_and_holds(flights):
+    s = flights["finite-time"]
+    assert failed_objectives(MISSION, s) == []
+    assert s["settle_time_s"]["0.01"] is not None and s["settle_time_s"]["0.01"] < 15
+    assert s["steady_formation_error_m"] < 0.005
+
+
+def test_pd_settles_later_through_the_full_loop(flights):
+    ft, pd = flights["finite-time"]["settle_time_s"], flights["pd"]["settle_time_s"]
+    for h in ("0.01", "0.001"):
+        assert ft[h] is not None
+        assert pd[h] is None or ft[h] < pd[h]
+
+
+def test_followers_hold_consensus_and_aircraft_keep_apart(flights):
+    for s in flights.values():
+        assert s["follower_velocity_error_m_s"] < MISSION.objectives.follower_velocity_error_max_m_s
+        assert s["min_separation_m"] > MISSION.objectives.min_separation_m
+        assert s["min_beta"] >= 1.0
+
+
+def test_everyone_ends_landed_and_disarmed(flights):
+    for s in flights.values():
+        assert set(s["phases"].values()) == {"done"}
+        assert all(m["received"] > 0 and m["sent"] > 0 for m in s["messages"].values())
+
+
+def test_a_vehicle_killed_mid_flight_is_lost_and_the_rest_finish():
+    result, s = _fly(kill_at_s={"f7": 3.0})
+    assert result.phases["f7"] == "lost"
+    assert all(p == "done" for n, p in result.phases.items() if n != "f7")
+    assert any("lost: f7" in line for line in failed_objectives(MISSION, s))
+
+
+def test_a_refused_arm_is_a_clear_error():
+    result, s = _fly(refuse_arm=("l2",))
+    assert result.phases["l2"] == "failed"
+    assert "l2" in result.errors["l2"] and "ARM" in result.errors["l2"].upper()
+    assert all(p == "done" for n, p in result.phases.items() if n != "l2")
+    lines = failed_objectives(MISSION, s)
+    assert lines and lines[0].startswith("l2:")

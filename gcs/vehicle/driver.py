@@ -61,11 +61,13 @@ class _Driver:
 
 
 class LockstepDriver(_Driver):
-    """Periods end when every active vehicle has reported one (a TIMESYNC request).
+    """Periods end when every vehicle that reports periods has reported this one.
 
-    A vehicle that misses `report_wait_s` of wall time is not waited for again until it
-    reports, so a vanished vehicle costs one wait, not one per period, while its heartbeat
-    timeout (in simulated time) declares it lost.
+    Vehicles in every phase are waited for (the fleet waits for our answer to each of them,
+    DONE and FAILED ones included). A vehicle that misses `report_wait_s` of wall time is not
+    waited for again until it reports, so a vanished vehicle costs one wait, not one per
+    period, while its heartbeat timeout (in simulated time) declares it lost. A report that
+    comes after its period was ticked is answered at once, without ticking anyone again.
     """
 
     def __init__(
@@ -79,7 +81,8 @@ class LockstepDriver(_Driver):
         self.clock = clock
         self.report_wait_s = report_wait_s
         self.stall_timeout_s = stall_timeout_s
-        self._late: set[str] = set()
+        self._late: set[int] = set()  # indices into links
+        self._last_t_s: float | None = None
         self._wake = asyncio.Event()
         for link in self.links:
             link._wake = self._wake
@@ -88,13 +91,10 @@ class LockstepDriver(_Driver):
         loop = asyncio.get_running_loop()
         start = loop.time()
         while True:
-            reported = [lk for lk in self.links if lk.vehicle.pending_period_s is not None]
-            waiting = [
-                lk
-                for lk in self.links
-                if lk.vehicle.active and lk.vehicle.pending_period_s is None
-                and lk.vehicle.name not in self._late
-            ]  # fmt: skip
+            self._answer_stragglers()
+            pending = [lk.vehicle.pending_period_s for lk in self.links]
+            reported = [i for i, p in enumerate(pending) if p is not None]
+            waiting = [i for i, p in enumerate(pending) if p is None and i not in self._late]
             waited = loop.time() - start
             if reported and (not waiting or waited >= self.report_wait_s):
                 break
@@ -104,14 +104,25 @@ class LockstepDriver(_Driver):
             limit = self.report_wait_s if reported else self.stall_timeout_s
             with contextlib.suppress(TimeoutError):
                 await asyncio.wait_for(self._wake.wait(), max(1e-3, limit - waited))
-        for lk in waiting:
-            log.warning("vehicle %s did not report the period; not waiting for it", lk.vehicle.name)
-            self._late.add(lk.vehicle.name)
-        for lk in reported:
-            self._late.discard(lk.vehicle.name)
-        t_s = max(lk.vehicle.pending_period_s for lk in reported)  # type: ignore[type-var]
+        for i in waiting:
+            log.warning(
+                "vehicle %s did not report the period; not waiting for it", self.links[i].vehicle.name
+            )
+        self._late = (self._late | set(waiting)) - set(reported)
+        t_s = max(p for p in pending if p is not None)
         self.clock.advance_to(t_s)
+        self._last_t_s = t_s
         return t_s
+
+    def _answer_stragglers(self) -> None:
+        if self._last_t_s is None:
+            return
+        for link in self.links:
+            p = link.vehicle.pending_period_s
+            if p is not None and p <= self._last_t_s:
+                response = link.vehicle.take_period_response()
+                assert response is not None
+                link.channel.send(response)
 
 
 class RealtimeDriver(_Driver):

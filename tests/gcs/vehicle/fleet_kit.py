@@ -1,7 +1,7 @@
 """Runs gcs Vehicles against the real firmware_sim Fleet over UDP on 127.0.0.1, in lockstep.
 
 Ports: our udpin links are bound first on a random free block and kept (no race); the fleet's
-own block is probed and retried if taken meanwhile. Never the PX4 defaults: other engineers
+own random block is retried when one of its ports is taken. Never the PX4 defaults: other engineers
 run suites on this machine at the same time.
 """
 
@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import random
-import socket
 from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass
 
@@ -24,15 +23,6 @@ from gcs.mavlink.transport import UdpLink
 from gcs.vehicle.config import Phase, VehicleConfig
 from gcs.vehicle.driver import LockstepDriver, RealtimeDriver, VehicleLink
 from gcs.vehicle.state_machine import Vehicle
-
-
-def _udp_port_free(port: int) -> bool:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-        try:
-            sock.bind(("127.0.0.1", port))
-        except OSError:
-            return False
-        return True
 
 
 async def _bind_block(n: int, rng: random.Random) -> tuple[int, list[UdpLink]]:
@@ -89,9 +79,7 @@ async def fleet_flight(
     try:
         fleet = None
         for _ in range(20):
-            fleet_base = rng.randrange(20000, 60000 - n)
-            if not all(_udp_port_free(fleet_base + i) for i in range(n)):
-                continue
+            fleet_base = rng.randrange(20000, 60000 - n)  # a taken port fails start(): retry
             network = NetworkConfig(
                 api_remote_base_port=client_base, api_local_base_port=fleet_base, gcs_enabled=False
             )

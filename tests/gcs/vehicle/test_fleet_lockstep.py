@@ -8,7 +8,7 @@ import pytest
 from fleet_kit import all_in, fleet_flight
 
 from firmware_sim.config import VehicleConfig as SimVehicleConfig
-from gcs.vehicle.commands import CommandRefused
+from gcs.vehicle.commands import CommandRefused, VehicleLost
 from gcs.vehicle.config import Phase, VehicleConfig
 
 pytestmark = pytest.mark.timeout(60)
@@ -111,5 +111,26 @@ def test_realtime_flight_lands_and_answers_timesync_at_once():
             assert not f.fleet.truth(0).armed and v.error is None
             # the fleet streams TIMESYNC requests at 10 Hz of sim time: 40 Hz of wall time here
             assert len(answers) > 20
+
+    asyncio.run(main())
+
+
+def test_a_killed_vehicle_is_lost_and_the_others_land():
+    async def main():
+        sims, gcs = [sim_vehicle(0), sim_vehicle(1)], [gcs_vehicle(0), gcs_vehicle(1)]
+        async with fleet_flight(sims, gcs) as f:
+            dead, alive = f.vehicles
+            await f.run_until(lambda t: all_in(f.vehicles, Phase.READY), max_sim_s=30)
+            f.fleet.kill(0)
+            killed_s = f.clock.now_s()
+            wall_start = asyncio.get_running_loop().time()
+            await f.run_until(lambda t: dead.phase is Phase.LOST, max_sim_s=killed_s + 10)
+            # lost 3 s of simulated time after its last heartbeat (1 Hz), waited for only once
+            assert isinstance(dead.error, VehicleLost) and 3.0 < dead.error.silent_s < 3.05
+            assert 2.0 < f.clock.now_s() - killed_s <= 3.05
+            assert asyncio.get_running_loop().time() - wall_start < 5.0
+            alive.request_land()
+            await f.run_until(lambda t: alive.phase is Phase.DONE, max_sim_s=60)
+            assert dead.phase is Phase.LOST and not f.fleet.truth(1).armed
 
     asyncio.run(main())

@@ -72,6 +72,6 @@ def accel_from_attitude_thrust(
 ) -> F64:
     """Specific thrust in NED from attitude and normalised thrust; add gravity to get u."""
     specific = np.asarray(thrust, np.float64) * gravity_m_s2 / np.asarray(hover_thrust, np.float64)
-    body = np.zeros(np.shape(specific) + (3,))
+    body = np.zeros((*np.shape(specific), 3))
     body[..., 2] = -specific
     return quaternion.rotate(q, body)

@@ -28,7 +28,9 @@ class StateExchange(Protocol):
 @dataclass(frozen=True)
 class TickResult:
     own: dict[str, Kinematics]
+    seen: dict[str, dict[str, NeighbourState]]  # what each agent received from its neighbours
     outputs: dict[str, AgentOutput]
+    q_wxyz: dict[str, F64]  # the attitude setpoint sent
     thrust: dict[str, float]
     limited: dict[str, bool]
 
@@ -60,9 +62,11 @@ async def formation_tick(
     """
     own = {n: k for n in flying if (k := kinematics_of(vehicles[n], frame)) is not None}
     outputs: dict[str, AgentOutput] = {}
+    seen: dict[str, dict[str, NeighbourState]] = {}
     for name in own:
         agent = agents[name]
         if not agent.neighbours:
+            seen[name] = {}
             outputs[name] = agent.command(t_mission_s, own[name], {})
             last_u[name] = outputs[name].u_m_s2
     for name, kin in own.items():
@@ -71,14 +75,14 @@ async def formation_tick(
     for name in own:
         agent = agents[name]
         if agent.neighbours:
-            seen = await exchange.gather(name, agent.neighbours, stamp_s)
-            outputs[name] = agent.command(t_mission_s, own[name], seen)
+            seen[name] = await exchange.gather(name, agent.neighbours, stamp_s)
+            outputs[name] = agent.command(t_mission_s, own[name], seen[name])
             last_u[name] = outputs[name].u_m_s2
-    thrust, limited = {}, {}
+    thrust, limited, quats = {}, {}, {}
     if outputs:
         names = list(outputs)
         q, th, lim = attitude_setpoint(np.stack([outputs[n].u_m_s2 for n in names]), yaw_ned_rad, limits)
         for i, name in enumerate(names):
             vehicles[name].set_attitude_target(q[i], float(th[i]))
-            thrust[name], limited[name] = float(th[i]), bool(lim[i])
-    return TickResult(own, outputs, thrust, limited)
+            thrust[name], limited[name], quats[name] = float(th[i]), bool(lim[i]), q[i]
+    return TickResult(own, seen, outputs, quats, thrust, limited)

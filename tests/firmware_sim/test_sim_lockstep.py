@@ -1,0 +1,92 @@
+"""Lockstep (docs/lockstep.md): determinism, pacing by the client, timeout of a silent client."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+from pymavlink.dialects.v20 import common as mavlink
+from sim_lockstep_client import LockstepClient
+from sim_testkit import FleetThread, fleet_config
+
+from firmware_sim.config import ClockConfig, ImpairmentConfig
+
+M = mavlink
+pytestmark = pytest.mark.timeout(60)
+PERIOD_MS = 20
+
+
+def _command(i: int, command: int, *params: float) -> M.MAVLink_message:
+    p = [*params, *[0.0] * (7 - len(params))]
+    return M.MAVLink_command_long_message(i + 1, 1, command, 0, *p)
+
+
+def flight_script(i: int, t_s: float) -> list[M.MAVLink_message]:
+    """Arm, take off, fly offboard attitude setpoints, land: keyed on simulated time only."""
+    tick = round(t_s * 1000 / PERIOD_MS)
+    nan = math.nan
+    if tick == 25:
+        return [_command(i, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)]
+    if tick == 30:
+        return [_command(i, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, nan, nan, nan, nan)]
+    out = []
+    if 200 <= tick < 300:
+        roll = 0.1 * math.sin(tick / 10) * (1 if i == 0 else -1)
+        q = [math.cos(roll / 2), math.sin(roll / 2), 0.0, 0.0]
+        out.append(M.MAVLink_set_attitude_target_message(0, i + 1, 1, 7, q, 0, 0, 0, 0.5))
+    if tick == 210:
+        out.append(_command(i, M.MAV_CMD_DO_SET_MODE, 1, 6, 0))
+    if tick == 300:
+        out.append(_command(i, M.MAV_CMD_NAV_LAND))
+    return out
+
+
+def _run(seed: int, t_end_s: float, impairment: ImpairmentConfig) -> list[list[bytes]]:
+    clock = ClockConfig(mode="lockstep", lockstep_period_ms=PERIOD_MS, lockstep_timeout_ms=2000)
+    config = fleet_config(2, clock, impairment=impairment, paper_disturbance=True)
+    config = type(config)(config.vehicles, config.home, config.network, config.clock, seed)
+    client = LockstepClient(config.network.api_remote_base_port, 2, flight_script)
+    try:
+        with FleetThread(config) as fleet:
+            client.run_until(t_end_s)
+            truth = fleet.run(lambda: fleet.fleet.truth(0))
+            assert truth.armed and truth.pos_ned_m[2] < -1.0  # it really flew
+            assert fleet.fleet.lockstep.timeouts == 0
+    finally:
+        client.close()
+    return client.received
+
+
+def test_two_lockstep_runs_with_the_same_seed_are_identical_byte_for_byte() -> None:
+    impaired = ImpairmentConfig(loss_prob=0.05, latency_ms=15, jitter_ms=10, duplicate_prob=0.05)
+    first = _run(7, 7.0, impaired)
+    second = _run(7, 7.0, impaired)
+    assert [len(r) for r in first] == [len(r) for r in second]
+    assert first == second
+    other_seed = _run(8, 7.0, impaired)
+    assert other_seed != first  # the seed drives the impairments
+
+
+def test_lockstep_runs_faster_than_real_time_and_waits_for_the_client() -> None:
+    clock = ClockConfig(mode="lockstep", lockstep_period_ms=PERIOD_MS, lockstep_timeout_ms=300)
+    config = fleet_config(1, clock)
+    client = LockstepClient(config.network.api_remote_base_port, 1, lambda i, t: [])
+    try:
+        with FleetThread(config) as fleet:
+            start = time.monotonic()
+            client.run_until(5.0)
+            wall = time.monotonic() - start
+            assert wall < 5.0 / 2, f"lockstep ran at only {5.0 / wall:.1f}x real time"
+            # The client is gone: the fleet holds t for a timeout per period, three times, then
+            # drops it from the wait set and paces itself (speed 1).
+            held_at = fleet.sim_time_s()
+            time.sleep(0.2)
+            assert fleet.sim_time_s() == held_at
+            time.sleep(1.2)
+            assert fleet.run(lambda: fleet.fleet.lockstep.wait_set) == set()
+            resumed = fleet.sim_time_s()
+            time.sleep(0.3)
+            assert fleet.sim_time_s() > resumed + 0.1
+    finally:
+        client.close()

@@ -18,6 +18,12 @@ from urllib.parse import urlsplit
 log = logging.getLogger(__name__)
 
 Receiver = Callable[[bytes], None]
+PX4_SITL_API_BASE_PORT = 14540
+
+
+def px4_sitl_url(instance: int, host: str = "0.0.0.0") -> str:
+    """Where PX4 SITL instance i (sysid i+1) sends its offboard/API link."""
+    return f"udpin://{host}:{PX4_SITL_API_BASE_PORT + instance}"
 
 
 class Link(Protocol):

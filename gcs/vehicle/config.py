@@ -39,7 +39,7 @@ class VehicleConfig:
     lockstep: bool = False  # True: defer TIMESYNC answers to the period driver
     command: CommandPolicy = field(default_factory=CommandPolicy)
     heartbeat_timeout_s: float = 3.0  # silent this long after discovery: LOST
-    discover_timeout_s: float | None = None  # None: wait for the vehicle indefinitely
+    discover_timeout_s: float | None = 30.0  # never heard from this long: LOST (None: wait)
     gcs_heartbeat_period_s: float = 1.0
     # NAV_TAKEOFF param7 is AMSL (PX4): home altitude + start height. Home comes from
     # HOME_POSITION / GLOBAL_POSITION_INT; this is the fallback when neither arrived.

@@ -18,8 +18,10 @@ import logging
 from collections.abc import Sequence
 
 from gcs.clock import Clock, SimClock
-from gcs.mavlink.channel import MavlinkChannel
-from gcs.mavlink.codec import Frame
+from gcs.mavlink.channel import FrameTap, MavlinkChannel
+from gcs.mavlink.codec import Encoder, Frame
+from gcs.mavlink.transport import UdpLink
+from gcs.vehicle.config import VehicleConfig
 from gcs.vehicle.state_machine import Vehicle
 
 log = logging.getLogger(__name__)
@@ -42,6 +44,23 @@ class VehicleLink:
         self.channel.send_all(self.vehicle.on_message(frame))
         if self.vehicle.pending_period_s is not None and self._wake is not None:
             self._wake.set()
+
+    @classmethod
+    async def open(
+        cls,
+        url: str,
+        config: VehicleConfig,
+        clock: Clock,
+        tap: FrameTap | None = None,
+        encoder: Encoder | None = None,
+    ) -> VehicleLink:
+        """A vehicle on its own UDP link (see `gcs.mavlink.transport` for the URL forms)."""
+        link = await UdpLink.open(url)
+        channel = MavlinkChannel(link, clock, tap=tap, vehicle_sysid=config.sysid or 0)
+        return cls(Vehicle(config, clock, encoder), channel)
+
+    def close(self) -> None:
+        self.channel.close()
 
     def tick(self, now_s: float) -> None:
         """This period's setpoints and commands, then (lockstep) the period's release."""

@@ -18,19 +18,21 @@ from firmware_sim.config import ClockConfig, FleetConfig, NetworkConfig
 from firmware_sim.config import VehicleConfig as SimVehicleConfig
 from firmware_sim.fleet import Fleet
 from gcs.clock import Clock, SimClock, WallClock
-from gcs.mavlink.channel import FrameTap, MavlinkChannel
-from gcs.mavlink.transport import UdpLink
+from gcs.mavlink.channel import FrameTap
 from gcs.vehicle.config import Phase, VehicleConfig
 from gcs.vehicle.driver import LockstepDriver, RealtimeDriver, VehicleLink
 from gcs.vehicle.state_machine import Vehicle
 
 
-async def _bind_block(n: int, rng: random.Random) -> tuple[int, list[UdpLink]]:
+async def _open_block(
+    configs: list[VehicleConfig], clock: Clock, tap: FrameTap | None, rng: random.Random
+) -> tuple[int, list[VehicleLink]]:
+    """Vehicle links listening (udpin) on consecutive free ports, as PX4 SITL's 14540+i."""
     for _ in range(100):
-        base, links = rng.randrange(20000, 60000 - n), []
+        base, links = rng.randrange(20000, 60000 - len(configs)), []
         try:
-            for i in range(n):
-                links.append(await UdpLink.open(f"udpin://127.0.0.1:{base + i}"))
+            for i, cfg in enumerate(configs):
+                links.append(await VehicleLink.open(f"udpin://127.0.0.1:{base + i}", cfg, clock, tap))
             return base, links
         except OSError:
             for link in links:
@@ -69,9 +71,8 @@ async def fleet_flight(
 ) -> AsyncIterator[FleetFlight]:
     rng = random.Random()
     n = len(sim_vehicles)
-    client_base, udp_links = await _bind_block(n, rng)
     clock: Clock = SimClock() if realtime_speed is None else WallClock()
-    channels = [MavlinkChannel(link, clock, tap=tap) for link in udp_links]
+    client_base, links = await _open_block(gcs_vehicles, clock, tap, rng)
     if realtime_speed is None:
         sim_clock = ClockConfig(mode="lockstep")
     else:
@@ -92,9 +93,6 @@ async def fleet_flight(
                 fleet = None
         assert fleet is not None, "no free block of UDP ports for the fleet"
         try:
-            links = [
-                VehicleLink(Vehicle(cfg, clock), ch) for cfg, ch in zip(gcs_vehicles, channels, strict=True)
-            ]
             if isinstance(clock, SimClock):
                 driver: LockstepDriver | RealtimeDriver = LockstepDriver(links, clock)
             else:
@@ -103,8 +101,8 @@ async def fleet_flight(
         finally:
             await fleet.stop()
     finally:
-        for channel in channels:
-            channel.close()
+        for link in links:
+            link.close()
 
 
 def all_in(vehicles: list[Vehicle], *phases: Phase) -> bool:

@@ -14,7 +14,7 @@ from gcs.vehicle.config import Phase, VehicleConfig
 pytestmark = pytest.mark.timeout(60)
 FLIGHT = [
     Phase.DISCOVER, Phase.CONFIGURE, Phase.ARM, Phase.TAKEOFF, Phase.GOTO_START, Phase.READY,
-    Phase.LANDING, Phase.DONE,
+    Phase.MISSION, Phase.LANDING, Phase.DONE,
 ]  # fmt: skip
 
 
@@ -44,7 +44,20 @@ def test_three_vehicles_fly_to_start_hold_and_land_disarmed():
                 assert math.dist(truth.pos_ned_m, v.config.start_ned_m) < 0.35
                 assert v.telemetry.px4_main_mode == 6 and v.telemetry.armed
             ready_s = f.clock.now_s()
-            await f.run_until(lambda t: t >= ready_s + 1.0, max_sim_s=60)  # hold a second
+            await f.run_until(lambda t: t >= ready_s + 0.5, max_sim_s=60)  # hold on position
+            for v in f.vehicles:
+                v.start_mission()
+
+            def hover(t):  # the orchestrator's part: level attitude at hover thrust
+                trace(t)
+                for v in f.vehicles:
+                    v.set_attitude_target((1.0, 0.0, 0.0, 0.0), 0.5)
+                return t >= ready_s + 1.5
+
+            await f.run_until(hover, max_sim_s=60)
+            for i, v in enumerate(f.vehicles):  # flown by our attitude setpoints, still there
+                assert f.fleet.vehicles[i].commander.setpoint.__class__.__name__ == "AttitudeSetpoint"
+                assert math.dist(f.fleet.truth(i).pos_ned_m, v.config.start_ned_m) < 0.5
             for v in f.vehicles:
                 v.request_land()
             await f.run_until(lambda t: trace(t) or all_in(f.vehicles, Phase.DONE), max_sim_s=60)

@@ -70,7 +70,7 @@ class Vehicle:
 
     @property
     def active(self) -> bool:
-        """Still taking part: the lockstep driver waits for active vehicles only."""
+        """Still flying its part: not DONE, LOST or FAILED (the summary's "who finished")."""
         return not self.phase.terminal
 
     # --- what the orchestrator asks for ----------------------------------------------------

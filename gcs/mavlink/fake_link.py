@@ -32,10 +32,17 @@ class FakeLink:
         self._receiver = receiver
 
     def send(self, data: bytes) -> None:
+        self._send(data, lossy=True)
+
+    def send_reliably(self, data: bytes) -> None:
+        """Exempt from loss, as the mock fleet exempts its lockstep period requests."""
+        self._send(data, lossy=False)
+
+    def _send(self, data: bytes, lossy: bool) -> None:
         if self._closed:
             return
         self.sent.append(data)
-        if self._loss and self._rng.random() < self._loss:
+        if lossy and self._loss and self._rng.random() < self._loss:
             self.dropped += 1
             return
         other = self._other

@@ -30,11 +30,13 @@ class Flight:
     phases: list[list[Phase]] = field(default_factory=list)  # per vehicle, phases in order
 
     @classmethod
-    def make(cls, configs: list[VehicleConfig], autopilots: list[FakeAutopilot]) -> Flight:
+    def make(
+        cls, configs: list[VehicleConfig], autopilots: list[FakeAutopilot], loss: float = 0.0, seed: int = 0
+    ) -> Flight:
         clock = SimClock()
         flight = cls(clock, [], autopilots, [], [])
-        for config, ap in zip(configs, autopilots, strict=True):
-            gcs_end, ap_end = FakeLink.pair()
+        for i, (config, ap) in enumerate(zip(configs, autopilots, strict=True)):
+            gcs_end, ap_end = FakeLink.pair(loss=loss, seed=seed + i)
             log: list[bytes] = []
             ap_end.set_receiver(lambda data, ap=ap, end=ap_end, log=log: _vehicle_rx(ap, end, log, data))
             vehicle = Vehicle(config, clock)
@@ -50,12 +52,15 @@ class Flight:
         return asyncio.run(self._run(max_periods, each))
 
     async def _run(self, max_periods: int, each) -> float:
-        driver = LockstepDriver(self.links, self.clock, report_wait_s=0.05, stall_timeout_s=0.2)
+        driver = LockstepDriver(self.links, self.clock, report_wait_s=0.01, stall_timeout_s=0.2)
         t_s = self.clock.now_s()
         for _ in range(max_periods):
             for ap, end in zip(self.autopilots, self.ends, strict=True):
-                for raw in ap.period(DT_S):
+                frames = ap.period(DT_S)
+                for raw in frames[:-1]:
                     end.send(raw)
+                if frames:  # the period request, last, is never lost (as in firmware_sim)
+                    end.send_reliably(frames[-1])
             t_s = await driver.next_period()
             stop = each(t_s) if each else None
             driver.finish_period(t_s)

@@ -147,3 +147,13 @@ def test_two_runs_send_identical_bytes():
         return flight.sent
 
     assert run() == run()
+
+
+def test_reaches_ready_over_a_lossy_link_by_retrying():
+    ap = FakeAutopilot(sysid=1)
+    flight = Flight.make([config()], [ap], loss=0.1, seed=3)
+    fly_to_ready(flight)
+    assert flight.phases[0] == FLOW
+    counters = flight.links[0].channel.counters()
+    assert counters.frames_lost > 10 and counters.lost_by_sysid.keys() == {1}
+    assert any(conf > 0 for _, _, conf, _ in ap.commands)  # some command needed a retry

@@ -1,0 +1,114 @@
+"""Byte-level tests of the pure codec and telemetry builders (no sockets, no clocks)."""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+from pymavlink.dialects.v20 import common as mavlink
+
+from firmware_sim.autopilot.commander import LandedState
+from firmware_sim.autopilot.modes import FlightMode
+from firmware_sim.config import HomeConfig
+from firmware_sim.mavlink import codec, telemetry
+from firmware_sim.mavlink.snapshot import VehicleSnapshot
+
+M = mavlink
+
+
+def x25_crc(data: bytes) -> int:
+    """MAVLink's CRC-16/MCRF4XX, written out independently of pymavlink."""
+    crc = 0xFFFF
+    for byte in data:
+        tmp = byte ^ (crc & 0xFF)
+        tmp = (tmp ^ (tmp << 4)) & 0xFF
+        crc = ((crc >> 8) ^ (tmp << 8) ^ (tmp << 3) ^ (tmp >> 4)) & 0xFFFF
+    return crc
+
+
+def frame(seq: int, sysid: int, compid: int, msg_id: int, payload: bytes, crc_extra: int) -> bytes:
+    payload = payload.rstrip(b"\0") or b"\0"  # MAVLink 2 trims trailing zeros (keeps one)
+    header = struct.pack("<BBBBBBB", len(payload), 0, 0, seq, sysid, compid, msg_id & 0xFF)
+    header += struct.pack("<BB", (msg_id >> 8) & 0xFF, msg_id >> 16)
+    crc = x25_crc(header + payload + bytes([crc_extra]))
+    return b"\xfd" + header + payload + struct.pack("<H", crc)
+
+
+def test_heartbeat_bytes_match_a_hand_built_frame() -> None:
+    msg = M.MAVLink_heartbeat_message(2, 12, 0x81, 4 << 16 | 3 << 24, 4, 3)
+    payload = struct.pack("<IBBBBB", 4 << 16 | 3 << 24, 2, 12, 0x81, 4, 3)
+    assert codec.encode(msg, sysid=3, compid=1, seq=200) == frame(200, 3, 1, 0, payload, 50)
+
+
+def test_trailing_zeros_are_trimmed_as_mavlink2_requires() -> None:
+    msg = M.MAVLink_attitude_message(1234, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0)
+    payload = struct.pack("<Iffffff", 1234, 0.5, 0, 0, 0, 0, 0)
+    encoded = codec.encode(msg, sysid=1, compid=1, seq=0)
+    assert encoded == frame(0, 1, 1, 30, payload, 39)
+    assert encoded[1] == 8  # time_boot_ms + roll only
+
+
+def test_seq_wraps_at_256() -> None:
+    msg = M.MAVLink_system_time_message(1, 2)
+    assert codec.encode(msg, sysid=1, compid=1, seq=256 + 7)[4] == 7
+
+
+def test_decode_counts_bad_crc_truncation_and_junk() -> None:
+    good = codec.encode(M.MAVLink_system_time_message(5, 6), sysid=1, compid=1, seq=1)
+    assert len(codec.decode_datagram(good + good).messages) == 2
+    flipped = bytearray(good)
+    flipped[12] ^= 0x10
+    assert codec.decode_datagram(bytes(flipped)).bad_crc == 1
+    truncated = codec.decode_datagram(good[:-3])
+    assert truncated.messages == () and truncated.malformed == 1
+    junk_then_good = codec.decode_datagram(b"\x00\x01junk" + good)
+    assert len(junk_then_good.messages) == 1 and junk_then_good.malformed >= 1
+
+
+@given(st.floats(width=32, allow_nan=False), st.floats(width=32, allow_nan=False),
+       st.integers(0, 2**32 - 1), st.integers(0, 255))
+def test_attitude_round_trip_is_exact_in_float32(roll: float, yaw: float, t_ms: int,
+                                                 seq: int) -> None:
+    msg = M.MAVLink_attitude_message(t_ms, roll, 0.25, yaw, 0.0, -1.5, 3.0)
+    (decoded,) = codec.decode_datagram(codec.encode(msg, sysid=9, compid=1, seq=seq)).messages
+    assert (decoded.time_boot_ms, decoded.roll, decoded.yaw) == (t_ms, roll, yaw)
+    assert decoded.get_seq() == seq and decoded.get_srcSystem() == 9
+
+
+def test_addressing_rules() -> None:
+    arm = M.MAVLink_command_long_message(2, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
+    assert codec.is_for(arm, 2, 1) and not codec.is_for(arm, 3, 1)
+    assert codec.is_for(M.MAVLink_command_long_message(0, 0, 400, 0, 1, 0, 0, 0, 0, 0, 0), 3, 1)
+    assert not codec.is_for(M.MAVLink_command_long_message(2, 5, 400, 0, 1, 0, 0, 0, 0, 0, 0), 2, 1)
+    assert codec.is_for(M.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3), 2, 1)  # broadcast
+
+
+def _snapshot(**kw: object) -> VehicleSnapshot:
+    base = dict(
+        sysid=1, time_us=12_345_678, pos_ned_m=(111.195, 0.0, -10.0), vel_ned_m_s=(1.0, -2.0, 0.5),
+        q_body_to_ned=(1.0, 0.0, 0.0, 0.0), rate_body_rad_s=(0.0, 0.0, 0.0),
+        euler_rad=(0.0, 0.0, np.pi / 2), armed=True, mode=FlightMode.OFFBOARD,
+        landed_state=LandedState.IN_AIR, prearm_ok=True, home=HomeConfig(47.0, 8.0, 500.0),
+        home_ned_m=(0.0, 0.0, 0.0),
+    )
+    base.update(kw)
+    return VehicleSnapshot(**base)  # type: ignore[arg-type]
+
+
+def test_telemetry_builders_encode_px4_conventions() -> None:
+    s = _snapshot()
+    hb = telemetry.heartbeat(s)
+    assert hb.custom_mode == 6 << 16 and hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+    gpi = telemetry.global_position_int(s)
+    assert gpi.time_boot_ms == 12_345
+    assert gpi.lat == 470_010_000 and gpi.lon == 80_000_000  # 111.195 m north = 0.001 deg
+    assert (gpi.alt, gpi.relative_alt) == (510_000, 10_000)
+    assert (gpi.vx, gpi.vy, gpi.vz, gpi.hdg) == (100, -200, 50, 9000)
+    assert telemetry.extended_sys_state(s).landed_state == M.MAV_LANDED_STATE_IN_AIR
+    status = telemetry.sys_status(_snapshot(prearm_ok=False))
+    assert status.onboard_control_sensors_present & M.MAV_SYS_STATUS_PREARM_CHECK
+    assert not status.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK
+    assert telemetry.timesync_request(s).ts1 == 12_345_678_000
+    assert telemetry.system_time(s).time_unix_usec == telemetry.SIM_EPOCH_UNIX_US + 12_345_678

@@ -1,0 +1,135 @@
+"""Vehicle-config TOML -> frozen config objects: the only place that reads raw dicts.
+
+Layout (every table optional; see docs/firmware_sim.md):
+    seed = 1
+    [home]            lat_deg, lon_deg, alt_m
+    [defaults]        any VehicleConfig key, applied to every vehicle
+    [defaults.impairment] / [defaults.params]
+    [[vehicles]]      one table per vehicle, in index order, same keys as [defaults]
+Errors name the file, the key and what was expected; unknown keys are errors.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from firmware_sim.autopilot.params import ParamStore, UnknownParamError
+from firmware_sim.config import HomeConfig, ImpairmentConfig, VehicleConfig, default_spawn_ned_m
+
+
+class ConfigError(ValueError):
+    pass
+
+
+Parser = Callable[[Any], Any]
+
+
+def _number(value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise TypeError("a number")
+    return float(value)
+
+
+def _boolean(value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise TypeError("true or false")
+    return value
+
+
+def _vector3(value: Any) -> tuple[float, float, float]:
+    if not isinstance(value, list) or len(value) != 3:
+        raise TypeError("a list of 3 numbers")
+    return tuple(_number(v) for v in value)  # type: ignore[return-value]
+
+
+def _attitude_model(value: Any) -> str:
+    if value not in ("px4", "first_order"):
+        raise TypeError('"px4" or "first_order"')
+    return value
+
+
+def _params(value: Any) -> tuple[tuple[str, float], ...]:
+    if not isinstance(value, dict):
+        raise TypeError("a table of PARAM_NAME = number")
+    for name in value:
+        try:
+            ParamStore.spec(name)
+        except UnknownParamError:
+            raise TypeError(f"known parameter names, not {name!r}") from None
+    return tuple((name, _number(v)) for name, v in value.items())
+
+
+VEHICLE_KEYS: dict[str, Parser] = {
+    "spawn_ned_m": _vector3, "spawn_yaw_rad": _number, "mass_kg": _number,
+    "drag_n_s_m": _number, "hover_thrust": _number, "attitude_model": _attitude_model,
+    "attitude_tau_s": _number, "paper_disturbance": _boolean, "wind_ned_m_s": _vector3,
+    "prearm_ok": _boolean, "params": _params,
+}
+IMPAIRMENT_KEYS: dict[str, Parser] = {f.name: _number for f in dataclasses.fields(ImpairmentConfig)}
+HOME_KEYS: dict[str, Parser] = {f.name: _number for f in dataclasses.fields(HomeConfig)}
+
+
+def _table(path: Path, where: str, raw: Any, keys: dict[str, Parser]) -> dict[str, Any]:
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{path}: {where}: expected a table")
+    out = {}
+    for key, value in raw.items():
+        if key not in keys:
+            raise ConfigError(f"{path}: {where}.{key}: unknown key (expected one of "
+                              f"{', '.join(sorted(keys))})")
+        try:
+            out[key] = keys[key](value)
+        except TypeError as exc:
+            raise ConfigError(f"{path}: {where}.{key}: expected {exc}, got {value!r}") from None
+    return out
+
+
+def _vehicle(path: Path, where: str, raw: Any) -> dict[str, Any]:
+    raw = dict(raw) if isinstance(raw, dict) else raw
+    impairment = raw.pop("impairment", None) if isinstance(raw, dict) else None
+    fields = _table(path, where, raw, VEHICLE_KEYS)
+    if impairment is not None:
+        fields["impairment"] = _table(path, f"{where}.impairment", impairment, IMPAIRMENT_KEYS)
+    return fields
+
+
+def _merge(defaults: dict[str, Any], own: dict[str, Any], index: int) -> VehicleConfig:
+    fields = {"spawn_ned_m": default_spawn_ned_m(index), **defaults, **own}
+    impairment = {**defaults.get("impairment", {}), **own.get("impairment", {})}
+    fields["impairment"] = ImpairmentConfig(**impairment)
+    fields["params"] = tuple({**dict(defaults.get("params", ())),
+                              **dict(own.get("params", ()))}.items())
+    return VehicleConfig(**fields)
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleFile:
+    vehicles: tuple[VehicleConfig, ...]
+    default_vehicle: Callable[[int], VehicleConfig]
+    home: HomeConfig
+    seed: int | None
+
+
+def load(path: Path) -> VehicleFile:
+    try:
+        raw = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+    unknown = set(raw) - {"seed", "home", "defaults", "vehicles"}
+    if unknown:
+        raise ConfigError(f"{path}: unknown top-level key(s) {sorted(unknown)}")
+    seed = raw.get("seed")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
+        raise ConfigError(f"{path}: seed: expected an integer, got {seed!r}")
+    home = HomeConfig(**_table(path, "home", raw.get("home", {}), HOME_KEYS))
+    defaults = _vehicle(path, "defaults", raw.get("defaults", {}))
+    listed = raw.get("vehicles", [])
+    if not isinstance(listed, list):
+        raise ConfigError(f"{path}: vehicles: expected an array of tables ([[vehicles]])")
+    vehicles = tuple(_merge(defaults, _vehicle(path, f"vehicles[{i}]", v), i)
+                     for i, v in enumerate(listed))
+    return VehicleFile(vehicles, lambda i: _merge(defaults, {}, i), home, seed)

@@ -25,11 +25,14 @@ def _root() -> None:
 
 
 def _setup_logging(verbose: bool) -> None:
+    """Warnings from everything; the flight's own milestones at INFO; all of it with --verbose."""
     logging.basicConfig(
-        level=logging.DEBUG if verbose else logging.INFO,
+        level=logging.DEBUG if verbose else logging.WARNING,
         format="%(message)s",
         handlers=[RichHandler(console=console, show_path=False)],
     )
+    if not verbose:
+        logging.getLogger("gcs.flight").setLevel(logging.INFO)
 
 
 def _mission(name: str):  # type: ignore[no-untyped-def]

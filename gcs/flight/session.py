@@ -47,7 +47,11 @@ def run_fly(
     if len(laws) == 2:
         ft = summaries["finite-time"]["settle_time_s"].get("0.01")
         pd = summaries["pd"]["settle_time_s"].get("0.01")
-        console.print(f"settle time at 0.01 m: finite-time {ft} s, PD {pd} s")
+        def fmt(v: float | None) -> str:
+            return "never" if v is None else f"{v:.2f} s"
+
+        verdict = "finite-time first" if ft is not None and (pd is None or ft < pd) else "PD not beaten"
+        console.print(f"settle time at 0.01 m: finite-time {fmt(ft)}, PD {fmt(pd)} ({verdict})")
     bad = [f"{law}: {line}" for law, lines in failures.items() for line in lines]
     if bad:
         console.print(

@@ -1,0 +1,40 @@
+"""Agents over zenoh: neighbour-only delivery, and a silent neighbour goes stale, unwaited."""
+
+import asyncio
+import time
+
+import numpy as np
+
+from gcs.agents.kinematics import NeighbourState
+from gcs.bus.zenoh_bus import BusConfig, ZenohSession
+from gcs.flight.free_ports import free_port_run
+from gcs.flight.zenoh_exchange import ZenohExchange
+
+
+def state(x, t):
+    return NeighbourState(np.full(3, x), np.zeros(3), np.zeros(3), t)
+
+
+def test_neighbours_only_and_stale_peers_are_not_waited_for():
+    async def scenario():
+        port = free_port_run(1)
+        config = BusConfig(prefix=f"t{port}", listen=(f"tcp/127.0.0.1:{port}",), stale_after_s=0.1)
+        with ZenohSession(config) as session:
+            ex = ZenohExchange(session, {"a": ("b",), "b": ("a",), "c": ()}, wait_s=0.5)
+            await asyncio.sleep(0.2)  # let the subscribers be declared
+            for t in (0.0, 0.02):
+                for name, x in (("a", 1.0), ("b", 2.0), ("c", 3.0)):
+                    ex.publish(name, t, state(x, t))
+                seen_a = await ex.gather("a", ("b",), t)
+            assert set(seen_a) == {"b"} and not seen_a["b"].stale
+            assert seen_a["b"].pos_m[0] == 2.0
+            assert ex._buses["a"].latest("c") is None  # a never subscribed to c
+            # b falls silent; once older than the bound, a reads it as stale without waiting.
+            ex.publish("a", 0.5, state(1.0, 0.5))
+            started = time.perf_counter()
+            seen = await ex.gather("a", ("b",), 0.5)
+            return seen, time.perf_counter() - started
+
+    seen, waited = asyncio.run(scenario())
+    assert seen["b"].stale and seen["b"].stamp_s == 0.02
+    assert waited < 0.25

@@ -43,12 +43,14 @@ class RigidBodyPhysics:
         rate_sp = np.clip(rate_sp, -p.max_rate_rad_s, p.max_rate_rad_s)
         rate_px4 = s.rate_body_rad_s + (rate_sp - s.rate_body_rad_s) * (dt_s / RATE_LOOP_TAU_S)
 
-        # First-order model: a fraction of the remaining rotation each step.
-        frac = (1.0 - np.exp(-dt_s / p.attitude_tau_s))[:, None]
-        rate_simple = np.where(
-            att, rotations.to_rotation_vector(err) * frac / dt_s, cmd.rate_ff_body_rad_s
-        )
-        rate = np.where(self.first_order[:, None], rate_simple, rate_px4)
+        rate = rate_px4
+        if self.first_order.any():
+            # First-order model: a fraction of the remaining rotation each step.
+            frac = (1.0 - np.exp(-dt_s / p.attitude_tau_s))[:, None]
+            rate_simple = np.where(
+                att, rotations.to_rotation_vector(err) * frac / dt_s, cmd.rate_ff_body_rad_s
+            )
+            rate = np.where(self.first_order[:, None], rate_simple, rate_px4)
         q = quaternion.multiply(s.q_body_to_ned, rotations.from_rotation_vector(rate * dt_s))
         s.q_body_to_ned = q / np.linalg.norm(q, axis=1, keepdims=True)
         s.rate_body_rad_s = rate
@@ -58,9 +60,7 @@ class RigidBodyPhysics:
         m = p.mass_kg
         thrust01 = np.where(cmd.motors_on, np.clip(cmd.thrust_sp, 0.0, 1.0), 0.0)
         s.thrust_n = thrust01 * m * GRAVITY_M_S2 / p.hover_thrust
-        body_force = np.zeros((len(m), 3))
-        body_force[:, 2] = -s.thrust_n
-        force_ned = quaternion.rotate(s.q_body_to_ned, body_force)
+        force_ned = -s.thrust_n[:, None] * _body_z_in_ned(s.q_body_to_ned)
         acc = force_ned / m[:, None] - (p.drag_n_s_m / m)[:, None] * (s.vel_ned_m_s - p.wind_ned_m_s)
         acc[:, 2] += GRAVITY_M_S2
         if p.paper_disturbance.any():
@@ -82,3 +82,9 @@ class RigidBodyPhysics:
             s.rate_body_rad_s[resting] = 0.0
             s.q_body_to_ned[resting] = rotations.yaw_only(s.q_body_to_ned[resting])
         s.on_ground = resting
+
+
+def _body_z_in_ned(q: np.ndarray) -> np.ndarray:
+    """Third column of the body->NED rotation matrix: where the body's down axis points."""
+    w, x, y, z = q.T
+    return np.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], axis=1)

@@ -1,0 +1,116 @@
+"""The Fleet as a library: spawn points in the common frame, killing a vehicle, impairments."""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+import socket
+import time
+
+import pytest
+from sim_mav_client import Client
+from sim_testkit import FleetThread, fleet_config, free_port_block
+
+from firmware_sim import geo
+from firmware_sim.config import ClockConfig, FleetConfig, ImpairmentConfig, VehicleConfig
+from firmware_sim.fleet import Fleet
+
+pytestmark = pytest.mark.timeout(60)
+SPAWNS = ((0.0, 0.0, 0.0), (5.0, -3.0, 0.0), (-4.0, 8.0, 0.0))
+
+
+def _spawned(config: FleetConfig) -> FleetConfig:
+    vehicles = tuple(VehicleConfig(spawn_ned_m=p) for p in SPAWNS)
+    return dataclasses.replace(config, vehicles=vehicles)
+
+
+def test_local_position_is_in_the_common_frame_of_the_shared_home() -> None:
+    config = _spawned(fleet_config(3, ClockConfig(speed=4.0)))
+    clients = [Client(config.network.api_remote_base_port + i, sysid=i + 1) for i in range(3)]
+    try:
+        with FleetThread(config):
+            for client, spawn in zip(clients, SPAWNS, strict=True):
+                local = client.wait("LOCAL_POSITION_NED")
+                assert (local.x, local.y, local.z) == pytest.approx(spawn, abs=1e-6)
+                gpi = client.wait("GLOBAL_POSITION_INT")
+                lat, lon, alt = geo.ned_to_global(config.home, spawn)
+                assert (gpi.lat, gpi.lon, gpi.alt) == (round(lat * 1e7), round(lon * 1e7),
+                                                       round(alt * 1000))
+                home = client.wait("HOME_POSITION")
+                assert (home.x, home.y, home.z) == pytest.approx(spawn, abs=1e-6)
+    finally:
+        for client in clients:
+            client.close()
+
+
+def _silent_for(sock: socket.socket, seconds: float) -> bool:
+    sock.settimeout(0.05)
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        try:
+            sock.recv(65535)
+            return False
+        except TimeoutError:
+            pass
+    return True
+
+
+def test_killed_vehicle_goes_silent_and_falls_while_the_others_fly_on() -> None:
+    config = fleet_config(2, ClockConfig(speed=4.0))
+    base = config.network.api_remote_base_port
+    clients = [Client(base + i, sysid=i + 1) for i in range(2)]
+    try:
+        with FleetThread(config) as fleet:
+            for client in clients:
+                assert client.command(400, 1) == 0
+                assert client.command(22, 0, 0, 0, float("nan"), float("nan"), float("nan"),
+                                      float("nan")) == 0
+            fleet.wait_sim(4.0)
+            fleet.run(lambda: fleet.fleet.kill(1))
+            sent = fleet.fleet.counters(1).tx_datagrams
+            clients[1].close()
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+                sock.bind(("127.0.0.1", base + 1))
+                assert _silent_for(sock, 0.5)
+            fleet.wait_sim(3.0)
+            assert fleet.fleet.counters(1).tx_datagrams == sent
+            dead, alive = fleet.fleet.truth(1), fleet.fleet.truth(0)
+            assert not dead.alive and dead.pos_ned_m[2] == 0.0  # fell to the ground
+            assert alive.alive and alive.pos_ned_m[2] == pytest.approx(-2.5, abs=0.3)
+            clients[0].drain()
+            clients[0].wait("HEARTBEAT")
+    finally:
+        clients[0].close()
+
+
+def test_seeded_loss_drops_about_the_configured_share() -> None:
+    config = fleet_config(1, ClockConfig(speed=4.0), impairment=ImpairmentConfig(loss_prob=0.3))
+    with FleetThread(config) as fleet:
+        fleet.wait_sim(3.0)
+        counters = fleet.fleet.counters(0)
+    share = counters.tx_impairment_dropped / counters.tx_messages
+    assert share == pytest.approx(0.3, abs=0.03)
+    assert counters.tx_datagrams == counters.tx_messages - counters.tx_impairment_dropped
+
+
+def test_fleet_is_an_async_context_manager_on_any_free_ports() -> None:
+    async def scenario() -> tuple[float, float]:
+        config = fleet_config(2, ClockConfig(speed=8.0))
+        async with Fleet(config) as fleet:
+            await fleet.wait_sim_time(1.0)
+            first = fleet.sim_time_s
+            assert fleet.api_address(1)[1] == config.network.api_local_base_port + 1
+        return first, fleet.sim_time_s
+
+    first, after = asyncio.run(asyncio.wait_for(scenario(), 10))
+    assert 1.0 <= first < 1.1 and after == first
+
+
+def test_fleet_reports_busy_ports() -> None:
+    base = free_port_block(1)
+    config = fleet_config(1)
+    net = dataclasses.replace(config.network, api_local_base_port=base)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as squatter:
+        squatter.bind(("127.0.0.1", base))
+        with pytest.raises(OSError):
+            asyncio.run(Fleet(dataclasses.replace(config, network=net)).start())

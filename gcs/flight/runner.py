@@ -21,6 +21,7 @@ from gcs.control.setpoint import thrust_limits
 from gcs.flight.formation_step import StateExchange, formation_tick
 from gcs.flight.plan import flight_plan
 from gcs.flight.trace_builder import TraceBuilder
+from gcs.mavlink import ids
 from gcs.mavlink.channel import MavlinkChannel
 from gcs.mavlink.transport import UdpLink
 from gcs.mission.model import LeaderLaw, Mission
@@ -29,6 +30,15 @@ from gcs.vehicle.driver import LockstepDriver, RealtimeDriver, VehicleLink
 from gcs.vehicle.state_machine import Vehicle
 
 log = logging.getLogger(__name__)
+
+# The formation reads LOCAL_POSITION_NED and ATTITUDE_QUATERNION (set to the control rate by
+# the vehicle layer) and EXTENDED_SYS_STATE; PX4's 100 Hz ATTITUDE and 50 Hz
+# GLOBAL_POSITION_INT would more than double the link load for nothing, so they are stopped.
+UNUSED_STREAMS_OFF = {
+    ids.MSG_ID_EXTENDED_SYS_STATE: 5.0,
+    ids.MSG_ID_ATTITUDE: 0.0,
+    ids.MSG_ID_GLOBAL_POSITION_INT: 0.0,
+}
 
 
 @dataclass(frozen=True)
@@ -97,6 +107,7 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
                 name=p.name, start_ned_m=p.start_ned_m, sysid=p.sysid,
                 start_yaw_ned_rad=mission.yaw_ned_rad, control_rate_hz=mission.control_rate_hz,
                 lockstep=opts.lockstep, heartbeat_timeout_s=opts.heartbeat_timeout_s,
+                extra_streams_hz=UNUSED_STREAMS_OFF,
             )  # fmt: skip
             links.append(VehicleLink(Vehicle(config, clock), channel))
         vehicles = {lk.vehicle.name: lk.vehicle for lk in links}

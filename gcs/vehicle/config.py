@@ -41,9 +41,10 @@ class VehicleConfig:
     heartbeat_timeout_s: float = 3.0  # silent this long after discovery: LOST
     discover_timeout_s: float | None = 30.0  # never heard from this long: LOST (None: wait)
     gcs_heartbeat_period_s: float = 1.0
-    # NAV_TAKEOFF param7 is AMSL (PX4): home altitude + start height. Home comes from
-    # HOME_POSITION / GLOBAL_POSITION_INT; this is the fallback when neither arrived.
-    home_alt_amsl_m: float = 0.0
+    # NAV_TAKEOFF param7 is AMSL (PX4): home altitude + start height. CONFIGURE waits for
+    # home from HOME_POSITION or GLOBAL_POSITION_INT unless this fallback is given.
+    home_alt_amsl_m: float | None = None
+    configure_timeout_s: float = 20.0  # for first position, attitude and home altitude
     takeoff_tolerance_m: float = 0.5  # close enough in height to go on to the start point
     takeoff_timeout_s: float = 30.0
     prestream_s: float = 0.5  # PX4 wants a setpoint stream before it accepts OFFBOARD

@@ -182,10 +182,8 @@ class Vehicle:
         elif phase is Phase.ARM:
             self._queue.append(arm_params(True))
         elif phase is Phase.TAKEOFF:
-            home = self.telemetry.home_alt_amsl_m
-            if home is None:
-                home = self.config.home_alt_amsl_m
-                log.warning("vehicle %s: home altitude unknown, assuming %g m AMSL", self.name, home)
+            home = self._home_alt_amsl_m()
+            assert home is not None, "CONFIGURE waits for it"
             alt = home - self.config.start_ned_m[2]
             self._queue.append(takeoff_params(alt, self.config.start_yaw_ned_rad))
         elif phase is Phase.LANDING:
@@ -257,10 +255,17 @@ class Vehicle:
     def _configure(self, now_s: float) -> list[bytes]:
         done, out = self._commands(now_s)
         tel = self.telemetry
-        if done and tel.pos_ned_m is not None and tel.q_wxyz is not None:
+        known = tel.pos_ned_m is not None and tel.q_wxyz is not None
+        if done and known and self._home_alt_amsl_m() is not None:
             self._enter(Phase.ARM)
             out += self._commands(now_s)[1]
+        else:
+            self._timed_out(now_s, self.config.configure_timeout_s, "position, attitude and home altitude")
         return out
+
+    def _home_alt_amsl_m(self) -> float | None:
+        home = self.telemetry.home_alt_amsl_m
+        return self.config.home_alt_amsl_m if home is None else home
 
     def _arm(self, now_s: float) -> list[bytes]:
         done, out = self._commands(now_s)

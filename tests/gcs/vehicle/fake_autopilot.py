@@ -21,6 +21,7 @@ class FakeAutopilot:
     auto_disarm_s: float | None = 1.0
     speed_m_s: float = 3.0
     silent: bool = False  # stops sending everything (a vehicle gone)
+    sends_home: bool = True  # GLOBAL_POSITION_INT, from which the home altitude follows
     t_s: float = 0.0
     armed: bool = False
     main_mode: int = 4
@@ -60,10 +61,11 @@ class FakeAutopilot:
         t_ms = round(self.t_s * 1000)
         out.append(self._pack(mav.MAVLink_local_position_ned_message(t_ms, *self.pos, *self.vel)))
         out.append(self._pack(mav.MAVLink_attitude_quaternion_message(t_ms, 1, 0, 0, 0, 0, 0, 0)))
-        alt_mm, rel_mm = round((HOME_ALT_M - self.pos[2]) * 1000), round(-self.pos[2] * 1000)
-        out.append(
-            self._pack(mav.MAVLink_global_position_int_message(t_ms, 0, 0, alt_mm, rel_mm, 0, 0, 0, 0))
-        )
+        if self.sends_home:
+            alt_mm, rel_mm = round((HOME_ALT_M - self.pos[2]) * 1000), round(-self.pos[2] * 1000)
+            out.append(
+                self._pack(mav.MAVLink_global_position_int_message(t_ms, 0, 0, alt_mm, rel_mm, 0, 0, 0, 0))
+            )
         out.append(self._pack(mav.MAVLink_extended_sys_state_message(0, self.landed_state)))
         out.append(self._pack(mav.MAVLink_timesync_message(0, round(self.t_s * 1e9))))
         return out

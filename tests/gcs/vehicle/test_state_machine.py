@@ -6,7 +6,7 @@ import pytest
 from fake_autopilot import FakeAutopilot
 from harness import Flight, config, fly_to_ready
 
-from gcs.vehicle.commands import CommandRefused, CommandTimeout, VehicleLost
+from gcs.vehicle.commands import CommandRefused, CommandTimeout, PhaseTimeout, VehicleLost
 from gcs.vehicle.config import Phase
 
 pytestmark = pytest.mark.timeout(30)
@@ -157,3 +157,19 @@ def test_reaches_ready_over_a_lossy_link_by_retrying():
     counters = flight.links[0].channel.counters()
     assert counters.frames_lost > 10 and counters.lost_by_sysid.keys() == {1}
     assert any(conf > 0 for _, _, conf, _ in ap.commands)  # some command needed a retry
+
+
+def test_takeoff_waits_for_the_home_altitude_it_is_relative_to():
+    ap = FakeAutopilot(sysid=1, sends_home=False)
+    flight = Flight.make([config(configure_timeout_s=2.0)], [ap])
+    flight.run(200, lambda t: flight.vehicles[0].phase is Phase.FAILED)
+    assert isinstance(flight.vehicles[0].error, PhaseTimeout)
+    assert "CONFIGURE timed out after 2 s waiting for position, attitude and home altitude" in str(
+        flight.vehicles[0].error
+    )
+    assert 400 not in [c[1] for c in ap.commands]  # never armed
+
+    ap = FakeAutopilot(sysid=1, sends_home=False)
+    flight = Flight.make([config(home_alt_amsl_m=488.0)], [ap])  # told instead
+    fly_to_ready(flight)
+    assert next(c[3][6] for c in ap.commands if c[1] == 22) == pytest.approx(491.0)

@@ -123,5 +123,27 @@ def fly_command(
     raise typer.Exit(code)
 
 
+@app.command("generate-mission")
+def generate_mission(
+    clusters: Annotated[int, typer.Option(help="M: cluster leaders on a ring.")],
+    followers: Annotated[int, typer.Option(help="F: followers per cluster.")],
+    out: Annotated[Path | None, typer.Option(help="Write here (default: print).")] = None,
+) -> None:
+    """A mission like the triangle with M clusters of F followers (1 + M + M·F aircraft)."""
+    from gcs.mission.generate import generate_mission_toml
+
+    try:
+        text = generate_mission_toml(clusters, followers)
+    except ValueError as exc:
+        console.print(f"[red]error:[/red] {exc}")
+        raise typer.Exit(2) from exc
+    if out is None:
+        typer.echo(text)
+    else:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text, encoding="utf-8")
+        console.print(f"mission with {1 + clusters + clusters * followers} aircraft written to {out}")
+
+
 def main() -> None:
     app()

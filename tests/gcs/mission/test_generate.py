@@ -1,0 +1,27 @@
+import numpy as np
+import pytest
+
+from gcs.control.hierarchy import build_hierarchy
+from gcs.mission import load_mission
+from gcs.mission.generate import generate_mission_toml
+from gcs.sim.run import run_ideal
+
+
+@pytest.mark.parametrize(("clusters", "followers"), [(1, 0), (3, 2), (10, 9), (20, 9)])
+def test_generated_missions_load_and_satisfy_assumption_2_1(tmp_path, clusters, followers):
+    path = tmp_path / "gen.toml"
+    path.write_text(generate_mission_toml(clusters, followers))
+    mission = load_mission(str(path))
+    assert len(mission.agent_names) == 1 + clusters + clusters * followers
+    h = build_hierarchy(mission)  # raises if any augmented Laplacian is not an M-matrix
+    if clusters > 1:
+        assert np.allclose(h.formation_center_m, 0, atol=1e-9)  # a regular polygon
+        d = np.linalg.norm(h.offsets_m[1:] - h.offsets_m[:-1], axis=1)
+        assert d.min() >= 1.5 - 1e-9
+
+
+def test_generated_mission_flies_in_the_ideal_model(tmp_path):
+    path = tmp_path / "gen.toml"
+    path.write_text(generate_mission_toml(4, 2))
+    summary = run_ideal(load_mission(str(path)), "finite-time", duration_s=12.0, dt_s=0.002)
+    assert summary["settle_time_s"]["0.05"] is not None

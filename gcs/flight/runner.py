@@ -25,6 +25,7 @@ from gcs.mavlink import ids
 from gcs.mavlink.channel import MavlinkChannel
 from gcs.mavlink.transport import UdpLink
 from gcs.mission.model import LeaderLaw, Mission
+from gcs.record.flight_log import FlightLog
 from gcs.vehicle.config import Phase, VehicleConfig
 from gcs.vehicle.driver import LockstepDriver, RealtimeDriver, VehicleLink
 from gcs.vehicle.state_machine import Vehicle
@@ -153,6 +154,7 @@ async def _loop(
     frame = MissionFrame(mission.formation_origin_alt_m)
     limits = thrust_limits(mission.vehicle)
     trace = TraceBuilder(mission.exogenous.name, hierarchy)
+    flog = FlightLog(opts.recorder, mission, hierarchy)
     last_u: dict[str, np.ndarray] = {}
     mission_start: float | None = None
     landing = False
@@ -162,20 +164,24 @@ async def _loop(
     names = list(vehicles)
     while True:
         t = await driver.next_period()
+        flog.period(t, vehicles)
         phases = {n: v.phase for n, v in vehicles.items()}
         if mission_start is None and not landing:
             failed = [n for n, p in phases.items() if p in (Phase.FAILED, Phase.LOST)]
             if failed:
                 log.error("before the mission: %s", "; ".join(_why(vehicles[n]) for n in failed))
+                flog.event(t, "land", None, "a vehicle failed before the mission", failed=failed)
                 _land_all(vehicles)
                 landing = True
             elif all(p is Phase.READY for p in phases.values()):
                 for v in vehicles.values():
                     v.start_mission()
                 mission_start = t
+                flog.event(t, "mission_start", None, f"{len(vehicles)} aircraft at their start points")
                 log.info("all %d aircraft at their start points: mission starts", len(vehicles))
         if opts.stop is not None and opts.stop.is_set() and not landing:
             log.warning("stop requested: landing the fleet")
+            flog.event(t, "land", None, "stop requested")
             _land_all(vehicles)
             landing = True
         if mission_start is not None and not landing:
@@ -185,6 +191,7 @@ async def _loop(
                     fleet.kill(names.index(name))
                     killed.add(name)
                     log.warning("killed %s at mission time %.2f s (test)", name, tau)
+                    flog.event(t, "kill", name, "simulated power loss (test)")
             flying = {n for n, v in vehicles.items() if v.phase is Phase.MISSION}
             tick = await formation_tick(
                 tau, t, agents, vehicles, flying, frame, exchange, limits, mission.yaw_ned_rad, last_u
@@ -192,16 +199,18 @@ async def _loop(
             trace.add(tau, tick, agents)
             saturated += sum(bool(o.internals.get("saturated")) for o in tick.outputs.values())
             limited += sum(tick.limited.values())
-            _record_tick(opts.recorder, t, tick)
+            flog.tick(t, tau, tick)
             if tau >= duration or not flying:
                 _land_all(vehicles)
                 landing = True
                 log.info("mission time %.1f s reached: landing", tau)
+                flog.event(t, "land", None, "mission time reached" if flying else "no aircraft flying")
         driver.finish_period(t)
         if progress is not None:
             phase = "mission" if mission_start is not None and not landing else _phase_summary(phases)
             progress(phase, t, None if mission_start is None else t - mission_start)
         if all(v.phase.terminal for v in vehicles.values()):
+            flog.period(t, vehicles)  # the final phases
             break
     return FlightResult(
         law=opts.law,
@@ -231,14 +240,6 @@ def _phase_summary(phases: dict[str, Phase]) -> str:
     for p in phases.values():
         counts[p.value] = counts.get(p.value, 0) + 1
     return ", ".join(f"{k} {n}" for k, n in sorted(counts.items()))
-
-
-def _record_tick(recorder: Any, t_s: float, tick) -> None:  # type: ignore[no-untyped-def]
-    if recorder is None:
-        return
-    from gcs.record.channels import record_tick
-
-    record_tick(recorder, t_s, tick)
 
 
 def default_log_path(mission: str, law: str) -> Path:

@@ -16,6 +16,7 @@ from rich.table import Table
 from gcs.flight.objectives import failed_objectives, flight_summary
 from gcs.flight.runner import FlyOptions, default_log_path, fly
 from gcs.mission.model import Mission
+from gcs.record.flight_log import record_outcome
 from gcs.record.recorder import FlightRecorder
 from gcs.report_table import summary_rows
 
@@ -85,11 +86,13 @@ async def _one_flight(
                 status.update(f"{law}: {phase}; sim t = {t_s:6.1f} s{extra}")
 
             result = await fly(opts, progress)
+        summary = flight_summary(mission, result, str(path))
+        record_outcome(recorder, result.sim_time_s, summary, failed_objectives(mission, summary))
     finally:
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.remove_signal_handler(sig)
         recorder.close()
-    return flight_summary(mission, result, str(path))
+    return summary
 
 
 def _version() -> str:

@@ -11,6 +11,7 @@ import json
 import logging
 import queue
 import threading
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, Literal
 
@@ -21,11 +22,16 @@ log = logging.getLogger(__name__)
 MAVLINK_ENCODING = "mavlink2"  # raw frames exactly as on the wire
 _STOP = object()
 
+# A decoded message for the writer: (topic, schema name, JSON schema, time_s, JSON-ready object).
+JsonMessage = tuple[str, str, dict[str, Any], float, Any]
+
 
 class FlightRecorder:
     def __init__(self, path: Path, metadata: dict[str, str], attachments: dict[str, str]) -> None:
         self.path = path
         path.parent.mkdir(parents=True, exist_ok=True)
+        # A finished chunk (larger than the file buffer) reaches the OS as it is written, so a
+        # SIGKILL loses only the chunk still being filled.
         self._file = path.open("wb")
         self._writer = Writer(self._file, chunk_size=64 * 1024, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library="formation-gcs")
@@ -45,6 +51,14 @@ class FlightRecorder:
 
     def json(self, topic: str, schema_name: str, schema: dict[str, Any], time_s: float, obj: Any) -> None:
         self._queue.put(("json", topic, time_s, (schema_name, schema, obj)))
+
+    def submit(self, build: Callable[..., Iterable[JsonMessage]], *args: Any) -> None:
+        """Run `build(*args)` on the writer thread and write the JSON messages it returns.
+
+        The loop hands over its (immutable) values as they are; turning them into JSON costs
+        the loop nothing.
+        """
+        self._queue.put(("build", "", 0.0, (build, args)))
 
     @property
     def counts(self) -> dict[str, int]:
@@ -66,6 +80,11 @@ class FlightRecorder:
                 log.exception("recorder: could not write a message")
 
     def _write(self, kind: str, topic: str, time_s: float, payload: Any) -> None:
+        if kind == "build":
+            build, args = payload
+            for topic_, schema_name, schema, t_s, obj in build(*args):
+                self._write("json", topic_, t_s, (schema_name, schema, obj))
+            return
         stamp_ns = max(0, round(time_s * 1e9))
         if kind == "raw":
             channel = self._channel(topic, MAVLINK_ENCODING, 0, {"dialect": "common", "mavlink": "2"})

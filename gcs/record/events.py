@@ -1,0 +1,65 @@
+"""Flight events, found by comparing each vehicle's state with the previous period's.
+
+Watching from outside keeps the state machine free of recording hooks: phase changes (lost and
+failed vehicles among them), arming, PX4 mode changes (a failsafe shows as an unasked-for mode)
+and the landed state. The runner adds its own decisions (mission start, landing and why).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from gcs.mavlink import ids
+from gcs.record import schemas
+from gcs.record.recorder import JsonMessage
+
+TOPIC = "/events"
+_MAIN_MODES = {
+    0: "none", 1: "manual", 2: "altctl", 3: "posctl", 4: "auto", 5: "acro", 6: "offboard", 7: "stabilized"
+}  # fmt: skip
+_AUTO_SUB_MODES = {1: "ready", 2: "takeoff", 3: "loiter", 4: "mission", 5: "rtl", 6: "land", 8: "follow"}
+_LANDED = {0: "undefined", 1: "on ground", 2: "in air", 3: "taking off", 4: "landing"}
+
+
+@dataclass(frozen=True)
+class VehicleStatus:
+    phase: str
+    armed: bool
+    mode: str
+    landed: str
+    error: str | None
+
+
+def status_of(vehicle: Any) -> VehicleStatus:
+    tel = vehicle.telemetry
+    main = _MAIN_MODES.get(tel.px4_main_mode, str(tel.px4_main_mode))
+    if tel.px4_main_mode == ids.PX4_MAIN_MODE_AUTO:
+        main += "." + _AUTO_SUB_MODES.get(tel.px4_sub_mode, str(tel.px4_sub_mode))
+    error = None if vehicle.error is None else str(vehicle.error)
+    return VehicleStatus(vehicle.phase.value, tel.armed, main, _LANDED.get(tel.landed_state, "?"), error)
+
+
+def event(t_s: float, kind: str, vehicle: str | None, detail: str = "", **data: Any) -> JsonMessage:
+    obj = {"t_s": t_s, "kind": kind, "vehicle": vehicle, "detail": detail, "data": data}
+    return TOPIC, "gcs.Event", schemas.EVENT, t_s, obj
+
+
+def changes(t_s: float, name: str, old: VehicleStatus | None, new: VehicleStatus) -> list[JsonMessage]:
+    """The events between two statuses of one vehicle (`old` None: the first one seen)."""
+    out = []
+    if old is None or old.phase != new.phase:
+        out.append(event(t_s, "phase", name, f"{old.phase if old else '-'} -> {new.phase}"))
+        if new.phase == "lost":
+            out.append(event(t_s, "vehicle_lost", name, new.error or ""))
+        elif new.phase == "failed":
+            out.append(event(t_s, "vehicle_failed", name, new.error or ""))
+    if old is not None and old.armed != new.armed:
+        out.append(event(t_s, "armed" if new.armed else "disarmed", name))
+    if old is not None and old.mode != new.mode:
+        out.append(event(t_s, "mode", name, f"{old.mode} -> {new.mode}"))
+        if new.phase == "mission" and new.mode != "offboard":
+            out.append(event(t_s, "failsafe", name, f"left offboard for {new.mode} during the mission"))
+    if old is not None and old.landed != new.landed:
+        out.append(event(t_s, "landed_state", name, new.landed))
+    return out

@@ -147,3 +147,7 @@ def generate_mission(
 
 def main() -> None:
     app()
+
+
+if __name__ == "__main__":
+    main()

@@ -36,6 +36,8 @@ def failed_objectives(mission: Mission, summary: dict[str, Any]) -> list[str]:
     """One line per objective that did not hold (empty: the mission succeeded)."""
     o = mission.objectives
     out = []
+    if summary.get("interrupted"):
+        out.append("flight interrupted (Ctrl-C or SIGTERM): the fleet was landed early")
     for name, error in summary["errors"].items():
         out.append(f"{name}: {error}")
     lost = [n for n, p in summary["phases"].items() if p == "lost"]

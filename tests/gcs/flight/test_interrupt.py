@@ -39,5 +39,5 @@ def test_sigint_lands_everyone_and_closes_the_recording(tmp_path):
     assert "stop requested: landing the fleet" in text
     assert "11 done" in text  # every aircraft landed and disarmed
     assert proc.returncode != 0  # the mission's objectives were not all met
-    assert "objective failed" in text
+    assert "objective failed finite-time: flight interrupted" in text
     assert any(m.topic.startswith("/mavlink/") for m in read_messages(Path(record), strict=True))

@@ -46,6 +46,10 @@ class ImpairedOutbox:
                 heapq.heappush(self._queue, (release_us, self._order, datagram))
         return ready
 
+    @property
+    def pending(self) -> bool:
+        return bool(self._queue)
+
     def release(self, now_us: int) -> list[bytes]:
         out = []
         while self._queue and self._queue[0][0] <= now_us:

@@ -84,6 +84,8 @@ class UdpLink(asyncio.DatagramProtocol):
             self._sendto(datagram)
 
     def flush(self, now_us: int) -> None:
+        if not self.outbox.pending:
+            return
         for datagram in self.outbox.release(now_us):
             if self.alive:
                 self._sendto(datagram)

@@ -66,9 +66,15 @@ class Client:
             except queue.Empty:
                 return
 
+    def await_peer(self) -> None:
+        """mavutil's udpin only knows where to send after it has received something."""
+        if getattr(self.conn, "last_address", None) is None:
+            self.heartbeat()
+
     def command(self, command: int, *params: float, timeout_s: float = 5.0,
                 target: int | None = None) -> int:
         """COMMAND_LONG with up to 7 params; returns the COMMAND_ACK result."""
+        self.await_peer()
         p = list(params) + [0.0] * (7 - len(params))
         self.mav.command_long_send(
             target_system=self.sysid if target is None else target, target_component=1,
@@ -107,11 +113,13 @@ class Client:
 
     def set_param(self, name: str, value: float):
         """PARAM_SET of a REAL32 parameter; returns the PARAM_VALUE echo."""
+        self.await_peer()
         self.mav.param_set_send(self.sysid, 1, name.encode(), value, mavlink.MAV_PARAM_TYPE_REAL32)
         return self.wait("PARAM_VALUE", lambda m: m.param_id == name)
 
     def set_param_int(self, name: str, value: int):
         """PARAM_SET of an INT32 parameter, encoded byte-wise as PX4 expects."""
+        self.await_peer()
         self.mav.param_set_send(self.sysid, 1, name.encode(), int_as_float(value),
                                 mavlink.MAV_PARAM_TYPE_INT32)
         return self.wait("PARAM_VALUE", lambda m: m.param_id == name

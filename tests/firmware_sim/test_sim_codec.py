@@ -5,6 +5,7 @@ from __future__ import annotations
 import struct
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink
@@ -112,3 +113,12 @@ def test_telemetry_builders_encode_px4_conventions() -> None:
     assert not status.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK
     assert telemetry.timesync_request(s).ts1 == 12_345_678_000
     assert telemetry.system_time(s).time_unix_usec == telemetry.SIM_EPOCH_UNIX_US + 12_345_678
+
+
+@given(st.floats(-3.1, 3.1), st.floats(-1.5, 1.5), st.floats(-3.1, 3.1))
+def test_scalar_euler_matches_flightmath(roll: float, pitch: float, yaw: float) -> None:
+    from firmware_sim.vehicle import euler_of
+    from flightmath import quaternion
+
+    q = tuple(quaternion.from_euler(roll, pitch, yaw).tolist())
+    assert euler_of(q) == pytest.approx(tuple(float(a) for a in quaternion.to_euler(q)), abs=1e-9)

@@ -1,0 +1,80 @@
+"""Benchmark (not a test): real-time factor of N hovering vehicles with no client.
+
+    .venv/bin/python bench/bench_fleet.py [--sim-seconds 10] [--counts 10 100]
+
+Every vehicle is armed and taken off through its commander (as a MAVLink command would), then
+the fleet runs unpaced (speed 1e6) with its default streams on both links, sending to free
+loopback ports nobody reads. The figure is simulated seconds per wall second.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import dataclasses
+import os
+import random
+import socket
+import sys
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+from firmware_sim.config import ClockConfig, NetworkConfig, fleet_of
+from firmware_sim.fleet import Fleet
+
+
+def _free_block(n: int) -> int:
+    for _ in range(200):
+        base = random.randrange(20000, 60000 - n)
+        try:
+            socks = []
+            for i in range(n):
+                sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                socks.append(sock)
+                sock.bind(("127.0.0.1", base + i))
+            return base
+        except OSError:
+            continue
+        finally:
+            for sock in socks:
+                sock.close()
+    raise RuntimeError("no free ports")
+
+
+async def _measure(n: int, sim_seconds: float, gcs: bool) -> float:
+    network = NetworkConfig(api_remote_base_port=_free_block(n), api_local_base_port=_free_block(n),
+                            gcs_enabled=gcs, gcs_remote_port=_free_block(1),
+                            gcs_local_base_port=_free_block(n))
+    config = fleet_of(n, network=network, clock=ClockConfig(speed=1e6))
+    async with Fleet(config) as fleet:
+        await fleet.wait_sim_time(0.1)
+        for vehicle in fleet.vehicles:
+            assert vehicle.commander.arm(fleet.sim_time_us, force=False) == 0
+            assert vehicle.commander.takeoff(None) == 0
+        await fleet.wait_sim_time(5.0)  # climbed to MIS_TAKEOFF_ALT and holding
+        assert all(fleet.truth(i).pos_ned_m[2] < -2.0 for i in range(n)), "not hovering"
+        start_sim, start_wall = fleet.sim_time_s, time.perf_counter()
+        await fleet.wait_sim_time(start_sim + sim_seconds)
+        wall = time.perf_counter() - start_wall
+        sent = sum(fleet.counters(i).tx_datagrams for i in range(n))
+    rtf = sim_seconds / wall
+    print(f"{n:4d} vehicles, GCS link {'on ' if gcs else 'off'}: real-time factor {rtf:7.2f} "
+          f"({sim_seconds:.0f} s simulated in {wall:.2f} s wall, {sent} datagrams sent)")
+    return rtf
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sim-seconds", type=float, default=10.0)
+    parser.add_argument("--counts", type=int, nargs="+", default=[10, 100])
+    args = parser.parse_args()
+    print(f"python {sys.version.split()[0]}, {os.cpu_count()} CPUs, physics step "
+          f"{dataclasses.fields(ClockConfig)[2].default} us")
+    for n in args.counts:
+        for gcs in (True, False):
+            asyncio.run(_measure(n, args.sim_seconds, gcs))
+
+
+if __name__ == "__main__":
+    main()

@@ -161,9 +161,12 @@ async def _loop(
     killed: set[str] = set()
     saturated = limited = 0
     t = 0.0
+    t_first: float | None = None  # the flight clock's first period (wall clock: arbitrary origin)
     names = list(vehicles)
     while True:
         t = await driver.next_period()
+        if t_first is None:
+            t_first = t
         flog.period(t, vehicles)
         phases = {n: v.phase for n, v in vehicles.items()}
         if mission_start is None and not landing:
@@ -218,7 +221,7 @@ async def _loop(
         errors={n: str(v.error) for n, v in vehicles.items() if v.error is not None},
         trace=trace.build() if len(trace) > 1 else None,
         mission_start_s=mission_start,
-        sim_time_s=t,
+        sim_time_s=t - (t_first or 0.0),
         wall_time_s=0.0,
         messages={},
         saturated_ticks=saturated,

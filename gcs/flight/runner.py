@@ -68,10 +68,11 @@ class FlightResult:
     errors: dict[str, str]
     trace: Any
     mission_start_s: float | None
-    sim_time_s: float
+    sim_time_s: float  # flight duration on the flight's clock
     wall_time_s: float
     messages: dict[str, dict[str, int]]
     saturated_ticks: int = 0
+    end_clock_s: float = 0.0  # the flight clock at the end (what recordings are stamped with)
     limited_ticks: int = 0
 
 
@@ -222,6 +223,7 @@ async def _loop(
         trace=trace.build() if len(trace) > 1 else None,
         mission_start_s=mission_start,
         sim_time_s=t - (t_first or 0.0),
+        end_clock_s=t,
         wall_time_s=0.0,
         messages={},
         saturated_ticks=saturated,

@@ -88,7 +88,7 @@ async def _one_flight(
             result = await fly(opts, progress)
         summary = flight_summary(mission, result, str(path))
         summary["interrupted"] = stop.is_set()
-        record_outcome(recorder, result.sim_time_s, summary, failed_objectives(mission, summary))
+        record_outcome(recorder, result.end_clock_s, summary, failed_objectives(mission, summary))
     finally:
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.remove_signal_handler(sig)

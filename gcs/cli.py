@@ -145,6 +145,74 @@ def generate_mission(
         console.print(f"mission with {1 + clusters + clusters * followers} aircraft written to {out}")
 
 
+def _gains(items: list[str]) -> dict[str, float]:
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        try:
+            out[key.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep:
+            console.print(f"[red]error:[/red] --gain {item!r}: expected NAME=NUMBER, e.g. k1=3.0")
+            raise typer.Exit(2)
+    return out
+
+
+@app.command("replay")
+def replay_command(
+    file: Annotated[Path, typer.Argument(help="A flight recording (.mcap).")],
+    check: Annotated[bool, typer.Option(help="Exit 1 if any setpoint differs beyond --tolerance.")] = False,
+    tolerance: Annotated[float, typer.Option(help="Largest allowed |Δq|, |Δthrust|, |Δu|.")] = 0.0,
+    law: Annotated[str | None, typer.Option(help="Replay with another law: finite-time or pd.")] = None,
+    gain: Annotated[
+        list[str] | None, typer.Option(help="Override a gain, e.g. k1=3.0 or follower.upsilon=2 (repeat).")
+    ] = None,
+    verbose: bool = False,
+) -> None:
+    """Re-run a recorded flight's controllers on its recorded inputs and compare the setpoints."""
+    from gcs.replay.engine import replay
+    from gcs.replay.recorded import ReplayError
+    from gcs.replay.table import replay_table
+
+    _setup_logging(verbose)
+    try:
+        result = replay(file, law, _gains(gain or []))
+    except ReplayError as exc:
+        console.print(f"[red]error:[/red] {exc}")
+        raise typer.Exit(2) from exc
+    console.print(replay_table(result, tolerance))
+    if result.truncated:
+        tau = "no tick" if result.last_tau_s is None else f"mission time {result.last_tau_s:.2f} s"
+        console.print(f"[yellow]file cut:[/yellow] {result.truncated}; replayed up to {tau}")
+    verdict = f"largest difference {result.largest:.3g} (tolerance {tolerance:g})"
+    if result.largest > tolerance:
+        console.print(f"[red]commands differ[/red]: {verdict}")
+        raise typer.Exit(1 if check else 0)
+    console.print(f"[green]replay matches[/green]: {verdict}")
+
+
+@app.command("report")
+def report_command(
+    file: Annotated[Path, typer.Argument(help="A flight recording (.mcap).")],
+    compare: Annotated[Path | None, typer.Option(help="A second recording to overlay (e.g. PD).")] = None,
+    out: Annotated[Path | None, typer.Option(help="Output folder (default <file>-report/).")] = None,
+    verbose: bool = False,
+) -> None:
+    """Figures (after the paper's Figures 3–5) and a markdown summary of a recorded flight."""
+    from gcs.replay.recorded import ReplayError
+    from gcs.report.writer import write_report
+
+    _setup_logging(verbose)
+    try:
+        written = write_report(file, compare, out)
+    except ReplayError as exc:
+        console.print(f"[red]error:[/red] {exc}")
+        raise typer.Exit(2) from exc
+    for path in written:
+        console.print(f"wrote {path}")
+
+
 def main() -> None:
     app()
 

@@ -8,18 +8,20 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mcap.exceptions import McapError
-from mcap.records import Channel, Message, Metadata
+from mcap.records import Attachment, Channel, Chunk, Message, Metadata
 from mcap.stream_reader import StreamReader
 
 
 class RecordingTruncated(Exception):
     """The file ends early; `messages_read` messages before the cut were readable."""
 
-    def __init__(self, path: Path, messages_read: int, reason: str) -> None:
+    def __init__(self, path: Path, messages_read: int, reason: str, last_time_s: float | None = None) -> None:
+        upto = "" if last_time_s is None else f", the last at t = {last_time_s:.2f} s"
         super().__init__(
-            f"{path}: recording is truncated or corrupt after {messages_read} messages ({reason})"
+            f"{path}: recording is truncated or corrupt after {messages_read} messages{upto} ({reason})"
         )
         self.messages_read = messages_read
+        self.last_time_s = last_time_s
 
 
 @dataclass(frozen=True)
@@ -34,6 +36,7 @@ def read_messages(path: Path, strict: bool = False) -> Iterator[RecordedMessage]
     """Every message in file order; on a cut-off file, stop at the cut (or raise if strict)."""
     channels: dict[int, Channel] = {}
     count = 0
+    last_ns: int | None = None
     with path.open("rb") as f:
         try:
             for record in StreamReader(f, skip_magic=False).records:
@@ -42,19 +45,32 @@ def read_messages(path: Path, strict: bool = False) -> Iterator[RecordedMessage]
                 elif isinstance(record, Message):
                     ch = channels[record.channel_id]
                     count += 1
+                    last_ns = record.log_time
                     yield RecordedMessage(ch.topic, ch.message_encoding, record.log_time, record.data)
         except (McapError, EOFError, ValueError, KeyError, struct.error) as exc:
             if strict:
-                raise RecordingTruncated(path, count, str(exc) or type(exc).__name__) from exc
+                last_s = None if last_ns is None else last_ns / 1e9
+                raise RecordingTruncated(path, count, str(exc) or type(exc).__name__, last_s) from exc
 
 
 def read_metadata(path: Path) -> dict[str, dict[str, str]]:
-    out: dict[str, dict[str, str]] = {}
+    return {r.name: dict(r.metadata) for r in _header_records(path) if isinstance(r, Metadata)}
+
+
+def read_attachments(path: Path) -> dict[str, bytes]:
+    return {r.name: r.data for r in _header_records(path) if isinstance(r, Attachment)}
+
+
+def _header_records(path: Path) -> list[Metadata | Attachment]:
+    """Metadata and attachments: FlightRecorder writes them before the first chunk."""
+    out: list[Metadata | Attachment] = []
     with path.open("rb") as f:
         try:
-            for record in StreamReader(f).records:
-                if isinstance(record, Metadata):
-                    out[record.name] = dict(record.metadata)
+            for record in StreamReader(f, emit_chunks=True).records:
+                if isinstance(record, Metadata | Attachment):
+                    out.append(record)
+                elif isinstance(record, Chunk):
+                    break
         except (McapError, EOFError, ValueError, struct.error):
             pass
     return out

@@ -1,0 +1,1 @@
+"""Re-run a recorded flight's controllers on its recorded inputs (`gcs replay`)."""

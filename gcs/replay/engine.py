@@ -1,0 +1,103 @@
+"""Re-run the recorded ticks through freshly built agents and compare the setpoints.
+
+The agents are rebuilt from the file's own mission and law (or an override) and fed, tick by
+tick in recorded order, exactly the inputs they had in flight: their own kinematics and the
+neighbour states they received. The attitude mapping is called on the same rows in the same
+order as in flight, so a lockstep recording replays bit for bit.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flightmath.thrust_attitude import ThrustLimits
+from gcs.agents.controllers import build_agents
+from gcs.control.hierarchy import build_hierarchy
+from gcs.control.setpoint import attitude_setpoint, thrust_limits
+from gcs.record.reader import RecordingTruncated
+from gcs.replay.recorded import RecordedFlight, ReplayError, open_recording, with_gains
+from gcs.replay.ticks import RecordedTick, read_ticks
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class VehicleDiff:
+    """The largest difference between recomputed and recorded commands of one vehicle
+    (accumulated tick by tick during the replay)."""
+
+    ticks: int = 0
+    q: float = 0.0  # max |Δq| over components (q and −q are the same attitude)
+    thrust: float = 0.0
+    u_m_s2: float = 0.0  # max |Δu| over axes, the law's output before the attitude mapping
+    first_diverged_tau_s: float | None = None
+
+    @property
+    def largest(self) -> float:
+        return max(self.q, self.thrust, self.u_m_s2)
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    flight: RecordedFlight
+    law: str
+    gains: dict[str, float]
+    ticks: int
+    vehicles: dict[str, VehicleDiff]
+    truncated: str | None = None  # the reader's message when the file was cut
+    last_tau_s: float | None = None
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def largest(self) -> float:
+        return max((d.largest for d in self.vehicles.values()), default=0.0)
+
+    @property
+    def changed(self) -> bool:
+        return self.law != self.flight.law or bool(self.gains)
+
+
+def replay(path: Path, law: str | None = None, gains: dict[str, float] | None = None) -> ReplayResult:
+    flight = open_recording(path)
+    law = law or flight.law
+    if law not in ("finite-time", "pd"):
+        raise ReplayError(f"law '{law}': expected finite-time or pd")
+    gains = dict(gains or {})
+    mission = with_gains(flight.mission, gains)
+    agents = build_agents(mission, build_hierarchy(mission), law)  # type: ignore[arg-type]
+    limits = thrust_limits(mission.vehicle)
+    diffs: dict[str, VehicleDiff] = {name: VehicleDiff() for name in agents}
+    count, last_tau, truncated = 0, None, None
+    try:
+        for tick in read_ticks(path):
+            _replay_tick(tick, agents, mission.yaw_ned_rad, limits, diffs)
+            count, last_tau = count + 1, tick.tau_s
+    except RecordingTruncated as exc:
+        truncated = str(exc)
+        log.warning("%s; replayed the %d ticks before the cut", exc, count)
+    if count == 0 and truncated is None:
+        raise ReplayError(f"{path}: no control ticks recorded (the mission never started?)")
+    vehicles = {n: d for n, d in diffs.items() if d.ticks}
+    return ReplayResult(flight, law, gains, count, vehicles, truncated, last_tau)
+
+
+def _replay_tick(
+    tick: RecordedTick, agents: dict[str, Any], yaw_ned_rad: float, limits: ThrustLimits,
+    diffs: dict[str, VehicleDiff],
+) -> None:  # fmt: skip
+    u = np.stack([agents[a.name].command(tick.tau_s, a.own, a.seen).u_m_s2 for a in tick.agents])
+    q, thrust, _ = attitude_setpoint(u, yaw_ned_rad, limits)
+    for i, a in enumerate(tick.agents):
+        d = diffs[a.name]
+        dq = min(np.abs(q[i] - a.q_wxyz).max(), np.abs(q[i] + a.q_wxyz).max())
+        du = float(np.abs(u[i] - a.u_m_s2).max())
+        dt = abs(float(thrust[i]) - a.thrust)
+        if (dq or du or dt) and d.first_diverged_tau_s is None:
+            d.first_diverged_tau_s = tick.tau_s
+        d.ticks += 1
+        d.q, d.thrust, d.u_m_s2 = max(d.q, float(dq)), max(d.thrust, dt), max(d.u_m_s2, du)

@@ -1,0 +1,110 @@
+"""The recorded control ticks, in recorded order, rebuilt from the `/agent/<name>/*` channels."""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gcs.agents.controllers import AgentOutput
+from gcs.agents.kinematics import Kinematics, NeighbourState
+from gcs.flight.formation_step import TickResult
+from gcs.record.reader import RecordedMessage, RecordingTruncated, read_messages
+
+log = logging.getLogger(__name__)
+F64 = NDArray[np.float64]
+_PARTS = ("control", "bus", "setpoint")
+
+
+@dataclass(frozen=True)
+class AgentTick:
+    """One agent's recorded tick: its inputs (own, seen) and what it commanded."""
+
+    name: str
+    own: Kinematics
+    seen: dict[str, NeighbourState]
+    u_m_s2: F64
+    internals: dict[str, Any]
+    q_wxyz: F64
+    thrust: float
+    limited: bool
+
+
+@dataclass(frozen=True)
+class RecordedTick:
+    t_s: float
+    tau_s: float
+    agents: tuple[AgentTick, ...]  # in the row order of the tick's attitude mapping
+
+    def as_tick_result(self) -> TickResult:
+        return TickResult(
+            own={a.name: a.own for a in self.agents},
+            seen={a.name: a.seen for a in self.agents},
+            outputs={a.name: AgentOutput(a.u_m_s2, a.internals) for a in self.agents},
+            q_wxyz={a.name: a.q_wxyz for a in self.agents},
+            thrust={a.name: a.thrust for a in self.agents},
+            limited={a.name: a.limited for a in self.agents},
+        )
+
+
+def _vec(values: list[float]) -> F64:
+    return np.asarray(values, dtype=np.float64)
+
+
+def _agent(name: str, parts: dict[str, dict[str, Any]]) -> tuple[int, int, AgentTick]:
+    c, b, s = (parts[p] for p in _PARTS)
+    seen = {
+        n: NeighbourState(_vec(v["pos_m"]), _vec(v["vel_m_s"]), _vec(v["u_m_s2"]), v["stamp_s"], v["stale"])
+        for n, v in b["received"].items()
+    }
+    tick = AgentTick(
+        name, Kinematics(_vec(c["pos_m"]), _vec(c["vel_m_s"])), seen, _vec(c["u_m_s2"]),
+        c.get("internals", {}), _vec(s["q_wxyz"]), s["thrust"], s["limited"],
+    )  # fmt: skip
+    return s["batch_index"], s["batch_size"], tick
+
+
+def _assemble(t_s: float, parts: dict[str, dict[str, dict[str, Any]]]) -> RecordedTick | None:
+    complete = {n: p for n, p in parts.items() if all(k in p for k in _PARTS)}
+    rows = sorted(_agent(n, p) for n, p in complete.items())
+    if not rows or len(rows) != rows[0][1] or [r[0] for r in rows] != list(range(len(rows))):
+        log.warning("tick at t = %.3f s is incomplete in the recording; skipped", t_s)
+        return None
+    tau = next(iter(complete.values()))["control"]["tau_s"]
+    return RecordedTick(t_s, tau, tuple(r[2] for r in rows))
+
+
+def read_ticks(path: Path) -> Iterator[RecordedTick]:
+    """Every complete recorded tick in order; a cut file raises `RecordingTruncated` at the cut."""
+    return ticks_of(read_messages(path, strict=True))
+
+
+def ticks_of(messages: Iterable[RecordedMessage]) -> Iterator[RecordedTick]:
+    """The ticks among a recording's messages (the others are passed over)."""
+    current = 0.0
+    parts: dict[str, dict[str, dict[str, Any]]] = {}
+    try:
+        for msg in messages:
+            if not msg.topic.startswith("/agent/"):
+                continue
+            _, _, name, part = msg.topic.split("/", 3)
+            if part not in _PARTS:
+                continue
+            obj = json.loads(msg.data)
+            if obj["t_s"] != current:
+                if parts and (tick := _assemble(current, parts)) is not None:
+                    yield tick
+                current, parts = obj["t_s"], {}
+            parts.setdefault(name, {})[part] = obj
+    except RecordingTruncated:
+        if parts and (tick := _assemble(current, parts)) is not None:
+            yield tick  # the last tick before the cut, if it was recorded whole
+        raise
+    if parts and (tick := _assemble(current, parts)) is not None:
+        yield tick

@@ -1,0 +1,94 @@
+"""A recorded flight as the report needs it: its trace, its summary, its counters, one pass."""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections import Counter
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from gcs.analysis.trace import Trace
+from gcs.control.hierarchy import build_hierarchy
+from gcs.flight.objectives import flight_summary
+from gcs.flight.runner import FlightResult
+from gcs.flight.trace_builder import TraceBuilder
+from gcs.record.reader import RecordedMessage, RecordingTruncated, read_messages
+from gcs.replay.recorded import RecordedFlight, ReplayError, open_recording
+from gcs.replay.ticks import ticks_of
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class FlightData:
+    flight: RecordedFlight
+    trace: Trace
+    summary: dict[str, Any]  # the keys of `gcs fly`'s summary, computed from the recording
+    events: tuple[dict[str, Any], ...]
+    truncated: str | None
+
+
+class _Side:
+    """What the report reads besides the ticks, gathered as the messages stream past."""
+
+    def __init__(self) -> None:
+        self.counts: Counter[str] = Counter()
+        self.phases: dict[str, str] = {}
+        self.events: list[dict[str, Any]] = []
+        self.recorded_summary: dict[str, Any] = {}
+        self.saturated = self.limited = 0
+        self.last_t_s = 0.0
+
+    def watch(self, messages: Iterable[RecordedMessage]) -> Iterator[RecordedMessage]:
+        for m in messages:
+            self.counts[m.topic] += 1
+            self.last_t_s = max(self.last_t_s, m.log_time_ns / 1e9)
+            if m.topic.endswith("/telemetry"):
+                self.phases[m.topic.split("/")[2]] = json.loads(m.data)["phase"]
+            elif m.topic == "/events":
+                self.events.append(json.loads(m.data))
+            elif m.topic == "/flight/summary":
+                self.recorded_summary = json.loads(m.data)
+            elif m.topic.endswith("/control"):
+                self.saturated += b'"saturated":true' in m.data
+            elif m.topic.endswith("/setpoint"):
+                self.limited += b'"limited":true' in m.data
+            yield m
+
+    def messages(self) -> dict[str, dict[str, int]]:
+        lost = {n: m.get("lost", 0) for n, m in self.recorded_summary.get("messages", {}).items()}
+        return {
+            name: {"sent": self.counts[f"/mavlink/{name}/tx"], "received": self.counts[f"/mavlink/{name}/rx"],
+                   "lost": lost.get(name, 0)}
+            for name in self.phases
+        }  # fmt: skip
+
+
+def load_flight(path: Path) -> FlightData:
+    flight = open_recording(path)
+    mission = flight.mission
+    builder = TraceBuilder(mission.exogenous.name, build_hierarchy(mission))
+    side = _Side()
+    truncated = None
+    start = None
+    try:
+        for tick in ticks_of(side.watch(read_messages(path, strict=True))):
+            start = tick.t_s - tick.tau_s
+            builder.add(tick.tau_s, tick.as_tick_result(), {})
+    except RecordingTruncated as exc:
+        truncated = str(exc)
+        log.warning("%s; the report covers what was read", exc)
+    if len(builder) < 2:
+        raise ReplayError(f"{path}: fewer than two complete control ticks recorded; nothing to report")
+    failed = ("vehicle_lost", "vehicle_failed")
+    errors = {e["vehicle"]: e["detail"] for e in side.events if e["kind"] in failed}
+    result = FlightResult(
+        law=flight.law, phases=side.phases, errors=errors, trace=builder.build(), mission_start_s=start,
+        sim_time_s=side.last_t_s, wall_time_s=side.recorded_summary.get("wall_time_s") or 0.0,
+        messages=side.messages(), saturated_ticks=side.saturated, limited_ticks=side.limited,
+    )  # fmt: skip
+    summary = flight_summary(mission, result, str(path))
+    return FlightData(flight, result.trace, summary, tuple(side.events), truncated)

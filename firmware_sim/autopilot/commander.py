@@ -64,7 +64,7 @@ class Commander:
         self.setpoint: AttitudeSetpoint | PositionSetpoint | None = None
         self.setpoints_accepted = 0
         self.setpoints_rejected = 0
-        self._sp_times_us: tuple[int, int] = (-(10**12), -(10**12))  # (previous, last)
+        self._last_sp_us = -(10**12)  # never
         self._armed_at_us = 0
         self._landed_since_us = 0
         self._took_off = False
@@ -90,15 +90,16 @@ class Commander:
 
     @property
     def last_setpoint_us(self) -> int:
-        return self._sp_times_us[1]
+        return self._last_sp_us
 
     def _say(self, severity: int, text: str) -> None:
         self.events.append((self.now_us, text))
         self._notify(severity, text)
 
     def stream_ok(self, now_us: int) -> bool:
-        previous, last = self._sp_times_us
-        return now_us - last <= STREAM_MAX_GAP_US and last - previous <= STREAM_MAX_GAP_US
+        """PX4 engages OFFBOARD when its last setpoint is recent (a >= 2 Hz stream); like PX4,
+        one fresh setpoint is enough, which is what MAVSDK's set-then-start relies on."""
+        return now_us - self._last_sp_us <= STREAM_MAX_GAP_US
 
     # ---- commands ------------------------------------------------------------------------
     def arm(self, now_us: int, force: bool) -> Result:
@@ -188,7 +189,7 @@ class Commander:
     def on_setpoint(self, setpoint: AttitudeSetpoint | PositionSetpoint, now_us: int) -> None:
         """A valid setpoint refreshes proof of life in every mode; OFFBOARD applies it."""
         self.setpoints_accepted += 1
-        self._sp_times_us = (self._sp_times_us[1], now_us)
+        self._last_sp_us = now_us
         if isinstance(setpoint, AttitudeSetpoint) and setpoint.thrust is None:
             setpoint = AttitudeSetpoint(
                 setpoint.q_ned_to_body, setpoint.rates_body_rad_s, self._last_thrust
@@ -231,7 +232,7 @@ class Commander:
     def _check_offboard_loss(self, now_us: int) -> None:
         if self.mode != FlightMode.OFFBOARD:
             return
-        if now_us - self._sp_times_us[1] <= self.params["COM_OF_LOSS_T"] * 1e6:
+        if now_us - self._last_sp_us <= self.params["COM_OF_LOSS_T"] * 1e6:
             return
         action = int(self.params["COM_OBL_RC_ACT"])
         self._say(4, f"Failsafe: offboard lost, action {action}")

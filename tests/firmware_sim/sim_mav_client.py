@@ -68,7 +68,7 @@ class Client:
 
     def await_peer(self) -> None:
         """mavutil's udpin only knows where to send after it has received something."""
-        if getattr(self.conn, "last_address", None) is None:
+        if not self.conn.clients:  # udpin sends to every address it has heard from
             self.heartbeat()
 
     def command(self, command: int, *params: float, timeout_s: float = 5.0,

@@ -143,11 +143,14 @@ def test_reposition_then_return_to_launch(sim) -> None:
 
 
 def test_mode_switching_rules(sim) -> None:
-    _, client = sim
+    fleet, client = sim
     assert client.set_mode(3) == ACCEPTED  # POSCTL
     client.wait_mode(POSCTL)
     assert client.set_mode(1) == DENIED  # MANUAL needs RC
     assert client.set_mode(6) == DENIED  # OFFBOARD without a setpoint stream
+    client.send_position_target(0.0, 0.0, -2.0)
+    fleet.wait_sim(0.7)
+    assert client.set_mode(6) == DENIED  # the stream has been silent for > 0.5 s (< 2 Hz)
     assert client.set_mode(4, 3) == ACCEPTED
     client.wait_mode(LOITER)
     assert client.set_mode(42) == UNSUPPORTED

@@ -78,7 +78,7 @@ class LeaderAgent:
         self._b = np.array([h.b[index]] + [0.0] * len(self._nbr_index))
         self._offsets = h.offsets_m[np.concatenate([[index], self._nbr_index])]
         self._center = h.formation_center_m
-        self._gains = mission.leader_gains if law == "finite-time" else mission.leader_gains.as_pd()
+        self._gains = mission.gains_for(law)
         self._l0 = mission.exogenous.name
         # Every leader reads l0's one message for the feedforward (docs/paper-notes.md).
         self.neighbours = (*self._nbr_names, self._l0)

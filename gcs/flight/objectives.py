@@ -11,7 +11,7 @@ from gcs.mission.model import Mission
 
 
 def flight_summary(mission: Mission, result: FlightResult, log_path: str | None) -> dict[str, Any]:
-    gains = mission.leader_gains if result.law == "finite-time" else mission.leader_gains.as_pd()
+    gains = mission.gains_for(result.law)
     if result.trace is not None:
         summary = summarize(
             result.trace, build_hierarchy(mission), gains, mission.vehicle.drag_per_mass_1_s, result.law

@@ -159,6 +159,10 @@ class Mission:
         """
         return (self.exogenous.name, *(l.name for l in self.leaders), *(f.name for f in self.followers))
 
+    def gains_for(self, law: str) -> LeaderGains:
+        """The leader gains a law flies with: PD is (3.3) with α1 = α2 = 1 (Remark 3.1)."""
+        return self.leader_gains if law == "finite-time" else self.leader_gains.as_pd()
+
     def leader_of(self, follower: str) -> str:
         for cluster in self.clusters:
             if any(f.name == follower for f in cluster.followers):

@@ -48,7 +48,7 @@ def simulate_ideal(
     `progress`, if given, is called with the simulated time now and then.
     """
     h = build_hierarchy(mission)
-    gains = mission.leader_gains if law == "finite-time" else mission.leader_gains.as_pd()
+    gains = mission.gains_for(law)
     fg = mission.follower_gains
     kmv = mission.vehicle.drag_per_mass_1_s
     riccati = riccati_gain(kmv, fg.zeta, fg.iota)

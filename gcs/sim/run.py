@@ -23,7 +23,7 @@ def run_ideal(
 ) -> dict[str, Any]:
     started = time.perf_counter()
     trace = simulate_ideal(mission, law, leader_mode, disturbance, duration_s, dt_s, progress)
-    gains = mission.leader_gains if law == "finite-time" else mission.leader_gains.as_pd()
+    gains = mission.gains_for(law)
     summary = summarize(trace, build_hierarchy(mission), gains, mission.vehicle.drag_per_mass_1_s, law)
     summary["leader_mode"] = leader_mode
     summary["disturbance"] = mission.disturbance.enabled if disturbance is None else disturbance

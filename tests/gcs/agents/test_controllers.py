@@ -29,7 +29,7 @@ def test_agents_match_the_vectorised_laws(law):
         visible = {k: published[k] for k in agent.neighbours}
         out[name] = agent.command(0.0, Kinematics(pos[name], vel[name]), visible).u_m_s2
 
-    gains = MISSION.leader_gains if law == "finite-time" else MISSION.leader_gains.as_pd()
+    gains = MISSION.gains_for(law)
     lp = np.stack([pos[n] for n in H.leader_names])
     lv = np.stack([vel[n] for n in H.leader_names])
     want = leader_formation_input(

@@ -20,6 +20,7 @@ from gcs.control.hierarchy import build_hierarchy
 from gcs.control.setpoint import thrust_limits
 from gcs.flight.formation_step import StateExchange, formation_tick
 from gcs.flight.plan import flight_plan
+from gcs.flight.timing import TickTiming, compose_taps
 from gcs.flight.trace_builder import TraceBuilder
 from gcs.mavlink import ids
 from gcs.mavlink.channel import MavlinkChannel
@@ -57,6 +58,7 @@ class FlyOptions:
     kill_at_s: dict[str, float] = field(default_factory=dict)  # mock fleet: power loss
     heartbeat_timeout_s: float = 3.0
     recorder: Any = None  # gcs.record.recorder.FlightRecorder, or None
+    timing: TickTiming | None = None  # wall-clock stamps of the loop, for benchmarks
     exchange: StateExchange | None = None  # None: the zenoh bus of the mission
     stop: asyncio.Event | None = None  # set (e.g. on Ctrl-C): land everyone, then return
 
@@ -103,7 +105,9 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
         for p, url in zip(plan, urls, strict=True):
             udp = await UdpLink.open(url)
             stack.callback(udp.close)
-            tap = _tap(opts.recorder, p.name)
+            tap = compose_taps(
+                _tap(opts.recorder, p.name), opts.timing.tap(p.name) if opts.timing else None
+            )
             channel = MavlinkChannel(udp, clock, tap=tap, vehicle_sysid=p.sysid)
             config = VehicleConfig(
                 name=p.name, start_ned_m=p.start_ned_m, sysid=p.sysid,
@@ -166,6 +170,8 @@ async def _loop(
     names = list(vehicles)
     while True:
         t = await driver.next_period()
+        started = opts.timing.now_s() if opts.timing else 0.0
+        ticked = False
         if t_first is None:
             t_first = t
         flog.period(t, vehicles)
@@ -197,6 +203,7 @@ async def _loop(
                     log.warning("killed %s at mission time %.2f s (test)", name, tau)
                     flog.event(t, "kill", name, "simulated power loss (test)")
             flying = {n for n, v in vehicles.items() if v.phase is Phase.MISSION}
+            ticked = True
             tick = await formation_tick(
                 tau, t, agents, vehicles, flying, frame, exchange, limits, mission.yaw_ned_rad, last_u
             )
@@ -210,6 +217,8 @@ async def _loop(
                 log.info("mission time %.1f s reached: landing", tau)
                 flog.event(t, "land", None, "mission time reached" if flying else "no aircraft flying")
         driver.finish_period(t)
+        if opts.timing:
+            opts.timing.period(started, opts.timing.now_s(), ticked)
         if progress is not None:
             phase = "mission" if mission_start is not None and not landing else _phase_summary(phases)
             progress(phase, t, None if mission_start is None else t - mission_start)

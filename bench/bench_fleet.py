@@ -54,13 +54,15 @@ async def _measure(n: int, sim_seconds: float, gcs: bool) -> float:
             assert vehicle.commander.takeoff(None) == 0
         await fleet.wait_sim_time(5.0)  # climbed to MIS_TAKEOFF_ALT and holding
         assert all(fleet.truth(i).pos_ned_m[2] < -2.0 for i in range(n)), "not hovering"
+        sent_before = sum(fleet.counters(i).tx_datagrams for i in range(n))
         start_sim, start_wall = fleet.sim_time_s, time.perf_counter()
         await fleet.wait_sim_time(start_sim + sim_seconds)
         wall = time.perf_counter() - start_wall
-        sent = sum(fleet.counters(i).tx_datagrams for i in range(n))
+        sent = sum(fleet.counters(i).tx_datagrams for i in range(n)) - sent_before
     rtf = sim_seconds / wall
     print(f"{n:4d} vehicles, GCS link {'on ' if gcs else 'off'}: real-time factor {rtf:7.2f} "
-          f"({sim_seconds:.0f} s simulated in {wall:.2f} s wall, {sent} datagrams sent)")
+          f"({sim_seconds:.0f} s simulated in {wall:.2f} s wall; "
+          f"{sent / sim_seconds / n:.0f} datagrams per simulated second per vehicle)")
     return rtf
 
 

@@ -72,7 +72,11 @@ class SimVehicle:
         )
         self.links = [self.api_link]
         streamable = set(BUILDERS)
-        self._streams = {id(self.api_link): StreamSchedule(ONBOARD_RATES_HZ, streamable)}
+        onboard = dict(ONBOARD_RATES_HZ)
+        if fleet.clock.mode == "lockstep":
+            # The end-of-period requests replace PX4's 10 Hz ones (docs/lockstep.md).
+            del onboard[mavlink.MAVLINK_MSG_ID_TIMESYNC]
+        self._streams = {id(self.api_link): StreamSchedule(onboard, streamable)}
         if net.gcs_enabled:
             gcs = UdpLink(
                 f"v{self.sysid}/gcs", (net.bind_host, net.gcs_local_base_port + index),

@@ -17,7 +17,8 @@ MAT3 = {"type": "array", "items": VEC3, "minItems": 3, "maxItems": 3}
 
 
 def _opt(schema: dict[str, Any]) -> dict[str, Any]:
-    return {"anyOf": [schema, {"type": "null"}]}
+    """The schema, or null."""
+    return {**schema, "type": [schema["type"], "null"]}
 
 
 def _obj(required: dict[str, Any], optional: dict[str, Any] | None = None) -> dict[str, Any]:

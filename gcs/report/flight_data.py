@@ -40,12 +40,15 @@ class _Side:
         self.events: list[dict[str, Any]] = []
         self.recorded_summary: dict[str, Any] = {}
         self.saturated = self.limited = 0
+        self.first_t_s: float | None = None
         self.last_t_s = 0.0
 
     def watch(self, messages: Iterable[RecordedMessage]) -> Iterator[RecordedMessage]:
         for m in messages:
             self.counts[m.topic] += 1
-            self.last_t_s = max(self.last_t_s, m.log_time_ns / 1e9)
+            t_s = m.log_time_ns / 1e9
+            self.first_t_s = t_s if self.first_t_s is None else min(self.first_t_s, t_s)
+            self.last_t_s = max(self.last_t_s, t_s)
             if m.topic.endswith("/telemetry"):
                 self.phases[m.topic.split("/")[2]] = json.loads(m.data)["phase"]
             elif m.topic == "/events":
@@ -87,7 +90,7 @@ def load_flight(path: Path) -> FlightData:
     errors = {e["vehicle"]: e["detail"] for e in side.events if e["kind"] in failed}
     result = FlightResult(
         law=flight.law, phases=side.phases, errors=errors, trace=builder.build(), mission_start_s=start,
-        sim_time_s=side.last_t_s, wall_time_s=side.recorded_summary.get("wall_time_s") or 0.0,
+        sim_time_s=side.last_t_s - (side.first_t_s or 0.0), wall_time_s=side.recorded_summary.get("wall_time_s") or 0.0,
         messages=side.messages(), saturated_ticks=side.saturated, limited_ticks=side.limited,
     )  # fmt: skip
     summary = flight_summary(mission, result, str(path))

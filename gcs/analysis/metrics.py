@@ -21,7 +21,7 @@ def formation_error(trace: Trace, hierarchy: Hierarchy) -> F64:
     """e(t) = max over leaders and axes of |p_i − Δ_i + mean(Δ) − p_l0|."""
     shape = hierarchy.offsets_m - hierarchy.formation_center_m
     err = trace.leader_pos_m - shape[None] - trace.l0_pos_m[:, None, :]
-    return np.abs(err).max(axis=(1, 2))
+    return np.nanmax(np.abs(err), axis=(1, 2))
 
 
 def settle_time(t_s: F64, error: F64, threshold: float) -> float | None:
@@ -38,7 +38,7 @@ def min_separation(trace: Trace) -> float:
     """Smallest distance between any two aircraft over the flight."""
     pos = np.concatenate([trace.l0_pos_m[:, None], trace.leader_pos_m, trace.follower_pos_m], axis=1)
     i, j = np.triu_indices(pos.shape[1], k=1)
-    return float(np.linalg.norm(pos[:, i] - pos[:, j], axis=2).min())
+    return float(np.nanmin(np.linalg.norm(pos[:, i] - pos[:, j], axis=2)))
 
 
 def summarize(
@@ -51,7 +51,7 @@ def summarize(
     leader_of = hierarchy.leader_of_follower
     vel_err = trace.follower_vel_m_s - trace.leader_vel_m_s[:, leader_of]
     rel = trace.follower_pos_m - trace.leader_pos_m[:, leader_of]
-    drift = np.linalg.norm(rel - rel[:1], axis=2)
+    drift = np.linalg.norm(rel - rel[:1], axis=2)  # NaN where an aircraft had no sample
     l0_accel = trace.l0_u_m_s2 - drag_per_mass_1_s * trace.l0_vel_m_s
     bound = leader_input_bound(
         hierarchy.leader_edges,
@@ -65,14 +65,14 @@ def summarize(
     return {
         "law": law,
         "settle_time_s": {str(h): settle_time(t, err, h) for h in SETTLE_THRESHOLDS_M},
-        "steady_formation_error_m": float(err[steady].max()),
-        "follower_velocity_error_m_s": float(np.sqrt((vel_err[steady] ** 2).sum(axis=2).mean()))
+        "steady_formation_error_m": float(np.nanmax(err[steady])),
+        "follower_velocity_error_m_s": float(np.sqrt(np.nanmean((vel_err[steady] ** 2).sum(axis=2))))
         if has_followers
         else 0.0,
-        "follower_offset_drift_m": float(drift.max()) if has_followers else 0.0,
+        "follower_offset_drift_m": float(np.nanmax(drift)) if has_followers else 0.0,
         "min_separation_m": min_separation(trace),
-        "leader_accel_bound_ratio": float((np.abs(trace.leader_u_m_s2) / bound).max()),
-        "follower_input_max": float(np.abs(trace.follower_u_sat_m_s2).max()) if has_followers else 0.0,
-        "min_beta": float(trace.follower_beta.min()) if has_followers else None,
+        "leader_accel_bound_ratio": float(np.nanmax(np.abs(trace.leader_u_m_s2) / bound)),
+        "follower_input_max": float(np.nanmax(np.abs(trace.follower_u_sat_m_s2))) if has_followers else 0.0,
+        "min_beta": float(np.nanmin(trace.follower_beta)) if has_followers else None,
         "sim_time_s": float(t[-1] - t[0]),
     }

@@ -1,4 +1,8 @@
-"""Accumulates the full loop's samples, one per control tick, into a `Trace`."""
+"""Accumulates the full loop's samples, one per control tick, into a `Trace`.
+
+An aircraft without a sample in a tick (lost, or not flying) is NaN there, so the metrics
+(which are NaN-aware) measure the rest of the fleet for the whole flight.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +11,8 @@ import numpy as np
 from gcs.analysis.trace import Trace
 from gcs.control.hierarchy import Hierarchy
 from gcs.flight.formation_step import TickResult
+
+_NAN3 = np.full(3, np.nan)
 
 
 class TraceBuilder:
@@ -19,19 +25,30 @@ class TraceBuilder:
 
     def add(self, t_s: float, tick: TickResult, agents: dict) -> None:
         names = (self._l0, *self._leaders, *self._followers)
+        if not any(n in tick.own and n in tick.outputs for n in names):
+            return
         if not all(n in tick.own and n in tick.outputs for n in names):
             self.incomplete += 1
-            return  # a vehicle is missing (lost): metrics use complete ticks only
-        own, out = tick.own, tick.outputs
+
+        def pos(n: str) -> np.ndarray:
+            return tick.own[n].pos_m if n in tick.own and n in tick.outputs else _NAN3
+
+        def vel(n: str) -> np.ndarray:
+            return tick.own[n].vel_m_s if n in tick.own and n in tick.outputs else _NAN3
+
+        def u(n: str) -> np.ndarray:
+            return tick.outputs[n].u_m_s2 if n in tick.outputs else _NAN3
+
+        def beta(n: str) -> float:
+            return tick.outputs[n].internals["beta"] if n in tick.outputs else np.nan
+
         self._rows.append(
             (
-                t_s,
-                own[self._l0].pos_m, own[self._l0].vel_m_s, out[self._l0].u_m_s2,
-                [own[n].pos_m for n in self._leaders], [own[n].vel_m_s for n in self._leaders],
-                [out[n].u_m_s2 for n in self._leaders],
-                [own[n].pos_m for n in self._followers], [own[n].vel_m_s for n in self._followers],
-                [out[n].u_m_s2 for n in self._followers],
-                [out[n].internals["beta"] for n in self._followers],
+                t_s, pos(self._l0), vel(self._l0), u(self._l0),
+                [pos(n) for n in self._leaders], [vel(n) for n in self._leaders],
+                [u(n) for n in self._leaders],
+                [pos(n) for n in self._followers], [vel(n) for n in self._followers],
+                [u(n) for n in self._followers], [beta(n) for n in self._followers],
             )
         )  # fmt: skip
 

@@ -59,6 +59,8 @@ def test_a_vehicle_killed_mid_flight_is_lost_and_the_rest_finish():
     assert result.phases["f7"] == "lost"
     assert all(p == "done" for n, p in result.phases.items() if n != "f7")
     assert any("lost: f7" in line for line in failed_objectives(MISSION, s))
+    # The others are measured for the whole flight, f7 only until it went silent.
+    assert s["settle_time_s"]["0.01"] is not None and s["follower_velocity_error_m_s"] < 0.2
 
 
 def test_a_refused_arm_is_a_clear_error():

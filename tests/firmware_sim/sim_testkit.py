@@ -1,13 +1,17 @@
-"""Free UDP ports for tests: engineers run suites concurrently, so never the PX4 defaults."""
+"""Test helpers: free UDP ports (engineers run suites concurrently, so never the PX4 defaults),
+fleet configs on them, and a fleet on its own thread for blocking clients."""
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import random
 import socket
 import threading
-from collections.abc import Callable, Coroutine
+from collections.abc import Callable, Coroutine, Iterator
 from typing import Any, TypeVar
+
+from sim_mav_client import Client
 
 from firmware_sim.config import (
     ClockConfig,
@@ -96,3 +100,15 @@ class FleetThread:
 
     def wait_sim(self, dt_s: float) -> None:
         self.call(self.fleet.wait_sim_time(self.fleet.sim_time_s + dt_s), timeout_s=60)
+
+
+@contextlib.contextmanager
+def fleet_and_client(config: FleetConfig, index: int) -> Iterator[tuple[FleetThread, Client]]:
+    """A running fleet and a pymavlink client on vehicle `index`'s API link, heartbeat seen."""
+    client = Client(config.network.api_remote_base_port + index, sysid=index + 1)
+    try:
+        with FleetThread(config) as fleet:
+            client.heartbeat()
+            yield fleet, client
+    finally:
+        client.close()

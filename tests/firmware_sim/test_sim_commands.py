@@ -8,7 +8,7 @@ from collections.abc import Callable, Iterator
 
 import pytest
 from sim_mav_client import NAN, Client, mavlink
-from sim_testkit import FleetThread, fleet_config
+from sim_testkit import FleetThread, fleet_and_client, fleet_config
 
 from firmware_sim.config import ClockConfig
 
@@ -30,14 +30,8 @@ POSCTL, OFFBOARD = px4_mode(3), px4_mode(6)
 @pytest.fixture
 def sim(request: pytest.FixtureRequest) -> Iterator[tuple[FleetThread, Client]]:
     overrides = getattr(request, "param", {})
-    config = fleet_config(1, ClockConfig(speed=SPEED), **overrides)
-    client = Client(config.network.api_remote_base_port, sysid=1)
-    try:
-        with FleetThread(config) as fleet:
-            client.heartbeat()
-            yield fleet, client
-    finally:
-        client.close()
+    with fleet_and_client(fleet_config(1, ClockConfig(speed=SPEED), **overrides), 0) as pair:
+        yield pair
 
 
 class Streamer:

@@ -7,7 +7,7 @@ from collections.abc import Iterator
 
 import pytest
 from sim_mav_client import NAN, Client, float_as_int, mavlink
-from sim_testkit import FleetThread, fleet_config
+from sim_testkit import FleetThread, fleet_and_client, fleet_config
 
 from firmware_sim.config import ClockConfig
 from flightmath import quaternion
@@ -21,14 +21,8 @@ REQUIRED_PARAMS = {"MAV_SYS_ID", "COM_OF_LOSS_T", "COM_OBL_RC_ACT", "COM_DISARM_
 
 @pytest.fixture
 def sim() -> Iterator[tuple[FleetThread, Client]]:
-    config = fleet_config(2, ClockConfig(speed=SPEED))
-    client = Client(config.network.api_remote_base_port + 1, sysid=2)
-    try:
-        with FleetThread(config) as fleet:
-            client.heartbeat()
-            yield fleet, client
-    finally:
-        client.close()
+    with fleet_and_client(fleet_config(2, ClockConfig(speed=SPEED)), 1) as pair:
+        yield pair
 
 
 def test_param_request_list_read_and_set(sim) -> None:

@@ -18,7 +18,7 @@ import numpy as np
 from firmware_sim.autopilot.fleet_control import ControllerGains, FleetController
 from firmware_sim.autopilot.modes import FlightMode
 from firmware_sim.autopilot.requests import MOTORS_OFF
-from firmware_sim.clock import LockstepCoordinator, Pacer, WallClock
+from firmware_sim.clock import LockstepCoordinator, Pacer, SimClock, WallClock
 from firmware_sim.config import FleetConfig
 from firmware_sim.counters import VehicleCounters, counters_of
 from firmware_sim.physics import FleetState, PhysicalParams, RigidBodyPhysics
@@ -62,17 +62,19 @@ class Fleet:
         clock = config.clock
         self.state, physical, self._gains = _initial_arrays(config)
         self.lockstep = LockstepCoordinator(clock.lockstep_timeout_ms / 1000)
+        self.clock = SimClock()
         self.vehicles = [
-            SimVehicle(i, config, self.state, physical, self._gains, self.lockstep.on_response)
+            SimVehicle(i, config, self.state, physical, self._gains, self.clock,
+                       self.lockstep.on_response, self._wake_emission)
             for i in range(len(config.vehicles))
         ]
         first_order = np.array([c.attitude_model == "first_order" for c in config.vehicles])
         self.physics = RigidBodyPhysics(self.state, physical, first_order)
         self._controller = FleetController(len(self.vehicles))
         self._pacer = Pacer(clock.speed, wall_clock)
-        self.sim_time_us = 0
         self._waiters: list[tuple[int, asyncio.Future[None]]] = []
         self._task: asyncio.Task[None] | None = None
+        self._next_emission_us = 0
 
     # ---- lifecycle ---------------------------------------------------------------------------
     async def __aenter__(self) -> Fleet:
@@ -112,8 +114,16 @@ class Fleet:
 
     # ---- accessors ---------------------------------------------------------------------------
     @property
+    def sim_time_us(self) -> int:
+        return self.clock.now_us
+
+    @sim_time_us.setter
+    def sim_time_us(self, value: int) -> None:
+        self.clock.now_us = value
+
+    @property
     def sim_time_s(self) -> float:
-        return self.sim_time_us / 1e6
+        return self.clock.now_s
 
     def truth(self, index: int) -> VehicleTruth:
         v = self.vehicles[index]
@@ -162,8 +172,7 @@ class Fleet:
                 self.physics.step(self._controller.commands, self.sim_time_us / 1e6, step_us / 1e6)
                 steps += 1
                 self.sim_time_us += step_us
-                for vehicle in self.vehicles:
-                    vehicle.emit_streams(self.sim_time_us)
+                self._emit_due()
             self._wake_waiters()
             if lockstep and await self._lockstep_wait():
                 self._pacer.rebase(self.sim_time_us)
@@ -171,11 +180,21 @@ class Fleet:
             else:
                 await self._pacer.wait_until(self.sim_time_us)
 
+    def _wake_emission(self) -> None:
+        self._next_emission_us = 0
+
+    def _emit_due(self) -> None:
+        # Streams share their phase, so most steps have nothing due for anyone: one check.
+        if self.sim_time_us < self._next_emission_us:
+            return
+        for vehicle in self.vehicles:
+            vehicle.emit_streams(self.sim_time_us)
+        self._next_emission_us = min(v.next_emission_us for v in self.vehicles)
+
     def _control_tick(self, dt_s: float) -> None:
         now = self.sim_time_us
         requests = []
         for vehicle in self.vehicles:
-            vehicle.now_us = now
             alive = vehicle.alive
             requests.append(vehicle.commander.update(now, vehicle.view()) if alive else MOTORS_OFF)
         commands = self._controller.update(requests, self.state, self._gains, dt_s)

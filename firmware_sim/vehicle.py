@@ -13,6 +13,7 @@ from firmware_sim.autopilot.commander import Commander
 from firmware_sim.autopilot.fleet_control import ControllerGains
 from firmware_sim.autopilot.params import ParamStore, wire_value
 from firmware_sim.autopilot.requests import VehicleView
+from firmware_sim.clock.sim_clock import SimClock
 from firmware_sim.config import FleetConfig, VehicleConfig
 from firmware_sim.mavlink import codec, inbound
 from firmware_sim.mavlink.link import UdpLink
@@ -52,17 +53,19 @@ def euler_of(q: tuple[float, ...]) -> tuple[float, float, float]:
 class SimVehicle:
     def __init__(
         self, index: int, fleet: FleetConfig, state: FleetState, physical: PhysicalParams,
-        gains: ControllerGains, on_lockstep_answer: Callable[[int, int], None],
+        gains: ControllerGains, clock: SimClock, on_lockstep_answer: Callable[[int, int], None],
+        wake: Callable[[], None] = lambda: None,
     ):
         self.index = index
         self.sysid = index + 1
         self.config = fleet.vehicles[index]
         self.home = fleet.home
-        self.now_us = 0
+        self.clock = clock
+        self._wake = wake  # tells the fleet that emission schedules may have moved
         self._state, self._physical, self._gains = state, physical, gains
         self._on_lockstep_answer = on_lockstep_answer
         self.params = ParamStore(boot_params(self.config, self.sysid), self._apply_param)
-        self.commander = Commander(self.params, self.config.prearm_ok, self._notify)
+        self.commander = Commander(self.params, self.config.prearm_ok, self._notify, clock)
         self.alive = True
         net, seed = fleet.network, fleet.seed
         self.api_link = UdpLink(
@@ -85,6 +88,10 @@ class SimVehicle:
             )
             self.links.append(gcs)
             self._streams[id(gcs)] = StreamSchedule(GCS_RATES_HZ, streamable)
+
+    @property
+    def now_us(self) -> int:
+        return self.clock.now_us
 
     # ---- parameters -> live arrays ----------------------------------------------------------
     def _apply_param(self, name: str, value: float) -> None:
@@ -145,16 +152,22 @@ class SimVehicle:
     def send(self, link: UdpLink, msg: mavlink.MAVLink_message, impaired: bool = True) -> None:
         frame = codec.encode(msg, sysid=self.sysid, compid=COMPID, seq=link.next_seq())
         link.send(frame, self.now_us, impaired)
+        self._wake()  # a delayed datagram may now be due before the fleet's next emission
 
     def emit_streams(self, now_us: int) -> None:
         """Send every stream message due by now_us, and release delayed datagrams."""
-        self.now_us = self.commander.now_us = now_us
         snapshot = None
         for link in self.links:
             for msg_id in self._streams[id(link)].due(now_us):
                 snapshot = snapshot or self.snapshot()
                 self.send(link, BUILDERS[msg_id](snapshot))
             link.flush(now_us)
+
+    @property
+    def next_emission_us(self) -> int:
+        """Earliest simulated time at which emit_streams has anything to do."""
+        return min(min(self._streams[id(link)].next_due_us, link.outbox.next_release_us)
+                   for link in self.links)
 
     def request_lockstep(self, period_end_us: int) -> None:
         """The end-of-period TIMESYNC request of docs/lockstep.md; exempt from impairments."""
@@ -165,6 +178,7 @@ class SimVehicle:
         self._on_lockstep_answer(self.index, ts1_ns)
 
     def _on_datagram(self, link: UdpLink, data: bytes) -> None:
+        self._wake()  # e.g. SET_MESSAGE_INTERVAL moves a stream
         decoded = codec.decode_datagram(data)
         link.counters.rx_bad_crc += decoded.bad_crc
         link.counters.rx_malformed += decoded.malformed

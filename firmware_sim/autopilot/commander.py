@@ -23,6 +23,7 @@ from firmware_sim.autopilot.requests import (
     VehicleView,
 )
 from firmware_sim.autopilot.setpoints import AttitudeSetpoint, PositionSetpoint
+from firmware_sim.clock.sim_clock import SimClock
 
 log = logging.getLogger(__name__)
 
@@ -52,7 +53,7 @@ Notify = Callable[[int, str], None]  # (MAV_SEVERITY, text) -> STATUSTEXT
 
 
 class Commander:
-    def __init__(self, params: ParamStore, prearm_ok: bool, notify: Notify):
+    def __init__(self, params: ParamStore, prearm_ok: bool, notify: Notify, clock: SimClock):
         self.params = params
         self.prearm_ok = prearm_ok
         self._notify = notify
@@ -70,7 +71,7 @@ class Commander:
         self._took_off = False
         self._last_thrust = 0.0
         self._view: VehicleView | None = None
-        self.now_us = 0
+        self.clock = clock
         self.events: list[tuple[int, str]] = []  # (sim time us, text): what STATUSTEXT said
 
     # ---- state readers -------------------------------------------------------------------
@@ -93,7 +94,7 @@ class Commander:
         return self._last_sp_us
 
     def _say(self, severity: int, text: str) -> None:
-        self.events.append((self.now_us, text))
+        self.events.append((self.clock.now_us, text))
         self._notify(severity, text)
 
     def stream_ok(self, now_us: int) -> bool:
@@ -202,7 +203,7 @@ class Commander:
 
     # ---- control tick --------------------------------------------------------------------
     def update(self, now_us: int, view: VehicleView) -> ControlRequest:
-        self._view, self.now_us = view, now_us
+        self._view = view
         was_landed = self.landed
         landed = self.land_detector.update(now_us, view.on_ground, view.speed_m_s)
         if not landed:

@@ -50,6 +50,10 @@ class ImpairedOutbox:
     def pending(self) -> bool:
         return bool(self._queue)
 
+    @property
+    def next_release_us(self) -> int:
+        return self._queue[0][0] if self._queue else 1 << 62
+
     def release(self, now_us: int) -> list[bytes]:
         out = []
         while self._queue and self._queue[0][0] <= now_us:

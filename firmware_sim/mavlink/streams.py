@@ -48,6 +48,10 @@ class StreamSchedule:
         self._next_us: dict[int, int] = dict.fromkeys(self._interval, 0)
         self._earliest_us = 0
 
+    @property
+    def next_due_us(self) -> int:
+        return self._earliest_us
+
     def interval_of(self, msg_id: int) -> int:
         """Current interval in us; -1 when the stream is off (MESSAGE_INTERVAL semantics)."""
         return self._interval.get(msg_id, -1)

@@ -90,7 +90,8 @@ def load_flight(path: Path) -> FlightData:
     errors = {e["vehicle"]: e["detail"] for e in side.events if e["kind"] in failed}
     result = FlightResult(
         law=flight.law, phases=side.phases, errors=errors, trace=builder.build(), mission_start_s=start,
-        sim_time_s=side.last_t_s - (side.first_t_s or 0.0), wall_time_s=side.recorded_summary.get("wall_time_s") or 0.0,
+        sim_time_s=side.last_t_s - (side.first_t_s or 0.0),
+        wall_time_s=side.recorded_summary.get("wall_time_s") or 0.0,
         messages=side.messages(), saturated_ticks=side.saturated, limited_ticks=side.limited,
     )  # fmt: skip
     summary = flight_summary(mission, result, str(path))

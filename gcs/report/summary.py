@@ -11,7 +11,7 @@ _ROUTINE = ("phase", "landed_state", "mode", "armed", "disarmed")  # per vehicle
 
 
 def _row(cells: list[str]) -> str:
-    return "| " + " | ".join(cells) + " |"
+    return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
 
 
 def summary_markdown(flights: list[FlightData], figures: list[Path]) -> str:

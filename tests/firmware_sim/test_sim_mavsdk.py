@@ -15,6 +15,7 @@ import pytest
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.offboard import Attitude, OffboardAsync
+from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import LandedState, TelemetryAsync
 from sim_testkit import fleet_config
 
@@ -123,3 +124,33 @@ async def _scenario() -> None:
 @pytest.mark.timeout(90)
 def test_mavsdk_flies_three_vehicles_like_px4() -> None:
     asyncio.run(asyncio.wait_for(_scenario(), 80))
+
+
+async def _params_scenario() -> None:
+    config = fleet_config(1)
+    async with Fleet(config) as fleet:
+        mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+        try:
+            await mavsdk.add_any_connection(
+                f"udpin://127.0.0.1:{config.network.api_remote_base_port}")
+            system = await mavsdk.first_autopilot(timeout_s=10)
+            assert system is not None
+            param = ParamAsync(system)
+            assert await param.get_param_float("COM_OF_LOSS_T") == 1.0
+            assert await param.get_param_int("COM_OBL_RC_ACT") == 0
+            await param.set_param_int("COM_OBL_RC_ACT", 4)
+            await param.set_param_float("COM_OF_LOSS_T", 0.75)
+            await ActionAsync(system).set_takeoff_altitude(4.0)  # MIS_TAKEOFF_ALT
+            everything = await param.get_all_params()
+        finally:
+            mavsdk.destroy()
+        params = fleet.vehicles[0].params
+        assert (params["COM_OBL_RC_ACT"], params["COM_OF_LOSS_T"]) == (4, 0.75)
+        assert params["MIS_TAKEOFF_ALT"] == 4.0
+        names = {p.name for p in everything.int_params} | {p.name for p in everything.float_params}
+        assert len(names) == len(params) and "MAV_SYS_ID" in names
+
+
+@pytest.mark.timeout(30)
+def test_mavsdk_param_plugin_reads_and_sets_px4_encoded_parameters() -> None:
+    asyncio.run(asyncio.wait_for(_params_scenario(), 25))

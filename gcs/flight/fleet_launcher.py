@@ -10,6 +10,47 @@ from gcs.flight.plan import AircraftPlan
 from gcs.mission.model import Mission
 
 
+def fleet_vehicles(
+    mission: Mission, plan: Sequence[AircraftPlan], refuse_arm: Sequence[str] = ()
+) -> tuple[VehicleConfig, ...]:
+    """The mission's airframe per aircraft, spawned on the ground below its start point."""
+    v = mission.vehicle
+    return tuple(
+        VehicleConfig(
+            spawn_ned_m=p.spawn_ned_m,
+            mass_kg=v.mass_kg,
+            drag_n_s_m=v.drag_n_s_m,
+            hover_thrust=v.hover_thrust,
+            paper_disturbance=mission.disturbance.enabled,
+            prearm_ok=p.name not in refuse_arm,
+        )
+        for p in plan
+    )
+
+
+def vehicle_config_toml(mission: Mission, plan: Sequence[AircraftPlan]) -> str:
+    """The same fleet as a `firmware-sim --vehicle-config` file (docs/firmware_sim.md layout).
+
+    Run the mission's fleet in its own process with
+    `firmware-sim run --vehicle-config FILE --base-port P --local-base-port Q --no-gcs` and fly
+    it with `gcs fly --connect udpin://127.0.0.1:P+i ...`.
+    """
+    vehicles = fleet_vehicles(mission, plan)
+    first = vehicles[0]
+    lines = [
+        f"# firmware-sim vehicle config for mission {mission.name!r}: {len(vehicles)} vehicles",
+        "[defaults]",
+        f"mass_kg = {first.mass_kg!r}",
+        f"drag_n_s_m = {first.drag_n_s_m!r}",
+        f"hover_thrust = {first.hover_thrust!r}",
+        f"paper_disturbance = {'true' if first.paper_disturbance else 'false'}",
+    ]
+    for p, vc in zip(plan, vehicles, strict=True):
+        x, y, z = vc.spawn_ned_m
+        lines += ["", f"[[vehicles]]  # {p.name}, sysid {p.sysid}", f"spawn_ned_m = [{x!r}, {y!r}, {z!r}]"]
+    return "\n".join(lines) + "\n"
+
+
 def mission_fleet(
     mission: Mission,
     plan: Sequence[AircraftPlan],
@@ -24,18 +65,7 @@ def mission_fleet(
 
     `refuse_arm` names aircraft whose pre-arm checks fail (to test a refused arm).
     """
-    v = mission.vehicle
-    vehicles = tuple(
-        VehicleConfig(
-            spawn_ned_m=p.spawn_ned_m,
-            mass_kg=v.mass_kg,
-            drag_n_s_m=v.drag_n_s_m,
-            hover_thrust=v.hover_thrust,
-            paper_disturbance=mission.disturbance.enabled,
-            prearm_ok=p.name not in refuse_arm,
-        )
-        for p in plan
-    )
+    vehicles = fleet_vehicles(mission, plan, refuse_arm)
     period_ms = round(1000 / mission.control_rate_hz)
     return Fleet(
         FleetConfig(

@@ -1,0 +1,119 @@
+"""Benchmark 2: real-time control of N aircraft, ground station and fleet in separate processes.
+
+For each size a mission is generated (`gcs generate-mission`, M clusters of F followers), its
+fleet written as a vehicle-config file (`gcs.flight.fleet_launcher.vehicle_config_toml`) and
+started as `firmware-sim run --clock realtime`; the ground station is `bench.scale_gcs`
+(`gcs fly --clock realtime --connect ...` with the timing hook on, recording to MCAP). Both
+are child processes of this one on free loopback ports, stopped by PID within a time bound.
+Figures come from the mission periods (see gcs/flight/timing.py for the definitions).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from bench.common import REPO, Figure, generated_mission
+from gcs.flight.fleet_launcher import vehicle_config_toml
+from gcs.flight.free_ports import free_port_run
+from gcs.flight.plan import flight_plan
+from gcs.mission import load_mission
+
+SIZES = {10: (3, 2), 29: (4, 6), 100: (9, 10), 199: (9, 21)}  # aircraft: (clusters, followers)
+QUICK_SIZES = (10, 100)
+STOP_WAIT_S = 10.0
+
+
+def _stop(proc: subprocess.Popen[bytes], name: str) -> None:
+    if proc.poll() is not None:
+        return
+    proc.send_signal(signal.SIGTERM)
+    try:
+        proc.wait(STOP_WAIT_S)
+    except subprocess.TimeoutExpired:
+        print(f"bench: {name} (pid {proc.pid}) ignored SIGTERM; killing it", file=sys.stderr)
+        proc.kill()
+        proc.wait(STOP_WAIT_S)
+
+
+def fly_size(n_aircraft: int, mission_s: float, folder: Path, record: bool = True,
+             uvloop: bool = False) -> dict[str, Any]:  # fmt: skip
+    clusters, followers = SIZES[n_aircraft]
+    mission_path = generated_mission(clusters, followers, folder)
+    mission = load_mission(str(mission_path))
+    plan = flight_plan(mission)
+    assert len(plan) == n_aircraft
+    fleet_file = folder / f"fleet-{n_aircraft}.toml"
+    fleet_file.write_text(vehicle_config_toml(mission, plan), encoding="utf-8")
+    api, local = free_port_run(n_aircraft), free_port_run(n_aircraft)
+    out = folder / f"timing-{n_aircraft}.json"
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    fleet_cmd = [sys.executable, "-m", "firmware_sim.cli", "--vehicle-config", str(fleet_file),
+                 "--base-port", str(api), "--local-base-port", str(local), "--no-gcs",
+                 "--clock", "realtime", "--log-level", "WARNING"]  # fmt: skip
+    gcs_cmd = [sys.executable, "-m", "bench.scale_gcs", "--mission", str(mission_path),
+               "--base-port", str(api), "--duration", str(mission_s), "--out", str(out)]  # fmt: skip
+    if record:
+        gcs_cmd += ["--record", str(folder / f"scale-{n_aircraft}.mcap")]
+    if uvloop:
+        gcs_cmd.append("--uvloop")
+    # Take-off, the climb to the start points and the landing take about 35 s of real time.
+    limit_s = mission_s + 90.0 + n_aircraft * 0.2
+    fleet = subprocess.Popen(fleet_cmd, cwd=REPO, env=env)
+    gcs = None
+    try:
+        gcs = subprocess.Popen(gcs_cmd, cwd=REPO, env=env)
+        try:
+            gcs.wait(limit_s)
+        except subprocess.TimeoutExpired:
+            raise RuntimeError(
+                f"{n_aircraft} aircraft: ground station still running after {limit_s:.0f} s"
+            ) from None
+        if gcs.returncode != 0:
+            raise RuntimeError(f"{n_aircraft} aircraft: ground station exited with {gcs.returncode}")
+        fleet_alive = fleet.poll() is None
+    finally:
+        if gcs is not None:
+            _stop(gcs, "ground station")
+        _stop(fleet, "fleet")
+    report = json.loads(out.read_text())
+    report["fleet_alive_at_end"] = fleet_alive
+    return report
+
+
+def run(quick: bool = False, record: bool = True, uvloop: bool = False) -> list[Figure]:
+    mission_s = 5.0 if quick else 15.0
+    figures: list[Figure] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in QUICK_SIZES if quick else SIZES:
+            load = os.getloadavg()[0]
+            started = time.monotonic()
+            try:
+                report = fly_size(n, mission_s, Path(tmp), record, uvloop)
+            except RuntimeError as exc:
+                error = {"error": str(exc)}
+                figures.append(Figure("2 real-time scale", f"{n} aircraft", None, "", detail=error))
+                continue
+            t = report["timing"]
+            done = set(report["phases"].values()) == {"done"}
+            detail = {**t, "all_done": done, "messages_lost": report["messages_lost"], "mission_s": mission_s,
+                      "bench_wall_s": round(time.monotonic() - started, 1), "recording": record}  # fmt: skip
+            meets = t["missed_deadlines"] == 0 and t["latency_p99_ms"] is not None and t["latency_p99_ms"] < 5
+            figures += [
+                Figure("2 real-time scale", f"{n} aircraft: control rate", t["rate_hz"], "Hz", "50",
+                       None, load, detail),
+                Figure("2 real-time scale", f"{n} aircraft: missed deadlines / periods",
+                       t["missed_deadlines"], f"of {t['periods']}", "0" if n >= 100 else "",
+                       t["missed_deadlines"] == 0 if n >= 100 else None, load),
+                Figure("2 real-time scale", f"{n} aircraft: latency median / p99 / max",
+                       t["latency_p99_ms"], "ms p99", "< 5" if n >= 100 else "", meets if n >= 100 else None,
+                       load, {"median_ms": t["latency_median_ms"], "max_ms": t["latency_max_ms"]}),
+            ]  # fmt: skip
+    return figures

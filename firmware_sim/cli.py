@@ -7,6 +7,7 @@ import contextlib
 import dataclasses
 import logging
 import signal
+import sys
 import time
 from pathlib import Path
 from typing import Annotated
@@ -123,6 +124,9 @@ def run(
 
 
 def main() -> None:
+    # `firmware-sim run ...` is accepted too: there is one command, so its name is optional.
+    if len(sys.argv) > 1 and sys.argv[1] == "run":
+        del sys.argv[1]
     app()
 
 

@@ -42,6 +42,17 @@ class VehicleTruth:
     alive: bool
 
 
+def control_steps(step_us: int, period_us: int) -> int:
+    """Physics steps per control tick: as close to 50 Hz as possible while dividing the period,
+    so a lockstep client's setpoints always take effect at the start of the next period."""
+    steps_per_period = period_us // step_us
+    best = 1
+    for steps in range(1, steps_per_period + 1):
+        if steps_per_period % steps == 0 and steps * step_us <= CONTROL_TICK_US:
+            best = steps
+    return best
+
+
 def _initial_arrays(config: FleetConfig) -> tuple[FleetState, PhysicalParams, ControllerGains]:
     v = config.vehicles
     n = len(v)
@@ -159,7 +170,7 @@ class Fleet:
     async def _run(self) -> None:
         clock = self.config.clock
         step_us, period_us = clock.physics_step_us, clock.lockstep_period_ms * 1000
-        control_every = max(1, CONTROL_TICK_US // step_us)
+        control_every = control_steps(step_us, period_us)
         lockstep = clock.mode == "lockstep"
         steps = 0
         for vehicle in self.vehicles:

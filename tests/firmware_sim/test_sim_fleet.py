@@ -115,3 +115,13 @@ def test_fleet_reports_busy_ports() -> None:
         squatter.bind(("127.0.0.1", base))
         with pytest.raises(OSError):
             asyncio.run(Fleet(dataclasses.replace(config, network=net)).start())
+
+
+@pytest.mark.parametrize(("step_us", "period_us", "steps"),
+                         [(2500, 20000, 8), (2500, 10000, 4), (2500, 30000, 6), (4000, 20000, 5),
+                          (2500, 100000, 8)])
+def test_control_tick_divides_the_lockstep_period(step_us: int, period_us: int,
+                                                  steps: int) -> None:
+    from firmware_sim.fleet import control_steps
+
+    assert control_steps(step_us, period_us) == steps

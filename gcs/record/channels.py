@@ -19,6 +19,9 @@ import numpy as np
 
 from gcs.record import schemas
 from gcs.record.recorder import JsonMessage
+from gcs.vehicle.telemetry import VehicleTelemetry
+
+_TELEMETRY_FIELDS = tuple(f.name for f in dataclasses.fields(VehicleTelemetry))  # flat: floats, tuples
 
 
 def plain(value: Any) -> Any:
@@ -73,5 +76,5 @@ def tick_messages(t_s: float, tau_s: float, tick: Any) -> Iterator[JsonMessage]:
 def telemetry_messages(t_s: float, snapshot: list[tuple[str, str, Any]]) -> Iterator[JsonMessage]:
     """(name, phase, VehicleTelemetry) per vehicle, as the state machine saw it this period."""
     for name, phase, tel in snapshot:
-        obj = {"t_s": t_s, "phase": phase, **plain(dataclasses.asdict(tel))}
+        obj = {"t_s": t_s, "phase": phase, **{f: getattr(tel, f) for f in _TELEMETRY_FIELDS}}
         yield f"/vehicle/{name}/telemetry", "gcs.VehicleTelemetry", schemas.VEHICLE_TELEMETRY, t_s, obj

@@ -44,3 +44,23 @@ def test_cut_file_reads_up_to_the_cut_with_a_clear_message(tmp_path):
     assert 0 < len(readable) < 20000
     with pytest.raises(RecordingTruncated, match=r"truncated or corrupt after \d+ messages"):
         list(read_messages(cut, strict=True))
+
+
+def test_a_slow_writer_never_holds_up_the_caller(tmp_path):
+    """The loop only queues: builds that take 50 ms each on the writer thread cost it nothing."""
+    import time
+
+    def slow(i):
+        time.sleep(0.05)
+        return [("/slow", "gcs.Slow", {"type": "object"}, i * 0.02, {"i": i})]
+
+    rec = FlightRecorder(tmp_path / "f.mcap", {}, {})
+    started = time.perf_counter()
+    for i in range(20):
+        rec.submit(slow, i)
+        rec.raw("l0", "tx", i * 0.02, b"\xfd")
+    assert time.perf_counter() - started < 0.05  # 20 × 50 ms of work queued, none waited for
+    rec.close()
+    assert [m.data for m in read_messages(tmp_path / "f.mcap", strict=True) if m.topic == "/slow"] == [
+        b'{"i":%d}' % i for i in range(20)
+    ]

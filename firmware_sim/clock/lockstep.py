@@ -38,6 +38,8 @@ class LockstepCoordinator:
 
     def leave(self, vehicle: int) -> None:
         self.wait_set.discard(vehicle)
+        if self._pending_ns is not None and self.wait_set <= self._answered:
+            self._event.set()  # the others have all answered: no need to wait for it
 
     async def wait(self) -> bool:
         """Wait for every member's answer; False if nobody is in the wait set (then pace)."""

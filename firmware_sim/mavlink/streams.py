@@ -22,6 +22,7 @@ ONBOARD_RATES_HZ: dict[int, float] = {
     M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
     M.MAVLINK_MSG_ID_SYSTEM_TIME: 1,
     M.MAVLINK_MSG_ID_TIMESYNC: 10,
+    M.MAVLINK_MSG_ID_BATTERY_STATUS: 0.5,
 }
 # Roughly PX4's normal (GCS) mode: enough for a map and an attitude indicator.
 GCS_RATES_HZ: dict[int, float] = {
@@ -33,6 +34,7 @@ GCS_RATES_HZ: dict[int, float] = {
     M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1,
     M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
     M.MAVLINK_MSG_ID_SYSTEM_TIME: 1,
+    M.MAVLINK_MSG_ID_BATTERY_STATUS: 0.5,
 }
 
 

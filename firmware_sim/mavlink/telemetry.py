@@ -109,6 +109,17 @@ def odometry(s: VehicleSnapshot) -> mavlink.MAVLink_message:
     )
 
 
+def battery_status(s: VehicleSnapshot) -> mavlink.MAVLink_message:
+    """A full 4S pack that never drains (the mock has no energy model)."""
+    return mavlink.MAVLink_battery_status_message(
+        id=0, battery_function=mavlink.MAV_BATTERY_FUNCTION_ALL, type=mavlink.MAV_BATTERY_TYPE_LIPO,
+        temperature=32767, voltages=[4050] * 4 + [65535] * 6, current_battery=-1,
+        current_consumed=-1, energy_consumed=-1, battery_remaining=100, time_remaining=0,
+        charge_state=mavlink.MAV_BATTERY_CHARGE_STATE_OK, voltages_ext=[0] * 4, mode=0,
+        fault_bitmask=0,
+    )
+
+
 def system_time(s: VehicleSnapshot) -> mavlink.MAVLink_message:
     return mavlink.MAVLink_system_time_message(SIM_EPOCH_UNIX_US + s.time_us, s.time_boot_ms)
 
@@ -138,6 +149,7 @@ BUILDERS: dict[int, Builder] = {
     mavlink.MAVLINK_MSG_ID_HOME_POSITION: home_position,
     mavlink.MAVLINK_MSG_ID_ODOMETRY: odometry,
     mavlink.MAVLINK_MSG_ID_SYSTEM_TIME: system_time,
+    mavlink.MAVLINK_MSG_ID_BATTERY_STATUS: battery_status,
     mavlink.MAVLINK_MSG_ID_TIMESYNC: timesync_request,
     mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION: autopilot_version,
 }

@@ -31,6 +31,7 @@ class LockstepClient:
         self.peers: list[tuple[str, int] | None] = [None] * n_vehicles
         self.received: list[list[bytes]] = [[] for _ in range(n_vehicles)]
         self.periods_answered = 0
+        self._held: list[int | None] = [None] * n_vehicles
         self._parsers = [mavlink.MAVLink(None) for _ in range(n_vehicles)]
         self._packer = mavlink.MAVLink(None, GCS_SYSID, GCS_COMPID)
 
@@ -43,10 +44,17 @@ class LockstepClient:
         assert peer is not None
         self.socks[i].sendto(msg.pack(self._packer), peer)
 
-    def run_until(self, t_end_s: float, wall_timeout_s: float = 30.0) -> None:
-        """Serve every vehicle until each has asked for the period ending at t_end_s."""
+    def run_until(self, t_end_s: float, wall_timeout_s: float = 30.0,
+                  vehicles: list[int] | None = None) -> None:
+        """Serve every vehicle (or those listed) until each has asked for the period ending at
+        t_end_s; the others' datagrams are read and dropped."""
         deadline = time.monotonic() + wall_timeout_s
-        done = [False] * len(self.socks)
+        wanted = range(len(self.socks)) if vehicles is None else vehicles
+        done = [i not in wanted for i in range(len(self.socks))]
+        for i in wanted:  # the request we stopped at last time: answer it now
+            held, self._held[i] = self._held[i], None
+            if held is not None:
+                done[i] = self._on_period(i, held, t_end_s)
         while not all(done):
             assert time.monotonic() < deadline, "lockstep client timed out"
             readable, _, _ = select.select(self.socks, [], [], 0.5)
@@ -64,6 +72,7 @@ class LockstepClient:
     def _on_period(self, i: int, ts1_ns: int, t_end_s: float) -> bool:
         t_s = ts1_ns / 1e9
         if t_s >= t_end_s:
+            self._held[i] = ts1_ns  # the fleet holds here until we answer
             return True
         for msg in self.script(i, t_s):
             self._send(i, msg)

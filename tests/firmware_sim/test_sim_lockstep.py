@@ -90,3 +90,21 @@ def test_lockstep_runs_faster_than_real_time_and_waits_for_the_client() -> None:
             assert fleet.sim_time_s() > resumed + 0.1
     finally:
         client.close()
+
+
+def test_a_killed_vehicle_leaves_the_wait_set_without_costing_a_timeout() -> None:
+    clock = ClockConfig(mode="lockstep", lockstep_period_ms=PERIOD_MS, lockstep_timeout_ms=2000)
+    config = fleet_config(2, clock)
+    client = LockstepClient(config.network.api_remote_base_port, 2, lambda i, t: [])
+    try:
+        with FleetThread(config) as fleet:
+            client.run_until(0.5)
+            assert fleet.run(lambda: set(fleet.fleet.lockstep.wait_set)) == {0, 1}
+            fleet.run(lambda: fleet.fleet.kill(1))
+            start = time.monotonic()
+            client.run_until(2.5, vehicles=[0])
+            assert time.monotonic() - start < 2.0  # not a single 2 s timeout
+            assert fleet.fleet.lockstep.wait_set == {0}
+            assert fleet.fleet.lockstep.timeouts == 0
+    finally:
+        client.close()

@@ -100,6 +100,8 @@ def test_request_message_and_unknown_commands(sim) -> None:
     assert version.capabilities & M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
     assert client.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_HOME_POSITION) == 0
     client.wait("HOME_POSITION")
+    assert client.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_BATTERY_STATUS) == 0
+    assert client.wait("BATTERY_STATUS").battery_remaining == 100
     assert client.command(M.MAV_CMD_REQUEST_MESSAGE, 9999) == M.MAV_RESULT_UNSUPPORTED
     assert client.command(M.MAV_CMD_DO_SET_SERVO, 1, 1500) == M.MAV_RESULT_UNSUPPORTED
     assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, NAN, NAN) == 0  # NaN = 'not 1'

@@ -9,7 +9,7 @@ order as in flight, so a lockstep recording replays bit for bit.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,10 +26,9 @@ from gcs.replay.ticks import RecordedTick, read_ticks
 log = logging.getLogger(__name__)
 
 
-@dataclass
+@dataclass(frozen=True)
 class VehicleDiff:
-    """The largest difference between recomputed and recorded commands of one vehicle
-    (accumulated tick by tick during the replay)."""
+    """The largest difference between recomputed and recorded commands of one vehicle."""
 
     ticks: int = 0
     q: float = 0.0  # max |Δq| over components (q and −q are the same attitude)
@@ -41,6 +40,15 @@ class VehicleDiff:
     def largest(self) -> float:
         return max(self.q, self.thrust, self.u_m_s2)
 
+    def add(self, tau_s: float, dq: float, dthrust: float, du: float) -> VehicleDiff:
+        """With one more tick's differences."""
+        first = self.first_diverged_tau_s
+        if first is None and (dq or dthrust or du):
+            first = tau_s
+        return VehicleDiff(
+            self.ticks + 1, max(self.q, dq), max(self.thrust, dthrust), max(self.u_m_s2, du), first
+        )
+
 
 @dataclass(frozen=True)
 class ReplayResult:
@@ -51,7 +59,6 @@ class ReplayResult:
     vehicles: dict[str, VehicleDiff]
     truncated: str | None = None  # the reader's message when the file was cut
     last_tau_s: float | None = None
-    notes: list[str] = field(default_factory=list)
 
     @property
     def largest(self) -> float:
@@ -93,11 +100,6 @@ def _replay_tick(
     u = np.stack([agents[a.name].command(tick.tau_s, a.own, a.seen).u_m_s2 for a in tick.agents])
     q, thrust, _ = attitude_setpoint(u, yaw_ned_rad, limits)
     for i, a in enumerate(tick.agents):
-        d = diffs[a.name]
-        dq = min(np.abs(q[i] - a.q_wxyz).max(), np.abs(q[i] + a.q_wxyz).max())
+        dq = float(min(np.abs(q[i] - a.q_wxyz).max(), np.abs(q[i] + a.q_wxyz).max()))
         du = float(np.abs(u[i] - a.u_m_s2).max())
-        dt = abs(float(thrust[i]) - a.thrust)
-        if (dq or du or dt) and d.first_diverged_tau_s is None:
-            d.first_diverged_tau_s = tick.tau_s
-        d.ticks += 1
-        d.q, d.thrust, d.u_m_s2 = max(d.q, float(dq)), max(d.thrust, dt), max(d.u_m_s2, du)
+        diffs[a.name] = diffs[a.name].add(tick.tau_s, dq, abs(float(thrust[i]) - a.thrust), du)

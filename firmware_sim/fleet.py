@@ -104,14 +104,28 @@ class Fleet:
             raise
         self._pacer.rebase(self.sim_time_us)
         self._task = asyncio.create_task(self._run(), name="firmware_sim.fleet")
+        self._task.add_done_callback(self._on_loop_end)
+
+    def _on_loop_end(self, task: asyncio.Task[None]) -> None:
+        """A crashed simulation must not leave wait_sim_time() callers hanging."""
+        if task.cancelled() or task.exception() is None:
+            return
+        log.error("simulation loop crashed", exc_info=task.exception())
+        for _, fut in self._waiters:
+            if not fut.done():
+                fut.set_exception(RuntimeError("firmware_sim fleet loop crashed"))
+        self._waiters = []
 
     async def stop(self) -> None:
-        if self._task is not None:
-            self._task.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await self._task
-            self._task = None
-        self._close_links()
+        """Stop the loop and close every socket; re-raises a crash of the loop."""
+        task, self._task = self._task, None
+        try:
+            if task is not None:
+                task.cancel()
+                with contextlib.suppress(asyncio.CancelledError):
+                    await task
+        finally:
+            self._close_links()
 
     def _close_links(self) -> None:
         for vehicle in self.vehicles:
@@ -162,6 +176,8 @@ class Fleet:
         target_us = round(t_s * 1e6)
         if self.sim_time_us >= target_us:
             return
+        if self._task is None or self._task.done():
+            raise RuntimeError("firmware_sim fleet is not running (stopped or crashed)")
         fut: asyncio.Future[None] = asyncio.get_running_loop().create_future()
         self._waiters.append((target_us, fut))
         await fut

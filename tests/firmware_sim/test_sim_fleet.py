@@ -125,3 +125,21 @@ def test_control_tick_divides_the_lockstep_period(step_us: int, period_us: int,
     from firmware_sim.fleet import control_steps
 
     assert control_steps(step_us, period_us) == steps
+
+
+def test_a_crashed_simulation_loop_fails_waiters_and_stop() -> None:
+    async def scenario() -> None:
+        fleet = Fleet(fleet_config(1, ClockConfig(speed=8.0)))
+        await fleet.start()
+        await fleet.wait_sim_time(0.1)
+
+        def broken(*args: object) -> None:
+            raise ZeroDivisionError("physics bug")
+
+        fleet.physics.step = broken  # type: ignore[method-assign]
+        with pytest.raises(RuntimeError, match="crashed"):
+            await fleet.wait_sim_time(10.0)
+        with pytest.raises(ZeroDivisionError):
+            await fleet.stop()
+
+    asyncio.run(asyncio.wait_for(scenario(), 10))

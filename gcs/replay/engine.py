@@ -88,7 +88,10 @@ def replay(path: Path, law: str | None = None, gains: dict[str, float] | None = 
         truncated = str(exc)
         log.warning("%s; replayed the %d ticks before the cut", exc, count)
     if count == 0 and truncated is None:
-        raise ReplayError(f"{path}: no control ticks recorded (the mission never started?)")
+        raise ReplayError(
+            f"{path}: no complete control ticks recorded (the mission never started, or the file "
+            "predates the per-tick /agent/<name>/bus and /setpoint channels)"
+        )
     vehicles = {n: d for n, d in diffs.items() if d.ticks}
     return ReplayResult(flight, law, gains, count, vehicles, truncated, last_tau)
 

@@ -74,7 +74,6 @@ def _assemble(t_s: float, parts: dict[str, dict[str, dict[str, Any]]]) -> Record
     complete = {n: p for n, p in parts.items() if all(k in p for k in _PARTS)}
     rows = sorted(_agent(n, p) for n, p in complete.items())
     if not rows or len(rows) != rows[0][1] or [r[0] for r in rows] != list(range(len(rows))):
-        log.warning("tick at t = %.3f s is incomplete in the recording; skipped", t_s)
         return None
     tau = next(iter(complete.values()))["control"]["tau_s"]
     return RecordedTick(t_s, tau, tuple(r[2] for r in rows))
@@ -89,6 +88,7 @@ def ticks_of(messages: Iterable[RecordedMessage]) -> Iterator[RecordedTick]:
     """The ticks among a recording's messages (the others are passed over)."""
     current = 0.0
     parts: dict[str, dict[str, dict[str, Any]]] = {}
+    skipped = 0
     try:
         for msg in messages:
             if not msg.topic.startswith("/agent/"):
@@ -98,13 +98,19 @@ def ticks_of(messages: Iterable[RecordedMessage]) -> Iterator[RecordedTick]:
                 continue
             obj = json.loads(msg.data)
             if obj["t_s"] != current:
-                if parts and (tick := _assemble(current, parts)) is not None:
-                    yield tick
+                if parts:
+                    tick = _assemble(current, parts)
+                    skipped += tick is None
+                    if tick is not None:
+                        yield tick
                 current, parts = obj["t_s"], {}
             parts.setdefault(name, {})[part] = obj
     except RecordingTruncated:
         if parts and (tick := _assemble(current, parts)) is not None:
             yield tick  # the last tick before the cut, if it was recorded whole
         raise
+    finally:
+        if skipped:
+            log.warning("%d recorded ticks lack a control, bus or setpoint message; skipped", skipped)
     if parts and (tick := _assemble(current, parts)) is not None:
         yield tick

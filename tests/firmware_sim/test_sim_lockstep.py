@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import math
 import time
+from collections.abc import Iterator
 
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
@@ -42,19 +45,27 @@ def flight_script(i: int, t_s: float) -> list[M.MAVLink_message]:
     return out
 
 
-def _run(seed: int, t_end_s: float, impairment: ImpairmentConfig) -> list[list[bytes]]:
-    clock = ClockConfig(mode="lockstep", lockstep_period_ms=PERIOD_MS, lockstep_timeout_ms=2000)
-    config = fleet_config(2, clock, impairment=impairment, paper_disturbance=True)
-    config = type(config)(config.vehicles, config.home, config.network, config.clock, seed)
-    client = LockstepClient(config.network.api_remote_base_port, 2, flight_script)
+@contextlib.contextmanager
+def lockstep_session(n: int, timeout_ms: int, script, seed: int = 0,
+                     **vehicle: object) -> Iterator[tuple[FleetThread, LockstepClient]]:
+    clock = ClockConfig(mode="lockstep", lockstep_period_ms=PERIOD_MS,
+                        lockstep_timeout_ms=timeout_ms)
+    config = dataclasses.replace(fleet_config(n, clock, **vehicle), seed=seed)
+    client = LockstepClient(config.network.api_remote_base_port, n, script)
     try:
         with FleetThread(config) as fleet:
-            client.run_until(t_end_s)
-            truth = fleet.run(lambda: fleet.fleet.truth(0))
-            assert truth.armed and truth.pos_ned_m[2] < -1.0  # it really flew
-            assert fleet.fleet.lockstep.timeouts == 0
+            yield fleet, client
     finally:
         client.close()
+
+
+def _run(seed: int, t_end_s: float, impairment: ImpairmentConfig) -> list[list[bytes]]:
+    with lockstep_session(2, 2000, flight_script, seed, impairment=impairment,
+                          paper_disturbance=True) as (fleet, client):
+        client.run_until(t_end_s)
+        truth = fleet.run(lambda: fleet.fleet.truth(0))
+        assert truth.armed and truth.pos_ned_m[2] < -1.0  # it really flew
+        assert fleet.fleet.lockstep.timeouts == 0
     return client.received
 
 
@@ -69,42 +80,30 @@ def test_two_lockstep_runs_with_the_same_seed_are_identical_byte_for_byte() -> N
 
 
 def test_lockstep_runs_faster_than_real_time_and_waits_for_the_client() -> None:
-    clock = ClockConfig(mode="lockstep", lockstep_period_ms=PERIOD_MS, lockstep_timeout_ms=300)
-    config = fleet_config(1, clock)
-    client = LockstepClient(config.network.api_remote_base_port, 1, lambda i, t: [])
-    try:
-        with FleetThread(config) as fleet:
-            start = time.monotonic()
-            client.run_until(5.0)
-            wall = time.monotonic() - start
-            assert wall < 5.0 / 2, f"lockstep ran at only {5.0 / wall:.1f}x real time"
-            # The client is gone: the fleet holds t for a timeout per period, three times, then
-            # drops it from the wait set and paces itself (speed 1).
-            held_at = fleet.sim_time_s()
-            time.sleep(0.2)
-            assert fleet.sim_time_s() == held_at
-            time.sleep(1.2)
-            assert fleet.run(lambda: fleet.fleet.lockstep.wait_set) == set()
-            resumed = fleet.sim_time_s()
-            time.sleep(0.3)
-            assert fleet.sim_time_s() > resumed + 0.1
-    finally:
-        client.close()
+    with lockstep_session(1, 300, lambda i, t: []) as (fleet, client):
+        start = time.monotonic()
+        client.run_until(5.0)
+        wall = time.monotonic() - start
+        assert wall < 5.0 / 2, f"lockstep ran at only {5.0 / wall:.1f}x real time"
+        # The client is gone: the fleet holds t for a timeout per period, three times, then
+        # drops it from the wait set and paces itself (speed 1).
+        held_at = fleet.sim_time_s()
+        time.sleep(0.2)
+        assert fleet.sim_time_s() == held_at
+        time.sleep(1.2)
+        assert fleet.run(lambda: fleet.fleet.lockstep.wait_set) == set()
+        resumed = fleet.sim_time_s()
+        time.sleep(0.3)
+        assert fleet.sim_time_s() > resumed + 0.1
 
 
 def test_a_killed_vehicle_leaves_the_wait_set_without_costing_a_timeout() -> None:
-    clock = ClockConfig(mode="lockstep", lockstep_period_ms=PERIOD_MS, lockstep_timeout_ms=2000)
-    config = fleet_config(2, clock)
-    client = LockstepClient(config.network.api_remote_base_port, 2, lambda i, t: [])
-    try:
-        with FleetThread(config) as fleet:
-            client.run_until(0.5)
-            assert fleet.run(lambda: set(fleet.fleet.lockstep.wait_set)) == {0, 1}
-            fleet.run(lambda: fleet.fleet.kill(1))
-            start = time.monotonic()
-            client.run_until(2.5, vehicles=[0])
-            assert time.monotonic() - start < 2.0  # not a single 2 s timeout
-            assert fleet.fleet.lockstep.wait_set == {0}
-            assert fleet.fleet.lockstep.timeouts == 0
-    finally:
-        client.close()
+    with lockstep_session(2, 2000, lambda i, t: []) as (fleet, client):
+        client.run_until(0.5)
+        assert fleet.run(lambda: set(fleet.fleet.lockstep.wait_set)) == {0, 1}
+        fleet.run(lambda: fleet.fleet.kill(1))
+        start = time.monotonic()
+        client.run_until(2.5, vehicles=[0])
+        assert time.monotonic() - start < 2.0  # not a single 2 s timeout
+        assert fleet.fleet.lockstep.wait_set == {0}
+        assert fleet.fleet.lockstep.timeouts == 0

@@ -182,3 +182,46 @@ def test_offboard_loss_action_follows_com_obl_rc_act(sim, action: int, mode: int
     client.heartbeat(lambda m: m.custom_mode == mode and bool(m.base_mode & flag) == armed, 5)
     assert fleet.fleet.truth(0).armed == armed
 
+
+
+def test_offboard_velocity_setpoints(sim) -> None:
+    fleet, client = sim
+    _take_off(fleet, client)
+
+    def send_velocity() -> None:
+        client.mav.set_position_target_local_ned_send(
+            time_boot_ms=0, target_system=1, target_component=1,
+            coordinate_frame=M.MAV_FRAME_LOCAL_NED, type_mask=0b0000_1111_1100_0111,
+            x=0, y=0, z=0, vx=1.0, vy=0.0, vz=-0.2, afx=0, afy=0, afz=0, yaw=0, yaw_rate=0,
+        )
+
+    with Streamer(send_velocity):
+        fleet.wait_sim(0.3)
+        assert client.set_mode(6) == ACCEPTED
+        fleet.wait_sim(4.0)
+        truth = fleet.fleet.truth(0)
+    assert truth.vel_ned_m_s == pytest.approx((1.0, 0.0, -0.2), abs=0.1)
+
+
+def test_attitude_target_type_mask_rates_only(sim) -> None:
+    fleet, client = sim
+    _take_off(fleet, client)
+    rates_only = 0b1000_0011  # ignore attitude, roll and pitch rate: yaw rate and thrust apply
+
+    def send_yaw_rate() -> None:
+        client.mav.set_attitude_target_send(
+            time_boot_ms=0, target_system=1, target_component=1, type_mask=rates_only,
+            q=[1, 0, 0, 0], body_roll_rate=0, body_pitch_rate=0, body_yaw_rate=0.5, thrust=0.5,
+        )
+
+    with Streamer(send_yaw_rate):
+        fleet.wait_sim(0.3)
+        assert client.set_mode(6) == ACCEPTED
+        client.drain()
+        first = client.wait("ATTITUDE")
+        fleet.wait_sim(1.0)
+        client.drain()
+        second = client.wait("ATTITUDE")
+    dt_s = (second.time_boot_ms - first.time_boot_ms) / 1000
+    assert second.yawspeed == pytest.approx(0.5, abs=0.02)
+    assert (second.yaw - first.yaw) / dt_s == pytest.approx(0.5, abs=0.05)

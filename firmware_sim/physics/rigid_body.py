@@ -65,12 +65,14 @@ class RigidBodyPhysics:
         acc[:, 2] += GRAVITY_M_S2
         if p.paper_disturbance.any():
             acc += np.where(p.paper_disturbance[:, None], paper_disturbance_ned_m_s2(t_s), 0.0)
+        before = s.pos_ned_m
         s.vel_ned_m_s = s.vel_ned_m_s + acc * dt_s
         s.pos_ned_m = s.pos_ned_m + s.vel_ned_m_s * dt_s
-        self._ground_contact(force_ned)
+        self._ground_contact(force_ned, before)
 
-    def _ground_contact(self, force_ned: np.ndarray) -> None:
-        """Never below ground; a vehicle that cannot lift off rests level and still."""
+    def _ground_contact(self, force_ned: np.ndarray, before: np.ndarray) -> None:
+        """Never below ground; a vehicle that cannot lift off rests level and still (where it
+        was: friction holds it against disturbances and wind)."""
         s, p = self.state, self.params
         below = s.pos_ned_m[:, 2] >= 0.0
         lifting = -force_ned[:, 2] > p.mass_kg * GRAVITY_M_S2
@@ -78,6 +80,7 @@ class RigidBodyPhysics:
         s.vel_ned_m_s[below, 2] = np.minimum(s.vel_ned_m_s[below, 2], 0.0)
         resting = below & ~lifting
         if resting.any():
+            s.pos_ned_m[resting, :2] = before[resting, :2]
             s.vel_ned_m_s[resting] = 0.0
             s.rate_body_rad_s[resting] = 0.0
             s.q_body_to_ned[resting] = rotations.yaw_only(s.q_body_to_ned[resting])

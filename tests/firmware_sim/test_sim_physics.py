@@ -68,6 +68,13 @@ def test_never_below_ground_and_rests_level() -> None:
     assert np.all(s.vel_ned_m_s == 0.0)
 
 
+def test_a_vehicle_at_rest_stays_put_in_wind_and_disturbance() -> None:
+    physics = _physics(down_m=0.0, wind_ned_m_s=np.array([[3.0, 1.0, 0.0]]),
+                       paper_disturbance=np.ones(1, bool))
+    _run(physics, ActuatorCommands.idle(1), 2.0)
+    assert physics.state.pos_ned_m[0].tolist() == [0.0, 0.0, 0.0]
+
+
 def test_paper_disturbance_is_converted_from_the_paper_frame() -> None:
     for t in (0.0, 0.4, 1.3):
         d_paper = [0.001 * np.sin(2 * t), 0.003 * np.sin(3 * t), 0.004 * np.cos(5 * t)]

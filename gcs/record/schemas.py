@@ -53,9 +53,7 @@ AGENT_CONTROL["description"] = (
     "One agent's control tick, paper frame: its own kinematics (input), its (3.1) input u "
     "(output, saturated for followers) and the law's internals."
 )
-BUS_INBOX = _obj(
-    {"t_s": NUM, "received": {"type": "object", "additionalProperties": NEIGHBOUR_STATE}}
-)
+BUS_INBOX = _obj({"t_s": NUM, "received": {"type": "object", "additionalProperties": NEIGHBOUR_STATE}})
 BUS_INBOX["description"] = "The neighbour states an agent received over the bus for this tick."
 SETPOINT = _obj(
     {

@@ -1,10 +1,17 @@
+import json
 import os
+import time
 
+import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common
 
+from gcs.agents.kinematics import NeighbourState
+from gcs.record.channels import neighbour_json
 from gcs.record.reader import RecordingTruncated, read_messages, read_metadata
 from gcs.record.recorder import FlightRecorder
 
@@ -48,7 +55,6 @@ def test_cut_file_reads_up_to_the_cut_with_a_clear_message(tmp_path):
 
 def test_a_slow_writer_never_holds_up_the_caller(tmp_path):
     """The loop only queues: builds that take 50 ms each on the writer thread cost it nothing."""
-    import time
 
     def slow(i):
         time.sleep(0.05)
@@ -64,3 +70,12 @@ def test_a_slow_writer_never_holds_up_the_caller(tmp_path):
     assert [m.data for m in read_messages(tmp_path / "f.mcap", strict=True) if m.topic == "/slow"] == [
         b'{"i":%d}' % i for i in range(20)
     ]
+
+
+@given(st.lists(st.floats(allow_nan=False, allow_infinity=False), min_size=9, max_size=9))
+def test_recorded_bus_states_read_back_to_the_identical_doubles(values):
+    """What replay feeds the agents is bit for bit what they received in flight."""
+    state = NeighbourState(np.array(values[:3]), np.array(values[3:6]), np.array(values[6:]), values[0])
+    back = json.loads(json.dumps(neighbour_json(state), separators=(",", ":")))
+    for key in ("pos_m", "vel_m_s", "u_m_s2"):
+        assert np.array_equal(np.array(back[key]).view(np.int64), getattr(state, key).view(np.int64))

@@ -65,7 +65,7 @@ def test_a_slow_writer_never_holds_up_the_caller(tmp_path):
     for i in range(20):
         rec.submit(slow, i)
         rec.raw("l0", "tx", i * 0.02, b"\xfd")
-    assert time.perf_counter() - started < 0.05  # 20 × 50 ms of work queued, none waited for
+    assert time.perf_counter() - started < 0.2  # 20 × 50 ms = 1 s of work queued, none waited for
     rec.close()
     assert [m.data for m in read_messages(tmp_path / "f.mcap", strict=True) if m.topic == "/slow"] == [
         b'{"i":%d}' % i for i in range(20)

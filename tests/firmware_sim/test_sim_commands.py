@@ -94,9 +94,10 @@ def test_auto_disarm_without_takeoff_follows_com_disarm_prflt(sim) -> None:
     fleet, client = sim
     client.set_param("COM_DISARM_PRFLT", 1.5)
     assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == ACCEPTED
-    armed_at = fleet.sim_time_s()
     client.wait_armed(False, timeout_s=5)
-    assert 1.5 <= fleet.sim_time_s() - armed_at < 1.5 + 1.0
+    events = dict((text, t_us) for t_us, text in fleet.fleet.vehicles[0].commander.events)
+    held_s = (events["Disarmed (no takeoff)"] - events["Armed"]) / 1e6
+    assert 1.5 <= held_s <= 1.5 + 0.02  # one control tick
 
 
 def test_takeoff_hold_and_land(sim) -> None:

@@ -166,7 +166,7 @@ class Commander:
         if not self.armed:
             return Result.DENIED
         self.mode = FlightMode.LOITER
-        self.nav.hold_at(pos_ned_m)
+        self.nav.hold_at(pos_ned_m, None if self._view is None else self._view.yaw_rad)
         return Result.ACCEPTED
 
     def set_home(self, pos_ned_m: tuple[float, float, float]) -> None:
@@ -182,7 +182,7 @@ class Commander:
         if self._view is None:
             return
         if mode in (FlightMode.LOITER, FlightMode.POSCTL, FlightMode.ALTCTL):
-            self.nav.hold_at(self._view.pos_ned_m)
+            self.nav.hold_at(self._view.pos_ned_m, self._view.yaw_rad)  # PX4 keeps the heading
         elif mode == FlightMode.RTL:
             home = self.home_ned_m or self._view.pos_ned_m
             self.nav.start_rtl(self._view, home, -self.params["RTL_RETURN_ALT"] + home[2])

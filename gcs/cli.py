@@ -106,21 +106,36 @@ def fly_command(
     ] = None,
     summary_json: Annotated[Path | None, typer.Option(help="Write the summary as JSON.")] = None,
     base_port: Annotated[int, typer.Option(help="UDP port of aircraft 0; aircraft i uses +i.")] = 14540,
+    fleet_base_port: Annotated[
+        int | None, typer.Option(help="Mock fleet's own ports (default base-port + 40, as PX4 SITL).")
+    ] = None,
+    qgc_link: Annotated[bool, typer.Option(help="Mock fleet also talks to a GCS on 14550.")] = True,
+    gcs_sysid: Annotated[int, typer.Option(help="Our MAVLink system id.")] = 255,
+    gcs_compid: Annotated[int, typer.Option(help="Our MAVLink component id.")] = 190,
+    zenoh_listen: Annotated[list[str] | None, typer.Option(help="zenoh endpoint to listen on.")] = None,
+    zenoh_connect: Annotated[list[str] | None, typer.Option(help="zenoh endpoint to connect to.")] = None,
     verbose: bool = False,
 ) -> None:
     """Fly the formation over MAVLink: against the built-in mock PX4 fleet, or --connect."""
-    from gcs.flight.session import run_fly
+    from gcs.bus.zenoh_bus import BusConfig
+    from gcs.flight.session import FlySettings, run_fly
 
     _setup_logging(verbose)
     if law not in ("finite-time", "pd") or clock not in ("lockstep", "realtime"):
         console.print("[red]error:[/red] --law is finite-time or pd; --clock is lockstep or realtime")
         raise typer.Exit(2)
+    if not (1 <= gcs_sysid <= 255 and 0 <= gcs_compid <= 255):
+        console.print("[red]error:[/red] --gcs-sysid is 1..255 and --gcs-compid 0..255")
+        raise typer.Exit(2)
     m = _mission(mission)
-    code = run_fly(
-        console, m, ["finite-time", "pd"] if compare else [law], clock == "lockstep", duration,
-        tuple(connect or ()), record, summary_json, base_port,
+    bus = BusConfig(listen=tuple(zenoh_listen or BusConfig().listen), connect=tuple(zenoh_connect or ()))
+    settings = FlySettings(
+        laws=("finite-time", "pd") if compare else (law,), lockstep=clock == "lockstep",
+        duration_s=duration, connect=tuple(connect or ()), record=record, summary_json=summary_json,
+        api_base_port=base_port, fleet_base_port=fleet_base_port, qgc_link=qgc_link,
+        gcs_sysid=gcs_sysid, gcs_compid=gcs_compid, bus=bus,
     )  # fmt: skip
-    raise typer.Exit(code)
+    raise typer.Exit(run_fly(console, m, settings))
 
 
 @app.command("generate-mission")

@@ -15,6 +15,7 @@ import numpy as np
 
 from gcs.agents.controllers import build_agents
 from gcs.agents.kinematics import MissionFrame
+from gcs.bus.zenoh_bus import BusConfig
 from gcs.clock import SimClock, WallClock
 from gcs.control.hierarchy import build_hierarchy
 from gcs.control.setpoint import thrust_limits
@@ -24,6 +25,7 @@ from gcs.flight.timing import TickTiming, compose_taps
 from gcs.flight.trace_builder import TraceBuilder
 from gcs.mavlink import ids
 from gcs.mavlink.channel import MavlinkChannel
+from gcs.mavlink.codec import Encoder
 from gcs.mavlink.transport import UdpLink
 from gcs.mission.model import LeaderLaw, Mission
 from gcs.record.flight_log import FlightLog
@@ -51,8 +53,11 @@ class FlyOptions:
     duration_s: float | None = None
     connect: tuple[str, ...] = ()  # empty: start the mission's mock fleet in-process
     api_base_port: int = 14540  # PX4 SITL: vehicle i talks to 14540 + i
-    fleet_base_port: int = 14580
+    fleet_base_port: int = 14580  # the mock fleet's own ports (PX4 SITL: 14580 + i)
     gcs_link: bool = True  # the mock fleet's QGroundControl link to 14550
+    gcs_sysid: int = 255  # the ground station's own MAVLink identity (HEARTBEAT, commands)
+    gcs_compid: int = 190
+    bus: BusConfig | None = None  # zenoh endpoints; None: loopback peer, scouting off
     seed: int = 0
     refuse_arm: tuple[str, ...] = ()  # mock fleet: these aircraft fail pre-arm checks
     kill_at_s: dict[str, float] = field(default_factory=dict)  # mock fleet: power loss
@@ -105,9 +110,7 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
         for p, url in zip(plan, urls, strict=True):
             udp = await UdpLink.open(url)
             stack.callback(udp.close)
-            tap = compose_taps(
-                _tap(opts.recorder, p.name), opts.timing.tap(p.name) if opts.timing else None
-            )
+            tap = compose_taps(_tap(opts.recorder, p.name), opts.timing.tap(p.name) if opts.timing else None)
             channel = MavlinkChannel(udp, clock, tap=tap, vehicle_sysid=p.sysid)
             config = VehicleConfig(
                 name=p.name, start_ned_m=p.start_ned_m, sysid=p.sysid,
@@ -115,7 +118,8 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
                 lockstep=opts.lockstep, heartbeat_timeout_s=opts.heartbeat_timeout_s,
                 extra_streams_hz=UNUSED_STREAMS_OFF,
             )  # fmt: skip
-            links.append(VehicleLink(Vehicle(config, clock), channel))
+            encoder = Encoder(opts.gcs_sysid, opts.gcs_compid)
+            links.append(VehicleLink(Vehicle(config, clock, encoder), channel))
         vehicles = {lk.vehicle.name: lk.vehicle for lk in links}
         driver = (
             LockstepDriver(links, clock)  # type: ignore[arg-type]
@@ -129,7 +133,7 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
             from gcs.flight.zenoh_exchange import open_zenoh_exchange
 
             neighbours = {n: a.neighbours for n, a in agents.items()}
-            exchange = await open_zenoh_exchange(stack, neighbours, opts.lockstep)
+            exchange = await open_zenoh_exchange(stack, neighbours, opts.lockstep, opts.bus)
         result = await _loop(
             opts, mission, hierarchy, agents, duration, driver, vehicles, exchange, fleet, progress
         )

@@ -7,12 +7,14 @@ import json
 import logging
 import signal
 import sys
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from rich.console import Console
 from rich.table import Table
 
+from gcs.bus.zenoh_bus import BusConfig
 from gcs.flight.objectives import failed_objectives, flight_summary
 from gcs.flight.runner import FlyOptions, default_log_path, fly
 from gcs.mission.model import Mission
@@ -23,18 +25,46 @@ from gcs.report_table import summary_rows
 log = logging.getLogger(__name__)
 
 
-def run_fly(
-    console: Console, mission: Mission, laws: list[str], lockstep: bool, duration: float | None,
-    connect: tuple[str, ...], record: Path | None, summary_json: Path | None, base_port: int,
-) -> int:  # fmt: skip
+@dataclass(frozen=True)
+class FlySettings:
+    """Everything `gcs fly` was asked for, parsed once by the CLI."""
+
+    laws: tuple[str, ...] = ("finite-time",)
+    lockstep: bool = True
+    duration_s: float | None = None
+    connect: tuple[str, ...] = ()
+    record: Path | None = None
+    summary_json: Path | None = None
+    api_base_port: int = 14540
+    fleet_base_port: int | None = None  # None: api_base_port + 40, as PX4 SITL
+    qgc_link: bool = True
+    gcs_sysid: int = 255
+    gcs_compid: int = 190
+    bus: BusConfig = field(default_factory=BusConfig)
+
+    def options(self, mission: Mission, law: str, recorder: Any, stop: asyncio.Event) -> FlyOptions:
+        return FlyOptions(
+            mission, law=law, lockstep=self.lockstep, duration_s=self.duration_s,  # type: ignore[arg-type]
+            connect=self.connect, api_base_port=self.api_base_port,
+            fleet_base_port=self.fleet_base_port or self.api_base_port + 40, gcs_link=self.qgc_link,
+            gcs_sysid=self.gcs_sysid, gcs_compid=self.gcs_compid, bus=self.bus,
+            recorder=recorder, stop=stop,
+        )  # fmt: skip
+
+    def log_path(self, mission: Mission, law: str) -> Path:
+        if self.record is None:
+            return default_log_path(mission.name, law)
+        if len(self.laws) == 1:
+            return self.record
+        return self.record.with_name(f"{self.record.stem}-{law}{self.record.suffix}")
+
+
+def run_fly(console: Console, mission: Mission, settings: FlySettings) -> int:
+    laws = list(settings.laws)
+    summary_json = settings.summary_json
     summaries, failures = {}, {}
     for law in laws:
-        path = record if record is not None and len(laws) == 1 else default_log_path(mission.name, law)
-        if record is not None and len(laws) > 1:
-            path = record.with_name(f"{record.stem}-{law}{record.suffix}")
-        summary = asyncio.run(
-            _one_flight(console, mission, law, lockstep, duration, connect, path, base_port)
-        )
+        summary = asyncio.run(_one_flight(console, mission, law, settings))
         summaries[law] = summary
         failures[law] = failed_objectives(mission, summary)
     console.print(_table(mission.name, summaries))
@@ -48,6 +78,7 @@ def run_fly(
     if len(laws) == 2:
         ft = summaries["finite-time"]["settle_time_s"].get("0.01")
         pd = summaries["pd"]["settle_time_s"].get("0.01")
+
         def fmt(v: float | None) -> str:
             return "never" if v is None else f"{v:.2f} s"
 
@@ -63,21 +94,17 @@ def run_fly(
     return 0
 
 
-async def _one_flight(
-    console: Console, mission: Mission, law: str, lockstep: bool, duration: float | None,
-    connect: tuple[str, ...], path: Path, base_port: int,
-) -> dict[str, Any]:  # fmt: skip
-    metadata = {"mission": mission.name, "law": law, "clock": "lockstep" if lockstep else "realtime",
+async def _one_flight(console: Console, mission: Mission, law: str, settings: FlySettings) -> dict[str, Any]:
+    path = settings.log_path(mission, law)
+    clock = "lockstep" if settings.lockstep else "realtime"
+    metadata = {"mission": mission.name, "law": law, "clock": clock,
                 "command_line": " ".join(sys.argv), "software_version": _version(), "seed": "0"}  # fmt: skip
     recorder = FlightRecorder(path, metadata, {"mission.toml": Path(mission.source).read_text()})
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, stop.set)
-    opts = FlyOptions(
-        mission, law=law, lockstep=lockstep, duration_s=duration, connect=connect,  # type: ignore[arg-type]
-        api_base_port=base_port, recorder=recorder, stop=stop,
-    )  # fmt: skip
+    opts = settings.options(mission, law, recorder, stop)
     try:
         with console.status(f"{law}: starting") as status:
 

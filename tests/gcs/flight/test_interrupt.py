@@ -15,7 +15,8 @@ def test_sigint_lands_everyone_and_closes_the_recording(tmp_path):
     record = tmp_path / "flight.mcap"
     cmd = [
         sys.executable, "-m", "gcs.cli", "fly", "--mission", "triangle", "--duration", "60",
-        "--base-port", str(free_port_run(11)), "--record", str(record),
+        "--base-port", str(free_port_run(11)), "--fleet-base-port", str(free_port_run(11)),
+        "--no-qgc-link", "--record", str(record),
     ]  # fmt: skip
     env = {**os.environ, "COLUMNS": "200"}
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)

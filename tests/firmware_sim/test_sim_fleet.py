@@ -8,6 +8,7 @@ import socket
 import time
 
 import pytest
+from pymavlink.dialects.v20 import common as mavlink
 from sim_mav_client import Client
 from sim_testkit import FleetThread, fleet_config, free_port_block
 
@@ -143,3 +144,28 @@ def test_a_crashed_simulation_loop_fails_waiters_and_stop() -> None:
             await fleet.stop()
 
     asyncio.run(asyncio.wait_for(scenario(), 10))
+
+
+def test_one_gcs_port_sees_the_whole_fleet_and_can_command_it() -> None:
+    """QGroundControl's view: every vehicle's GCS link sends to one port."""
+    config = fleet_config(3, ClockConfig(speed=4.0))
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as gcs, FleetThread(config) as fleet:
+        gcs.bind(("127.0.0.1", config.network.gcs_remote_port))
+        gcs.settimeout(5.0)
+        parser = mavlink.MAVLink(None, 255, 190)
+        senders: dict[int, tuple[str, int]] = {}
+        deadline = time.monotonic() + 10
+        while len(senders) < 3:
+            assert time.monotonic() < deadline, senders
+            data, addr = gcs.recvfrom(65535)
+            for msg in parser.parse_buffer(data) or []:
+                if msg.get_type() == "HEARTBEAT":
+                    senders[msg.get_srcSystem()] = addr
+        assert sorted(senders) == [1, 2, 3]
+        arm = mavlink.MAVLink_command_long_message(2, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
+        gcs.sendto(arm.pack(parser), senders[2])
+        deadline = time.monotonic() + 5
+        while not fleet.fleet.truth(1).armed:
+            assert time.monotonic() < deadline, "arming over the GCS link failed"
+            time.sleep(0.01)
+        assert not fleet.fleet.truth(0).armed and not fleet.fleet.truth(2).armed

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from firmware_sim.physics import ActuatorCommands, FleetState, PhysicalParams, RigidBodyPhysics
 from firmware_sim.physics.disturbance import paper_disturbance_ned_m_s2
@@ -118,3 +120,21 @@ def test_vectorised_rows_are_independent_and_deterministic() -> None:
     single = _physics(n=1, paper_disturbance=np.ones(1, bool))
     _run(single, _commands(q[3], 0.55), 1.0)
     assert np.allclose(single.state.pos_ned_m[0], runs[0][3], atol=1e-12)
+
+
+@given(st.lists(st.floats(-50, 50), min_size=3, max_size=3),
+       st.lists(st.floats(-10, 10), min_size=3, max_size=3), st.floats(0.2, 0.8))
+def test_position_controller_respects_tilt_and_thrust_limits(pos_err, vel, hover) -> None:
+    from firmware_sim.autopilot import position_control as pc
+
+    tilt = np.deg2rad(35.0)
+    targets = pc.PositionTargets(np.array([pos_err]), np.full((1, 3), np.nan), np.zeros(1))
+    limits = pc.VelocityLimits(np.full(1, 5.0), np.full(1, 3.0), np.full(1, 1.5), np.full(1, tilt))
+    q, thrust, integ = pc.control(np.zeros((1, 3)), np.array([vel]), targets, limits,
+                                  np.zeros((1, 3)), np.full(1, hover), 0.02)
+    body_z = quaternion.rotate(q, [0.0, 0.0, 1.0])[0]
+    assert np.arccos(np.clip(body_z[2], -1, 1)) <= tilt + 1e-6  # tilt from the down axis
+    assert pc.THRUST_MIN <= thrust[0] <= pc.THRUST_MAX
+    assert np.all(np.abs(integ) <= pc.INTEGRATOR_LIMIT_M_S2)
+    vel_sp = pc.velocity_setpoint(np.zeros((1, 3)), targets, limits)[0]
+    assert np.hypot(*vel_sp[:2]) <= 5.0 + 1e-9 and -3.0 <= vel_sp[2] <= 1.5

@@ -102,6 +102,10 @@ def run(
     physics_step_us: Annotated[int, typer.Option(min=100, max=4000)] = 2500,
     log_level: Annotated[str, typer.Option()] = "INFO",
 ) -> None:
+    """Run N mock PX4 vehicles (MAVLink 2 over UDP, PX4 SITL ports) until Ctrl-C / SIGTERM.
+
+    See docs/firmware_sim.md and docs/lockstep.md.
+    """
     logging.basicConfig(level=log_level.upper(), format="%(message)s",
                         handlers=[RichHandler(show_path=False)])
     if clock not in ("realtime", "lockstep"):

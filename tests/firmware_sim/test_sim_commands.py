@@ -168,7 +168,9 @@ def test_offboard_position_setpoints_and_loss_failsafe(sim) -> None:
 
 
 @pytest.mark.parametrize(
-    ("action", "mode", "armed"), [(4, LAND, True), (5, LOITER, True), (7, POSCTL, False)]
+    ("action", "mode", "armed"),
+    [(1, px4_mode(2), True), (3, RTL, True), (4, LAND, True), (5, LOITER, True),
+     (6, POSCTL, False), (7, POSCTL, False)],
 )
 def test_offboard_loss_action_follows_com_obl_rc_act(sim, action: int, mode: int,
                                                        armed: bool) -> None:
@@ -226,3 +228,27 @@ def test_attitude_target_type_mask_rates_only(sim) -> None:
     dt_s = (second.time_boot_ms - first.time_boot_ms) / 1000
     assert second.yawspeed == pytest.approx(0.5, abs=0.02)
     assert (second.yaw - first.yaw) / dt_s == pytest.approx(0.5, abs=0.05)
+
+
+def test_home_termination_and_capability_commands(sim) -> None:
+    fleet, client = sim
+    assert client.command(M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1) == ACCEPTED
+    assert client.wait("AUTOPILOT_VERSION").capabilities & M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    home = fleet.config.home
+    lat, lon = home.lat_deg + 1e-4, home.lon_deg  # 11.1 m north of the origin
+    # COMMAND_INT: COMMAND_LONG's float32 degrees would be off by decimetres.
+    client.mav.command_int_send(1, 1, M.MAV_FRAME_GLOBAL, M.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, 0,
+                                0, round(lat * 1e7), round(lon * 1e7), home.alt_m)
+    ack = client.wait("COMMAND_ACK", lambda m: m.command == M.MAV_CMD_DO_SET_HOME)
+    assert ack.result == ACCEPTED
+    assert client.command(M.MAV_CMD_GET_HOME_POSITION) == ACCEPTED
+    position = client.wait("HOME_POSITION")
+    assert (position.x, position.y, position.z) == pytest.approx((11.12, 0.0, 0.0), abs=0.01)
+    assert client.command(M.MAV_CMD_DO_SET_HOME, 1) == ACCEPTED  # back to where it stands
+    client.command(M.MAV_CMD_GET_HOME_POSITION)
+    assert client.wait("HOME_POSITION").x == pytest.approx(0.0, abs=1e-6)
+    _take_off(fleet, client)
+    assert client.command(M.MAV_CMD_DO_FLIGHTTERMINATION, 1) == ACCEPTED
+    client.wait_armed(False)
+    fleet.wait_sim(2.0)
+    assert fleet.fleet.truth(0).pos_ned_m[2] == 0.0  # motors off: it fell

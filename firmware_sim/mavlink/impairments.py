@@ -18,6 +18,7 @@ class ImpairedOutbox:
 
     def __init__(self, config: ImpairmentConfig, seed: tuple[int, ...]):
         self.config = config
+        self._clean = config.is_clean  # checked for every datagram
         self._rng = np.random.default_rng(list(seed))
         self._queue: list[tuple[int, int, bytes]] = []
         self._order = 0
@@ -26,9 +27,9 @@ class ImpairedOutbox:
 
     def push(self, datagram: bytes, now_us: int) -> list[bytes]:
         """Datagrams to send now; the rest wait in the queue for `release`."""
-        c = self.config
-        if c.is_clean:
+        if self._clean:
             return [datagram]
+        c = self.config
         if c.loss_prob and self._rng.random() < c.loss_prob:
             self.dropped += 1
             return []

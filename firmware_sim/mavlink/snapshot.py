@@ -9,7 +9,7 @@ from firmware_sim.autopilot.modes import FlightMode
 from firmware_sim.config import HomeConfig
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class VehicleSnapshot:
     sysid: int
     time_us: int

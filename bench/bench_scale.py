@@ -103,6 +103,11 @@ def run(quick: bool = False, record: bool = True, uvloop: bool = False) -> list[
                 continue
             t = report["timing"]
             done = set(report["phases"].values()) == {"done"}
+            if t["periods"] == 0:
+                phases = sorted(set(report["phases"].values()))
+                error = {"error": f"no mission flown (final phases {phases})", **report}
+                figures.append(Figure("2 real-time scale", f"{n} aircraft", None, "", "", False, load, error))
+                continue
             detail = {**t, "all_done": done, "messages_lost": report["messages_lost"], "mission_s": mission_s,
                       "bench_wall_s": round(time.monotonic() - started, 1), "recording": record}  # fmt: skip
             meets = t["missed_deadlines"] == 0 and t["latency_p99_ms"] is not None and t["latency_p99_ms"] < 5

@@ -35,13 +35,16 @@ from gcs.vehicle.state_machine import Vehicle
 
 log = logging.getLogger(__name__)
 
-# The formation reads LOCAL_POSITION_NED and ATTITUDE_QUATERNION (set to the control rate by
-# the vehicle layer) and EXTENDED_SYS_STATE; PX4's 100 Hz ATTITUDE and 50 Hz
-# GLOBAL_POSITION_INT would more than double the link load for nothing, so they are stopped.
+# The formation reads LOCAL_POSITION_NED (set to the control rate by the vehicle layer) and
+# EXTENDED_SYS_STATE; PX4's 100 Hz ATTITUDE and 50 Hz GLOBAL_POSITION_INT would more than
+# double the link load for nothing, so they are stopped. ATTITUDE_QUATERNION only feeds the
+# recording and its pose display, so 10 Hz does; at the control rate it was 40 % of the
+# inbound frames, each decoded in Python (docs/benchmarks.md).
 UNUSED_STREAMS_OFF = {
     ids.MSG_ID_EXTENDED_SYS_STATE: 5.0,
     ids.MSG_ID_ATTITUDE: 0.0,
     ids.MSG_ID_GLOBAL_POSITION_INT: 0.0,
+    ids.MSG_ID_ATTITUDE_QUATERNION: 10.0,
 }
 
 

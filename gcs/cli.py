@@ -114,6 +114,7 @@ def fly_command(
     gcs_compid: Annotated[int, typer.Option(help="Our MAVLink component id.")] = 190,
     zenoh_listen: Annotated[list[str] | None, typer.Option(help="zenoh endpoint to listen on.")] = None,
     zenoh_connect: Annotated[list[str] | None, typer.Option(help="zenoh endpoint to connect to.")] = None,
+    seed: Annotated[int, typer.Option(help="Mock fleet seed (recorded in the file).")] = 0,
     verbose: bool = False,
 ) -> None:
     """Fly the formation over MAVLink: against the built-in mock PX4 fleet, or --connect."""
@@ -133,7 +134,7 @@ def fly_command(
         laws=("finite-time", "pd") if compare else (law,), lockstep=clock == "lockstep",
         duration_s=duration, connect=tuple(connect or ()), record=record, summary_json=summary_json,
         api_base_port=base_port, fleet_base_port=fleet_base_port, qgc_link=qgc_link,
-        gcs_sysid=gcs_sysid, gcs_compid=gcs_compid, bus=bus,
+        gcs_sysid=gcs_sysid, gcs_compid=gcs_compid, bus=bus, seed=seed,
     )  # fmt: skip
     raise typer.Exit(run_fly(console, m, settings))
 

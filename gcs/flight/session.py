@@ -41,6 +41,7 @@ class FlySettings:
     gcs_sysid: int = 255
     gcs_compid: int = 190
     bus: BusConfig = field(default_factory=BusConfig)
+    seed: int = 0  # the mock fleet's (impairments); recorded so a file reproduces its flight
 
     def options(self, mission: Mission, law: str, recorder: Any, stop: asyncio.Event) -> FlyOptions:
         return FlyOptions(
@@ -48,7 +49,7 @@ class FlySettings:
             connect=self.connect, api_base_port=self.api_base_port,
             fleet_base_port=self.fleet_base_port or self.api_base_port + 40, gcs_link=self.qgc_link,
             gcs_sysid=self.gcs_sysid, gcs_compid=self.gcs_compid, bus=self.bus,
-            recorder=recorder, stop=stop,
+            seed=self.seed, recorder=recorder, stop=stop,
         )  # fmt: skip
 
     def log_path(self, mission: Mission, law: str) -> Path:
@@ -97,8 +98,10 @@ def run_fly(console: Console, mission: Mission, settings: FlySettings) -> int:
 async def _one_flight(console: Console, mission: Mission, law: str, settings: FlySettings) -> dict[str, Any]:
     path = settings.log_path(mission, law)
     clock = "lockstep" if settings.lockstep else "realtime"
-    metadata = {"mission": mission.name, "law": law, "clock": clock,
-                "command_line": " ".join(sys.argv), "software_version": _version(), "seed": "0"}  # fmt: skip
+    metadata = {
+        "mission": mission.name, "law": law, "clock": clock, "command_line": " ".join(sys.argv),
+        "software_version": _version(), "seed": str(settings.seed),
+    }  # fmt: skip
     recorder = FlightRecorder(path, metadata, {"mission.toml": Path(mission.source).read_text()})
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()

@@ -65,6 +65,7 @@ def simulate(
     verbose: bool = False,
 ) -> None:
     """Ideal-model simulation (models (3.2) and (4.1), RK4), no MAVLink."""
+    from gcs.sim.ideal import Scenario
     from gcs.sim.run import run_ideal, settle_ratios
 
     _setup_logging(verbose)
@@ -80,7 +81,8 @@ def simulate(
             def progress(t: float, name: str = name) -> None:
                 status.update(f"simulating {name}: t = {t:5.1f} s")
 
-            results[name] = run_ideal(m, name, leader, disturbance, duration, dt, progress)  # type: ignore[arg-type]
+            scenario = Scenario(name, leader, disturbance, duration, dt)  # type: ignore[arg-type]
+            results[name] = run_ideal(m, scenario, progress)
     ratios = settle_ratios(results["finite-time"], results["pd"]) if compare else None
     console.print(simulation_table(m.name, list(results.values()), ratios))
     if compare:

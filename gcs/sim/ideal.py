@@ -7,6 +7,7 @@ stage is a handful of numpy operations, whatever the number of agents.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -34,19 +35,26 @@ class _Layout:
         self.size = start
 
 
+@dataclass(frozen=True)
+class Scenario:
+    """What to simulate; None takes the mission's own setting."""
+
+    law: LeaderLaw = "finite-time"
+    leader_mode: LeaderMode = "reference"  # l0 exactly on the reference, or flying its tracker
+    disturbance: bool | None = None
+    duration_s: float | None = None
+    dt_s: float | None = None
+
+
 def simulate_ideal(
-    mission: Mission,
-    law: LeaderLaw,
-    leader_mode: LeaderMode = "reference",
-    disturbance: bool | None = None,
-    duration_s: float | None = None,
-    dt_s: float | None = None,
-    progress: Callable[[float], None] | None = None,
+    mission: Mission, scenario: Scenario, progress: Callable[[float], None] | None = None
 ) -> Trace:
-    """Integrate the whole hierarchy; `disturbance=None` takes the mission's setting.
+    """Integrate the whole hierarchy under `scenario`.
 
     `progress`, if given, is called with the simulated time now and then.
     """
+    law, leader_mode = scenario.law, scenario.leader_mode
+    disturbance, duration_s, dt_s = scenario.disturbance, scenario.duration_s, scenario.dt_s
     h = build_hierarchy(mission)
     gains = mission.gains_for(law)
     fg = mission.follower_gains

@@ -8,24 +8,19 @@ from typing import Any
 
 from gcs.analysis.metrics import SETTLE_THRESHOLDS_M, summarize
 from gcs.control.hierarchy import build_hierarchy
-from gcs.mission.model import LeaderLaw, Mission
-from gcs.sim.ideal import LeaderMode, simulate_ideal
+from gcs.mission.model import Mission
+from gcs.sim.ideal import Scenario, simulate_ideal
 
 
 def run_ideal(
-    mission: Mission,
-    law: LeaderLaw,
-    leader_mode: LeaderMode = "reference",
-    disturbance: bool | None = None,
-    duration_s: float | None = None,
-    dt_s: float | None = None,
-    progress: Callable[[float], None] | None = None,
+    mission: Mission, scenario: Scenario, progress: Callable[[float], None] | None = None
 ) -> dict[str, Any]:
     started = time.perf_counter()
-    trace = simulate_ideal(mission, law, leader_mode, disturbance, duration_s, dt_s, progress)
+    law, disturbance = scenario.law, scenario.disturbance
+    trace = simulate_ideal(mission, scenario, progress)
     gains = mission.gains_for(law)
     summary = summarize(trace, build_hierarchy(mission), gains, mission.vehicle.drag_per_mass_1_s, law)
-    summary["leader_mode"] = leader_mode
+    summary["leader_mode"] = scenario.leader_mode
     summary["disturbance"] = mission.disturbance.enabled if disturbance is None else disturbance
     summary["wall_time_s"] = time.perf_counter() - started
     return summary

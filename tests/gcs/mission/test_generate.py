@@ -4,6 +4,7 @@ import pytest
 from gcs.control.hierarchy import build_hierarchy
 from gcs.mission import load_mission
 from gcs.mission.generate import generate_mission_toml
+from gcs.sim.ideal import Scenario
 from gcs.sim.run import run_ideal
 
 
@@ -23,5 +24,5 @@ def test_generated_missions_load_and_satisfy_assumption_2_1(tmp_path, clusters, 
 def test_generated_mission_flies_in_the_ideal_model(tmp_path):
     path = tmp_path / "gen.toml"
     path.write_text(generate_mission_toml(4, 2))
-    summary = run_ideal(load_mission(str(path)), "finite-time", duration_s=12.0, dt_s=0.002)
+    summary = run_ideal(load_mission(str(path)), Scenario(duration_s=12.0, dt_s=0.002))
     assert summary["settle_time_s"]["0.05"] is not None

@@ -5,6 +5,7 @@ import pytest
 
 from gcs.control.hierarchy import build_hierarchy
 from gcs.mission import load_mission
+from gcs.sim.ideal import Scenario, simulate_ideal
 from gcs.sim.run import run_ideal
 
 MISSION = load_mission("triangle")
@@ -14,7 +15,8 @@ DURATION_S = 25.0  # PD settles to 1 mm by ~18.5 s
 @pytest.fixture(scope="module", params=[True, False], ids=["disturbance", "no-disturbance"])
 def both_laws(request):
     return {
-        law: run_ideal(MISSION, law, "reference", request.param, DURATION_S) for law in ("finite-time", "pd")
+        law: run_ideal(MISSION, Scenario(law, "reference", request.param, DURATION_S))
+        for law in ("finite-time", "pd")
     }
 
 
@@ -34,9 +36,8 @@ def test_adaptive_gain_and_bounds_hold(both_laws):
 
 
 def test_formation_geometry_matches_delta_after_settling():
-    from gcs.sim.ideal import simulate_ideal
 
-    trace = simulate_ideal(MISSION, "finite-time", "reference", True, duration_s=16.0)
+    trace = simulate_ideal(MISSION, Scenario("finite-time", "reference", True, duration_s=16.0))
     h = build_hierarchy(MISSION)
     late = trace.t_s >= 13.0
     rel = trace.leader_pos_m[late][:, :, None] - trace.leader_pos_m[late][:, None, :]

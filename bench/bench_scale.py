@@ -3,8 +3,9 @@
 For each size a mission is generated (`gcs generate-mission`, M clusters of F followers), its
 fleet written as a vehicle-config file (`gcs.flight.fleet_launcher.vehicle_config_toml`) and
 started as `firmware-sim run --clock realtime`; the ground station is `bench.scale_gcs`
-(`gcs fly --clock realtime --connect ...` with the timing hook on, recording to MCAP). Both
-are child processes of this one on free loopback ports, stopped by PID within a time bound.
+(`gcs fly --clock realtime --connect ...` with the timing hook on; recording to MCAP for one
+size, see `run`). Both are child processes of this one on free loopback ports, stopped by PID
+within a time bound.
 Figures come from the mission periods (see gcs/flight/timing.py for the definitions).
 """
 
@@ -28,6 +29,7 @@ from gcs.mission import load_mission
 
 SIZES = {10: (3, 2), 29: (4, 6), 100: (9, 10), 199: (9, 21)}  # aircraft: (clusters, followers)
 QUICK_SIZES = (10, 100)
+RECORDED_SIZE = 29  # the one size also flown with recording on, to show what it costs
 STOP_WAIT_S = 10.0
 
 
@@ -88,37 +90,44 @@ def fly_size(n_aircraft: int, mission_s: float, folder: Path, record: bool = Tru
     return report
 
 
-def run(quick: bool = False, record: bool = True, uvloop: bool = False) -> list[Figure]:
+def run(quick: bool = False, record: bool = False, uvloop: bool = False) -> list[Figure]:
+    """Every size without recording (the control path's own capacity), then one size with it.
+
+    `record=True` records every flight instead.
+    """
     mission_s = 5.0 if quick else 15.0
+    sizes = QUICK_SIZES if quick else tuple(SIZES)
+    flights = [(n, record) for n in sizes] + ([] if record else [(RECORDED_SIZE, True)])
     figures: list[Figure] = []
     with tempfile.TemporaryDirectory() as tmp:
-        for n in QUICK_SIZES if quick else SIZES:
-            load = os.getloadavg()[0]
-            started = time.monotonic()
-            try:
-                report = fly_size(n, mission_s, Path(tmp), record, uvloop)
-            except RuntimeError as exc:
-                error = {"error": str(exc)}
-                figures.append(Figure("2 real-time scale", f"{n} aircraft", None, "", detail=error))
-                continue
-            t = report["timing"]
-            done = set(report["phases"].values()) == {"done"}
-            if t["periods"] == 0:
-                phases = sorted(set(report["phases"].values()))
-                error = {"error": f"no mission flown (final phases {phases})", **report}
-                figures.append(Figure("2 real-time scale", f"{n} aircraft", None, "", "", False, load, error))
-                continue
-            detail = {**t, "all_done": done, "messages_lost": report["messages_lost"], "mission_s": mission_s,
-                      "bench_wall_s": round(time.monotonic() - started, 1), "recording": record}  # fmt: skip
-            meets = t["missed_deadlines"] == 0 and t["latency_p99_ms"] is not None and t["latency_p99_ms"] < 5
-            figures += [
-                Figure("2 real-time scale", f"{n} aircraft: control rate", t["rate_hz"], "Hz", "50",
-                       None, load, detail),
-                Figure("2 real-time scale", f"{n} aircraft: missed deadlines / periods",
-                       t["missed_deadlines"], f"of {t['periods']}", "0" if n >= 100 else "",
-                       t["missed_deadlines"] == 0 if n >= 100 else None, load),
-                Figure("2 real-time scale", f"{n} aircraft: latency median / p99 / max",
-                       t["latency_p99_ms"], "ms p99", "< 5" if n >= 100 else "", meets if n >= 100 else None,
-                       load, {"median_ms": t["latency_median_ms"], "max_ms": t["latency_max_ms"]}),
-            ]  # fmt: skip
+        for n, recording in flights:
+            figures += _figures(n, recording, mission_s, Path(tmp), uvloop)
     return figures
+
+
+def _figures(n: int, recording: bool, mission_s: float, folder: Path, uvloop: bool) -> list[Figure]:
+    label = f"{n} aircraft" + (", recording" if recording else "")
+    targets = n >= 100 and not recording
+    load = os.getloadavg()[0]
+    started = time.monotonic()
+    try:
+        report = fly_size(n, mission_s, folder, recording, uvloop)
+    except RuntimeError as exc:
+        return [Figure("2 real-time scale", label, None, "", "", False, load, {"error": str(exc)})]
+    t = report["timing"]
+    if t["periods"] == 0:
+        phases = sorted(set(report["phases"].values()))
+        error = {"error": f"no mission flown (final phases {phases})", **report}
+        return [Figure("2 real-time scale", label, None, "", "", False, load, error)]
+    detail = {**t, "all_done": set(report["phases"].values()) == {"done"}, "recording": recording,
+              "messages_lost": report["messages_lost"], "mission_s": mission_s,
+              "bench_wall_s": round(time.monotonic() - started, 1)}  # fmt: skip
+    p99, med, worst = t["latency_p99_ms"], t["latency_median_ms"], t["latency_max_ms"]
+    return [
+        Figure("2 real-time scale", f"{label}: control rate", t["rate_hz"], "Hz", "50", None, load, detail),
+        Figure("2 real-time scale", f"{label}: missed deadlines", t["missed_deadlines"],
+               f"of {t['periods']}", "0" if targets else "", t["missed_deadlines"] == 0 if targets else None,
+               load),
+        Figure("2 real-time scale", f"{label}: telemetry → setpoint p99 (median {med:.1f}, max {worst:.1f})",
+               p99, "ms", "< 5" if targets else "", p99 < 5 if targets else None, load),
+    ]  # fmt: skip

@@ -66,11 +66,11 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="smaller sizes and shorter runs")
     parser.add_argument("--only", action="append", default=None, metavar="NAME", help="repeatable")
     parser.add_argument("--json", type=Path, default=None, help="write the figures here")
-    parser.add_argument("--no-record", action="store_true", help="scale: fly without recording")
+    parser.add_argument("--record", action="store_true", help="scale: record every flight (default: one)")
     parser.add_argument("--uvloop", action="store_true", help="scale: ground station on uvloop")
     args = parser.parse_args()
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
-    registry = _registry(record=not args.no_record, uvloop=args.uvloop)
+    registry = _registry(record=args.record, uvloop=args.uvloop)
     names = args.only or list(registry)
     unknown = [n for n in names if n not in registry]
     if unknown:

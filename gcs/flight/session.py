@@ -65,7 +65,15 @@ def run_fly(console: Console, mission: Mission, settings: FlySettings) -> int:
     summary_json = settings.summary_json
     summaries, failures = {}, {}
     for law in laws:
-        summary = asyncio.run(_one_flight(console, mission, law, settings))
+        try:
+            summary = asyncio.run(_one_flight(console, mission, law, settings))
+        except OSError as exc:  # a port already taken, mostly: say which and what to do
+            console.print(
+                f"[red]error:[/red] could not open the flight's UDP/zenoh sockets: {exc.strerror or exc}"
+                f" (ports {settings.api_base_port}+i and the fleet's own; is another flight or PX4"
+                " SITL running? choose others with --base-port / --fleet-base-port)"
+            )
+            return 2
         summaries[law] = summary
         failures[law] = failed_objectives(mission, summary)
     console.print(_table(mission.name, summaries))

@@ -103,7 +103,7 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
 
             fleet = mission_fleet(
                 mission, plan, opts.lockstep, opts.api_base_port, opts.fleet_base_port,
-                opts.gcs_link, opts.seed, opts.refuse_arm,
+                _qgc_link_possible(opts, len(plan)), opts.seed, opts.refuse_arm,
             )  # fmt: skip
             await stack.enter_async_context(fleet)
         urls = opts.connect or tuple(f"udpin://127.0.0.1:{opts.api_base_port + i}" for i in range(len(plan)))
@@ -141,14 +141,7 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
             opts, mission, hierarchy, agents, duration, driver, vehicles, exchange, fleet, progress
         )
         result.wall_time_s = time.perf_counter() - started_wall
-        result.messages = {
-            lk.vehicle.name: {
-                "sent": lk.channel.counters().frames_sent,
-                "received": lk.channel.counters().frames_received,
-                "lost": lk.channel.counters().frames_lost,
-            }
-            for lk in links
-        }
+        result.messages = {lk.vehicle.name: _message_counts(lk) for lk in links}
         return result
 
 
@@ -245,6 +238,33 @@ async def _loop(
         saturated_ticks=saturated,
         limited_ticks=limited,
     )
+
+
+def _message_counts(link: VehicleLink) -> dict[str, int]:
+    counters = link.channel.counters()
+    sysid = link.vehicle.sysid or 0
+    # Only the vehicle's own sequence gaps: frames from any other system are not its losses.
+    return {
+        "sent": counters.frames_sent,
+        "received": counters.frames_received,
+        "lost": counters.lost_by_sysid.get(sysid, 0),
+    }
+
+
+QGC_PORT = 14550
+
+
+def _qgc_link_possible(opts: FlyOptions, n_aircraft: int) -> bool:
+    """PX4 SITL's layout puts vehicle 10's API port on 14550, the GCS port; then the mock
+    fleet's QGroundControl link would flood that vehicle's link, so it is left off."""
+    if opts.gcs_link and opts.api_base_port <= QGC_PORT < opts.api_base_port + n_aircraft:
+        vehicle = QGC_PORT - opts.api_base_port
+        log.warning(
+            "aircraft %d's API port is %d, the ground-station port: the mock fleet's "
+            "QGroundControl link is off (use --base-port elsewhere to keep it)", vehicle, QGC_PORT,
+        )  # fmt: skip
+        return False
+    return opts.gcs_link
 
 
 def _why(vehicle: Vehicle) -> str:

@@ -96,9 +96,13 @@ def fly_command(
     mission: MissionOpt = "triangle",
     law: Annotated[str, typer.Option(help="finite-time or pd")] = "finite-time",
     compare: Annotated[bool, typer.Option(help="Fly both laws, one after the other.")] = False,
-    clock: Annotated[str, typer.Option(help="lockstep (as fast as the CPU allows) or realtime")] = (
-        "lockstep"
-    ),
+    clock: Annotated[
+        str | None,
+        typer.Option(
+            help="lockstep (as fast as the CPU allows) or realtime; default: lockstep "
+            "with the built-in fleet, realtime with --connect"
+        ),
+    ] = None,
     duration: Annotated[float | None, typer.Option(help="Mission seconds (default: mission's).")] = None,
     connect: Annotated[
         list[str] | None, typer.Option(help="A MAVLink URL per aircraft, in fleet order (real PX4).")
@@ -124,6 +128,7 @@ def fly_command(
     from gcs.flight.session import FlySettings, run_fly
 
     _setup_logging(verbose)
+    clock = clock or ("realtime" if connect else "lockstep")
     if law not in ("finite-time", "pd") or clock not in ("lockstep", "realtime"):
         console.print("[red]error:[/red] --law is finite-time or pd; --clock is lockstep or realtime")
         raise typer.Exit(2)

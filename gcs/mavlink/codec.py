@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from gcs.mavlink import ids
+from gcs.mavlink import fast, ids
 from gcs.mavlink._dialect import mav
 
 GCS_SYSID = 255
@@ -54,16 +54,17 @@ class Encoder:
         self._mav.seq = (self._mav.seq + 1) % 256
         return raw
 
+    def _pack_hot(self, msg_id: int, wire_values: tuple[Any, ...]) -> bytes:
+        """A hot message (`gcs.mavlink.fast`) from its values in wire order: same bytes, faster."""
+        raw = fast.encode(msg_id, wire_values, self.sysid, self.compid, self._mav.seq)
+        self._mav.seq = (self._mav.seq + 1) % 256
+        return raw
+
     def heartbeat(self) -> bytes:
-        return self._pack(
-            mav.MAVLink_heartbeat_message(
-                type=mav.MAV_TYPE_GCS,
-                autopilot=mav.MAV_AUTOPILOT_INVALID,
-                base_mode=0,
-                custom_mode=0,
-                system_status=mav.MAV_STATE_ACTIVE,
-                mavlink_version=3,
-            )
+        # custom_mode, type, autopilot, base_mode, system_status, mavlink_version
+        return self._pack_hot(
+            mav.MAVLINK_MSG_ID_HEARTBEAT,
+            (0, mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, mav.MAV_STATE_ACTIVE, 3),
         )
 
     def command_long(
@@ -95,19 +96,13 @@ class Encoder:
     ) -> bytes:
         """q rotates NED into body FRD (PX4/MAVLink); thrust normalised 0..1."""
         roll, pitch, yaw = (float(x) for x in body_rates_frd_rad_s)
-        return self._pack(
-            mav.MAVLink_set_attitude_target_message(
-                time_boot_ms=int(time_boot_ms) & 0xFFFFFFFF,
-                target_system=target_system,
-                target_component=target_component,
-                type_mask=type_mask,
-                q=[float(x) for x in q_wxyz],
-                body_roll_rate=roll,
-                body_pitch_rate=pitch,
-                body_yaw_rate=yaw,
-                thrust=float(thrust),
-            )
-        )
+        w, x, y, z = (float(v) for v in q_wxyz)
+        # Wire order: time_boot_ms, q[4], body rates, thrust, target, component, type_mask.
+        return self._pack_hot(
+            mav.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET,
+            (int(time_boot_ms) & 0xFFFFFFFF, w, x, y, z, roll, pitch, yaw, float(thrust),
+             target_system, target_component, type_mask),
+        )  # fmt: skip
 
     def set_position_target_local_ned(
         self,
@@ -144,7 +139,7 @@ class Encoder:
 
     def timesync(self, tc1_ns: int, ts1_ns: int) -> bytes:
         """A TIMESYNC; a response to a request carries our clock in tc1, its ts1 back."""
-        return self._pack(mav.MAVLink_timesync_message(tc1=int(tc1_ns), ts1=int(ts1_ns)))
+        return self._pack_hot(mav.MAVLINK_MSG_ID_TIMESYNC, (int(tc1_ns), int(ts1_ns)))
 
 
 # COMMAND_LONG parameter builders: the command number and its 7 params, no packing, so the
@@ -186,6 +181,10 @@ class Decoder:
         self.bad_frames = 0
 
     def decode(self, data: bytes) -> list[Frame]:
+        hot = fast.decode_one(data)
+        if hot is not None:  # the common case: one telemetry frame per datagram
+            msg, msg_type, sysid, compid, seq = hot
+            return [Frame(msg=msg, msg_type=msg_type, sysid=sysid, compid=compid, seq=seq, raw=bytes(data))]
         try:
             msgs = self._mav.parse_buffer(data) or []
         except Exception:  # pymavlink raises assorted types on malformed headers

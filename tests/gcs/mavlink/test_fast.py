@@ -1,0 +1,92 @@
+"""The hot-message fast path gives pymavlink's bytes and fields exactly, and declines the rest."""
+
+import struct
+
+from hypothesis import given
+from hypothesis import strategies as st
+
+from gcs.mavlink import fast
+from gcs.mavlink._dialect import mav
+from gcs.mavlink.codec import Decoder, Encoder
+
+f32 = st.floats(-1e4, 1e4, allow_nan=False, width=32)
+u8 = st.integers(0, 255)
+u32 = st.integers(0, 2**32 - 1)
+i64 = st.integers(-(2**63), 2**63 - 1)
+
+
+def _packer(sysid: int = 1, compid: int = 1, seq: int = 0):  # type: ignore[no-untyped-def]
+    m = mav.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+    m.seq = seq
+    return m
+
+
+def _pymavlink_fields(raw: bytes) -> tuple[str, dict]:  # type: ignore[type-arg]
+    parser = mav.MAVLink(None)
+    (msg,) = parser.parse_buffer(raw)
+    return msg.get_type(), {f: getattr(msg, f) for f in msg.get_fieldnames()}
+
+
+def _assert_same(raw: bytes) -> None:
+    got = fast.decode_one(raw)
+    assert got is not None
+    msg, name, sysid, compid, seq = got
+    ref_name, ref = _pymavlink_fields(raw)
+    assert name == ref_name == msg.get_type()
+    assert {f: getattr(msg, f) for f in ref} == ref
+    assert (sysid, compid, seq) == (raw[5], raw[6], raw[4])
+
+
+@given(u32, f32, f32, f32, f32, f32, f32, u8, u8)
+def test_telemetry_decodes_as_pymavlink_does(t, x, y, z, vx, vy, vz, sysid, seq):
+    lpn = mav.MAVLink_local_position_ned_message(t, x, y, z, vx, vy, vz)
+    _assert_same(bytes(lpn.pack(_packer(sysid, 1, seq))))
+    q = mav.MAVLink_attitude_quaternion_message(t, x, y, z, vx, vy, vz, 0.0, [0.0, 0.0, 0.0, 0.0])
+    _assert_same(bytes(q.pack(_packer(sysid, 1, seq))))
+
+
+@given(i64, i64, u32, u8, u8, u8)
+def test_timesync_heartbeat_and_ext_state_decode_as_pymavlink_does(tc1, ts1, custom, a, b, c):
+    _assert_same(bytes(mav.MAVLink_timesync_message(tc1, ts1).pack(_packer())))
+    _assert_same(bytes(mav.MAVLink_heartbeat_message(a, b, c, custom, a, 3).pack(_packer())))
+    _assert_same(bytes(mav.MAVLink_extended_sys_state_message(a, b).pack(_packer())))
+
+
+@given(u32, u8, st.lists(f32, min_size=4, max_size=4), f32, f32, f32, st.floats(0, 1, width=32), u8)
+def test_the_encoder_gives_pymavlink_bytes(t, target, q, roll, pitch, yaw, thrust, seq):
+    enc = Encoder()
+    enc._mav.seq = seq
+    ours = enc.set_attitude_target(t, target, q, thrust, body_rates_frd_rad_s=(roll, pitch, yaw))
+    ref = mav.MAVLink_set_attitude_target_message(t, target, 1, 7, q, roll, pitch, yaw, thrust)
+    assert ours == bytes(ref.pack(_packer(255, 190, seq)))
+    _assert_same(ours)
+
+
+@given(i64, i64)
+def test_timesync_and_heartbeat_bytes_are_pymavlink_bytes(tc1, ts1):
+    enc = Encoder()
+    assert enc.timesync(tc1, ts1) == bytes(mav.MAVLink_timesync_message(tc1, ts1).pack(_packer(255, 190, 0)))
+    hb = mav.MAVLink_heartbeat_message(
+        mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, mav.MAV_STATE_ACTIVE, 3
+    )
+    assert enc.heartbeat() == bytes(hb.pack(_packer(255, 190, 1)))
+
+
+def test_anything_unusual_is_left_to_pymavlink():
+    raw = bytes(mav.MAVLink_local_position_ned_message(1, 1.0, 2.0, 3.0, 0, 0, 0).pack(_packer()))
+    bad_crc = raw[:-1] + bytes([raw[-1] ^ 0xFF])
+    two = raw + raw
+    signed = raw[:2] + b"\x01" + raw[3:]
+    other = bytes(mav.MAVLink_statustext_message(6, b"hello").pack(_packer()))
+    for data in (bad_crc, two, signed, raw[:-3], other, b"", b"\xfe" + raw[1:]):
+        assert fast.decode_one(data) is None
+
+
+def test_the_decoder_still_counts_a_bad_crc_and_splits_two_frames():
+    raw = bytes(mav.MAVLink_local_position_ned_message(1, 1.0, 2.0, 3.0, 0, 0, 0).pack(_packer()))
+    decoder = Decoder()
+    assert decoder.decode(raw[:-1] + bytes([raw[-1] ^ 0xFF])) == []
+    assert decoder.bad_frames == 1
+    assert [f.msg_type for f in decoder.decode(raw + raw)] == ["LOCAL_POSITION_NED"] * 2
+    (frame,) = decoder.decode(raw)
+    assert frame.raw == raw and frame.msg.x == 1.0 and struct.unpack_from("<I", raw, 10)[0] == 1

@@ -15,7 +15,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from gcs.clock import Clock, SimClock
 from gcs.mavlink.channel import FrameTap, MavlinkChannel
@@ -37,13 +37,16 @@ class VehicleLink:
     def __init__(self, vehicle: Vehicle, channel: MavlinkChannel) -> None:
         self.vehicle = vehicle
         self.channel = channel
-        self._wake: asyncio.Event | None = None
+        self._wake: asyncio.Event | None = None  # set on a lockstep period report
+        self.on_position: Callable[[], None] | None = None  # called on each position frame
         channel.on_frame = self._on_frame
 
     def _on_frame(self, frame: Frame) -> None:
         self.channel.send_all(self.vehicle.on_message(frame))
         if self.vehicle.pending_period_s is not None and self._wake is not None:
             self._wake.set()
+        if self.on_position is not None and frame.msg_type == "LOCAL_POSITION_NED":
+            self.on_position()
 
     @classmethod
     async def open(
@@ -145,15 +148,44 @@ class LockstepDriver(_Driver):
 
 
 class RealtimeDriver(_Driver):
-    """Periods at a fixed wall-clock rate; vehicles answer TIMESYNC themselves."""
+    """Periods at a fixed wall-clock rate; vehicles answer TIMESYNC themselves.
 
-    def __init__(self, links: Sequence[VehicleLink], clock: Clock, rate_hz: float = 50.0) -> None:
+    With `follow_telemetry`, a period starts as soon as every vehicle that sent its position
+    during the last period has sent a newer one, so setpoints leave right after the telemetry
+    they answer: a fleet that streams in step sets the loop's phase, and the latency from
+    telemetry to setpoint is this process's work rather than a random part of a period. A
+    period still starts no earlier than half a period after the last (a burst cannot tick
+    twice) and no later than `slack` of a period after it was due (a lost frame costs a
+    bounded wait); with nobody streaming, periods follow the clock alone.
+    """
+
+    def __init__(
+        self, links: Sequence[VehicleLink], clock: Clock, rate_hz: float = 50.0,
+        follow_telemetry: bool = False, slack: float = 0.25,
+    ) -> None:  # fmt: skip
         super().__init__(links)
         self.clock = clock
         self.period_s = 1.0 / rate_hz
+        self.slack = slack
         self._next_s: float | None = None
+        self._follow = follow_telemetry
+        self._wake = asyncio.Event()
+        self._seen: list[float | None] = [None] * len(self.links)  # position stamps last period
+        self._streaming: list[int] = []  # indices of links that sent a position last period
+        self._positions = 0  # position frames since the period started
+        if follow_telemetry:
+            for link in self.links:
+                link.on_position = self._on_position
+
+    def _on_position(self) -> None:
+        # Look at every vehicle only once enough frames have come for all to be new.
+        self._positions += 1
+        if self._positions >= len(self._streaming):
+            self._wake.set()
 
     async def next_period(self) -> float:
+        if self._follow and self._next_s is not None:
+            return await self._next_on_telemetry()
         now = self.clock.now_s()
         if self._next_s is None:
             self._next_s = now
@@ -164,4 +196,35 @@ class RealtimeDriver(_Driver):
             if behind > self.period_s:  # overrun: skip missed periods rather than burst
                 self._next_s = now
         self._next_s += self.period_s
+        self._note_positions()
         return self.clock.now_s()
+
+    async def _next_on_telemetry(self) -> float:
+        assert self._next_s is not None
+        due = self._next_s
+        earliest = due - self.period_s / 2
+        latest = due + self.slack * self.period_s if self._streaming else due
+        while True:
+            now = self.clock.now_s()
+            arrived = bool(self._streaming) and self._positions >= len(self._streaming) and self._all_new()
+            if now >= latest or (arrived and now >= earliest):
+                break
+            self._wake.clear()
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self._wake.wait(), (earliest if arrived else latest) - now)
+        # The next period is due one period after this one started, unless we are behind.
+        self._next_s = max(now, due - self.period_s / 2) + self.period_s
+        self._note_positions()
+        return now
+
+    def _position_stamp(self, i: int) -> float | None:
+        return self.links[i].vehicle.telemetry.pos_time_s
+
+    def _all_new(self) -> bool:
+        return all(self._position_stamp(i) != self._seen[i] for i in self._streaming)
+
+    def _note_positions(self) -> None:
+        self._positions = 0
+        stamps = [self._position_stamp(i) for i in range(len(self.links))]
+        self._streaming = [i for i, t in enumerate(stamps) if t is not None and t != self._seen[i]]
+        self._seen = stamps

@@ -54,11 +54,25 @@ class VehicleTelemetry:
 
 
 Handler = Callable[[VehicleTelemetry, Any, float], VehicleTelemetry]
+_FIELDS = frozenset(f.name for f in dataclasses.fields(VehicleTelemetry))
+
+
+def _with(tel: VehicleTelemetry, **changes: Any) -> VehicleTelemetry:
+    """`dataclasses.replace` without its per-call introspection: this runs for every frame.
+
+    The fields are plain values (no `__post_init__`, no `InitVar`), so copying the instance
+    dict and applying the changes builds the same frozen object.
+    """
+    assert _FIELDS.issuperset(changes), set(changes) - _FIELDS
+    new = object.__new__(VehicleTelemetry)
+    new.__dict__.update(tel.__dict__)
+    new.__dict__.update(changes)
+    return new
 
 
 def _heartbeat(tel: VehicleTelemetry, msg: Any, now_s: float) -> VehicleTelemetry:
     main, sub = ids.px4_modes(msg.custom_mode)
-    return dataclasses.replace(
+    return _with(
         tel,
         armed=bool(msg.base_mode & ids.MAV_MODE_FLAG_SAFETY_ARMED),
         px4_main_mode=main,
@@ -75,7 +89,7 @@ def _stamp(tel: VehicleTelemetry, t_s: float) -> float:
 
 def _local_position(tel: VehicleTelemetry, msg: Any, _now_s: float) -> VehicleTelemetry:
     t_s = msg.time_boot_ms / 1000.0
-    return dataclasses.replace(
+    return _with(
         tel,
         time_s=_stamp(tel, t_s),
         pos_ned_m=(msg.x, msg.y, msg.z),
@@ -86,7 +100,7 @@ def _local_position(tel: VehicleTelemetry, msg: Any, _now_s: float) -> VehicleTe
 
 def _attitude_quaternion(tel: VehicleTelemetry, msg: Any, _now_s: float) -> VehicleTelemetry:
     t_s = msg.time_boot_ms / 1000.0
-    return dataclasses.replace(
+    return _with(
         tel,
         time_s=_stamp(tel, t_s),
         q_wxyz=(msg.q1, msg.q2, msg.q3, msg.q4),
@@ -96,16 +110,16 @@ def _attitude_quaternion(tel: VehicleTelemetry, msg: Any, _now_s: float) -> Vehi
 
 
 def _extended_sys_state(tel: VehicleTelemetry, msg: Any, _now_s: float) -> VehicleTelemetry:
-    return dataclasses.replace(tel, landed_state=msg.landed_state)
+    return _with(tel, landed_state=msg.landed_state)
 
 
 def _global_position(tel: VehicleTelemetry, msg: Any, _now_s: float) -> VehicleTelemetry:
     # alt is AMSL and relative_alt is above home, both in mm: their difference is home.
-    return dataclasses.replace(tel, home_alt_amsl_m=(msg.alt - msg.relative_alt) / 1000.0)
+    return _with(tel, home_alt_amsl_m=(msg.alt - msg.relative_alt) / 1000.0)
 
 
 def _home_position(tel: VehicleTelemetry, msg: Any, _now_s: float) -> VehicleTelemetry:
-    return dataclasses.replace(tel, home_alt_amsl_m=msg.altitude / 1000.0)
+    return _with(tel, home_alt_amsl_m=msg.altitude / 1000.0)
 
 
 def _statustext(tel: VehicleTelemetry, msg: Any, _now_s: float) -> VehicleTelemetry:

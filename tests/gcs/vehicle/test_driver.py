@@ -54,3 +54,57 @@ def test_a_silent_fleet_stalls_the_driver_with_an_error():
             await driver.next_period()
 
     asyncio.run(main())
+
+
+def _realtime_flight(n: int):  # type: ignore[no-untyped-def]
+    import dataclasses
+
+    from gcs.clock import WallClock
+    from gcs.mavlink.channel import MavlinkChannel
+    from gcs.mavlink.fake_link import FakeLink
+    from gcs.vehicle.driver import VehicleLink
+    from gcs.vehicle.state_machine import Vehicle
+
+    clock = WallClock()
+    aps, links, ends = [], [], []
+    for i in range(n):
+        gcs_end, ap_end = FakeLink.pair()
+        ap_end.set_receiver(lambda _data: None)
+        vehicle = Vehicle(dataclasses.replace(config(f"v{i}", i + 1), lockstep=False), clock)
+        links.append(VehicleLink(vehicle, MavlinkChannel(gcs_end, clock)))
+        aps.append(FakeAutopilot(sysid=i + 1))
+        ends.append(ap_end)
+    return clock, aps, links, ends
+
+
+def test_a_telemetry_paced_period_starts_when_every_position_has_arrived():
+    from gcs.vehicle.driver import RealtimeDriver
+
+    async def main():
+        clock, aps, links, ends = _realtime_flight(2)
+        driver = RealtimeDriver(links, clock, rate_hz=50.0, follow_telemetry=True)
+        loop = asyncio.get_running_loop()
+
+        def stream(i):
+            for raw in aps[i].period(DT_S)[:-1]:  # heartbeat, position, ...; no TIMESYNC
+                ends[i].send(raw)
+
+        stream(0), stream(1)
+        await driver.next_period()  # the first period follows the clock
+        driver.finish_period(0.0)
+        stream(0), stream(1)
+        await driver.next_period()  # both streamed: from now on they are waited for
+        # Positions at 15 ms and 17 ms: the period starts at the second, before its due time.
+        t0 = loop.time()
+        loop.call_later(0.015, stream, 0)
+        loop.call_later(0.017, stream, 1)
+        await driver.next_period()
+        assert 0.016 <= loop.time() - t0 < 0.02  # before the clock would have started it
+        # One vehicle silent: the period starts a quarter period after it was due (20 ms after
+        # the last one started), not when the other's position came (2 ms) nor never.
+        t0 = loop.time()
+        loop.call_later(0.002, stream, 0)
+        await driver.next_period()
+        assert 0.024 <= loop.time() - t0 < 0.045
+
+    asyncio.run(main())

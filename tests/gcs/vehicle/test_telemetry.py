@@ -73,3 +73,14 @@ def test_frames_from_other_systems_or_components_are_ignored():
     for f in frames_from(FakeAutopilot(sysid=2)):
         vehicle.on_message(f)
     assert vehicle.telemetry.heartbeats == 0
+
+
+def test_the_per_frame_copy_is_dataclasses_replace():
+    import dataclasses
+
+    from gcs.vehicle.telemetry import VehicleTelemetry, _with
+
+    tel = VehicleTelemetry(sysid=3, armed=True, heartbeats=7)
+    changes = {"pos_ned_m": (1.0, 2.0, 3.0), "time_s": 4.0, "armed": False}
+    assert _with(tel, **changes) == dataclasses.replace(tel, **changes)
+    assert tel.pos_ned_m is None  # the original is untouched

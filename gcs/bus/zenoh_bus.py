@@ -8,6 +8,7 @@ deployment (one agent per companion computer) only changes `BusConfig.listen` / 
 from __future__ import annotations
 
 import asyncio
+import collections
 import contextlib
 import json
 import logging
@@ -51,12 +52,26 @@ def state_key(prefix: str, name: str) -> str:
 
 
 class ZenohSession:
-    """The process's one zenoh session; make each agent's bus with `bus(name)`."""
+    """The process's one zenoh session; make each agent's bus with `bus(name)`.
+
+    Every state is put on zenoh, for whoever listens in other processes. Agents of this same
+    session get their neighbours' states handed over in memory at publish time, so that a
+    neighbour in the same process costs neither a zenoh callback (a Python call on a zenoh
+    thread, taking the GIL, per subscriber and sample) nor a hop back to the event loop; this
+    was most of a 100-agent tick (docs/benchmarks.md). A neighbour in another process gets one
+    zenoh subscriber per session, however many local agents listen to it; its samples are
+    decoded on the zenoh thread and handed to the loop in bursts.
+    """
 
     def __init__(self, config: BusConfig = BusConfig()) -> None:
         self.config = config
         self._session = zenoh.open(config.zenoh_config())
         self._buses: list[ZenohBus] = []
+        self._listeners: dict[str, list[ZenohBus]] = {}  # neighbour name -> local buses
+        self._local: set[str] = set()  # agents with a bus in this session
+        self._subscribers: dict[str, Any] = {}
+        self._arrived: collections.deque[tuple[str, AgentState | BusPayloadError]] = collections.deque()
+        self._drain_scheduled = False
         log.info("zenoh session %s open (listen %s, connect %s)",
                  self._session.zid(), config.listen, config.connect)  # fmt: skip
 
@@ -64,6 +79,10 @@ class ZenohSession:
         """An agent's bus; call from inside the running event loop that will await gather."""
         bus = ZenohBus(self, agent, asyncio.get_running_loop())
         self._buses.append(bus)
+        self._local.add(bus.agent)
+        remote = self._subscribers.pop(bus.agent, None)
+        if remote is not None:  # it was listened to as a remote agent: it is local now
+            remote.undeclare()
         return bus
 
     def peers(self) -> int:
@@ -80,6 +99,56 @@ class ZenohSession:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+    def _listen(self, name: str, bus: ZenohBus) -> None:
+        listeners = self._listeners.setdefault(name, [])
+        if bus not in listeners:
+            listeners.append(bus)
+        if name not in self._subscribers and name not in self._local:
+            loop = bus._loop
+            self._subscribers[name] = self._session.declare_subscriber(
+                state_key(self.config.prefix, name), lambda sample: self._on_sample(name, sample, loop)
+            )
+
+    def _unlisten(self, bus: ZenohBus) -> None:
+        for name, listeners in list(self._listeners.items()):
+            if bus in listeners:
+                listeners.remove(bus)
+            if not listeners:
+                del self._listeners[name]
+                remote = self._subscribers.pop(name, None)
+                if remote is not None:
+                    remote.undeclare()
+        self._local.discard(bus.agent)
+
+    def _on_sample(self, name: str, sample: Any, loop: asyncio.AbstractEventLoop) -> None:
+        # On a zenoh thread: decode here (pure), queue, and wake the loop once per burst (each
+        # wake-up is a write to the loop's self-pipe and a turn of the loop).
+        try:
+            state: AgentState | BusPayloadError = decode(sample.payload.to_bytes())
+        except BusPayloadError as err:
+            log.warning("bad payload on %s: %s", sample.key_expr, err)
+            state = err
+        self._arrived.append((name, state))
+        if not self._drain_scheduled:
+            self._drain_scheduled = True
+            with contextlib.suppress(RuntimeError):  # the loop has closed: we are shutting down
+                loop.call_soon_threadsafe(self._drain)
+
+    def _deliver_local(self, state: AgentState) -> None:
+        for bus in self._listeners.get(state.name, ()):
+            bus._inbox.deliver(state)
+
+    def _drain(self) -> None:
+        # Cleared before popping: a sample queued from now on schedules another drain.
+        self._drain_scheduled = False
+        while self._arrived:
+            name, state = self._arrived.popleft()
+            for bus in self._listeners.get(name, ()):
+                if isinstance(state, BusPayloadError):
+                    bus.bad_payloads += 1
+                else:
+                    bus._inbox.deliver(state)
+
 
 class ZenohBus(InboxBus):
     def __init__(self, session: ZenohSession, agent: str, loop: asyncio.AbstractEventLoop) -> None:
@@ -88,7 +157,6 @@ class ZenohBus(InboxBus):
         self._loop = loop
         self._prefix = session.config.prefix
         self._publisher: Any = None
-        self._subscribers: dict[str, Any] = {}
         self.bad_payloads = 0
 
     def publish(self, state: AgentState) -> None:
@@ -99,34 +167,18 @@ class ZenohBus(InboxBus):
                 state_key(self._prefix, self.agent), express=True
             )
         self._publisher.put(data)
+        self._owner._deliver_local(state)
 
     def subscribe(self, names: Iterable[str]) -> None:
-        """One subscriber per neighbour key, so nothing else even reaches this agent."""
+        """Only these neighbours' states reach this agent (one zenoh key each)."""
         for name in names:
-            if name in self._subscribers:
-                continue
             self._inbox.subscribed.add(check_agent_name(name))
-            self._subscribers[name] = self._owner._session.declare_subscriber(
-                state_key(self._prefix, name), self._on_sample
-            )
+            self._owner._listen(name, self)
 
     def close(self) -> None:
-        for sub in self._subscribers.values():
-            sub.undeclare()
-        self._subscribers.clear()
+        self._owner._unlisten(self)
         if self._publisher is not None:
             self._publisher.undeclare()
             self._publisher = None
         if self in self._owner._buses:
             self._owner._buses.remove(self)
-
-    def _on_sample(self, sample: Any) -> None:
-        # On a zenoh thread: decode here (pure), then hand over to the loop's thread.
-        try:
-            state = decode(sample.payload.to_bytes())
-        except BusPayloadError as err:
-            self.bad_payloads += 1
-            log.warning("agent %s: bad payload on %s: %s", self.agent, sample.key_expr, err)
-            return
-        with contextlib.suppress(RuntimeError):  # the loop has closed: we are shutting down
-            self._loop.call_soon_threadsafe(self._inbox.deliver, state)

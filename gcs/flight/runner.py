@@ -127,7 +127,7 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
         driver = (
             LockstepDriver(links, clock)  # type: ignore[arg-type]
             if opts.lockstep
-            else RealtimeDriver(links, clock, mission.control_rate_hz)
+            else RealtimeDriver(links, clock, mission.control_rate_hz, follow_telemetry=True)
         )
         agents = build_agents(mission, hierarchy, opts.law)
         if opts.exchange is not None:

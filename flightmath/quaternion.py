@@ -18,25 +18,25 @@ def normalize(q: ArrayLike) -> F64:
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
+_CONJUGATE = np.array([1.0, -1.0, -1.0, -1.0])
+# p ⊗ q = L(p) q, with L(p)[k, j] = _L_SIGN[k, j] * p[_L_INDEX[k, j]]:
+#   w = pw qw − px qx − py qy − pz qz,   x = px qw + pw qx − pz qy + py qz,
+#   y = py qw + pz qx + pw qy − px qz,   z = pz qw − py qx + px qy + pw qz.
+_L_INDEX = np.array([[0, 1, 2, 3], [1, 0, 3, 2], [2, 3, 0, 1], [3, 2, 1, 0]])
+_L_SIGN = np.array([[1, -1, -1, -1], [1, 1, -1, 1], [1, 1, 1, -1], [1, -1, 1, 1]], dtype=np.float64)
+
+
 def conjugate(q: ArrayLike) -> F64:
     q = np.asarray(q, dtype=np.float64)
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
+    return q * _CONJUGATE
 
 
 def multiply(p: ArrayLike, q: ArrayLike) -> F64:
+    """Hamilton product p ⊗ q, as one batched 4×4 matrix product (the fleet's physics and
+    both ends' attitude maths call this every step, so its numpy call count matters)."""
     p = np.asarray(p, dtype=np.float64)
     q = np.asarray(q, dtype=np.float64)
-    pw, px, py, pz = np.moveaxis(p, -1, 0)
-    qw, qx, qy, qz = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            pw * qw - px * qx - py * qy - pz * qz,
-            pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx,
-            pw * qz + px * qy - py * qx + pz * qw,
-        ],
-        axis=-1,
-    )
+    return np.matmul(p[..., _L_INDEX] * _L_SIGN, q[..., None])[..., 0]
 
 
 def to_rotation_matrix(q: ArrayLike) -> F64:

@@ -18,7 +18,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gcs.agents.kinematics import Kinematics, NeighbourState
-from gcs.control.follower_law import RiccatiGain, follower_adaptive_law, initial_alpha, riccati_gain
+from gcs.control.follower_law import (
+    FollowerCommand,
+    RiccatiGain,
+    follower_adaptive_law,
+    initial_alpha,
+    riccati_gain,
+)
 from gcs.control.graph import EdgeList
 from gcs.control.hierarchy import Hierarchy
 from gcs.control.leader_law import leader_formation_input
@@ -132,42 +138,94 @@ class FollowerAgent:
         self.beta = np.array([fg.beta0])
         self._last_t_s: float | None = None
         self._last_leader_vel: NDArray[np.float64] | None = None
+        self._group_blocks: dict[tuple[str, ...], _Blocks] = {}  # see follower_commands
         hears_leader = fg.mode == "leader" or h.d[index] > 0
         self.neighbours = (*self._nbr_names, *((self._leader,) if hears_leader else ()))
 
     def command(self, t_s: float, own: Kinematics, nbrs: dict[str, NeighbourState]) -> AgentOutput:
+        return follower_commands([self], t_s, {self.name: own}, {self.name: nbrs})[self.name]
+
+    def _rows(self, own: Kinematics, nbrs: dict[str, NeighbourState]) -> tuple[list[F64], F64]:
+        """This follower's star-graph rows (itself, then each neighbour) and its leader's velocity."""
         if _fresh(nbrs, self._leader) or (self._last_leader_vel is None and self._leader in nbrs):
             self._last_leader_vel = nbrs[self._leader].vel_m_s
         leader_vel = own.vel_m_s if self._last_leader_vel is None else self._last_leader_vel
-        vel = np.stack(
-            [own.vel_m_s, *(nbrs[n].vel_m_s if _fresh(nbrs, n) else own.vel_m_s for n in self._nbr_names)]
-        )
-        # The star graph has rows for neighbours too; only row 0 (this follower) is used.
-        n = len(vel)
-        cmd = follower_adaptive_law(
-            vel,
-            np.broadcast_to(leader_vel, (n, 3)),
-            self._edges,
-            np.concatenate([self._d, np.zeros(n - 1)]),
-            np.concatenate([self.alpha, np.zeros((n - 1, 3, 3))]),
-            np.concatenate([self.beta, np.ones(n - 1)]),
-            self._riccati,
-            self._gains,
-        )
+        rows = [own.vel_m_s, *(nbrs[n].vel_m_s if _fresh(nbrs, n) else own.vel_m_s for n in self._nbr_names)]
+        return rows, leader_vel
+
+    def _advance(self, t_s: float, cmd: FollowerCommand, row: int) -> AgentOutput:
         dt = 0.0 if self._last_t_s is None else t_s - self._last_t_s
         self._last_t_s = t_s
         internals = {
             "alpha": self.alpha[0].copy(),
             "beta": float(self.beta[0]),
-            "eta_m_s": cmd.eta_m_s[0],
-            "e_fl_m_s": cmd.e_fl_m_s[0],
-            "u_raw_m_s2": cmd.u_m_s2[0],
-            "saturated": bool(np.any(np.abs(cmd.u_m_s2[0]) > self._gains.upsilon)),
+            "eta_m_s": cmd.eta_m_s[row],
+            "e_fl_m_s": cmd.e_fl_m_s[row],
+            "u_raw_m_s2": cmd.u_m_s2[row],
+            "saturated": bool(np.any(np.abs(cmd.u_m_s2[row]) > self._gains.upsilon)),
         }
         # Forward Euler at the control rate: α_f and β_f move slowly next to 50 Hz.
-        self.alpha = self.alpha + dt * cmd.alpha_dot[:1]
-        self.beta = self.beta + dt * cmd.beta_dot[:1]
-        return AgentOutput(cmd.u_sat_m_s2[0], internals)
+        self.alpha = self.alpha + dt * cmd.alpha_dot[row : row + 1]
+        self.beta = self.beta + dt * cmd.beta_dot[row : row + 1]
+        return AgentOutput(cmd.u_sat_m_s2[row], internals)
+
+
+@dataclass(frozen=True)
+class _Blocks:
+    """Followers' star graphs side by side: one graph whose rows are every follower's rows."""
+
+    first_row: tuple[int, ...]  # per follower, the row of the follower itself
+    edges: EdgeList
+    d: F64
+    n_rows: int
+
+
+def _blocks(followers: tuple[FollowerAgent, ...]) -> _Blocks:
+    first, recv, send, weight, d = [], [], [], [], []
+    row = 0
+    for f in followers:
+        first.append(row)
+        recv += [row + int(r) for r in f._edges.receiver]
+        send += [row + int(j) for j in f._edges.sender]
+        weight += [float(w) for w in f._edges.weight]
+        d += [float(f._d[0])] + [0.0] * len(f._nbr_names)
+        row += 1 + len(f._nbr_names)
+    edges = EdgeList(row, np.asarray(recv, np.int64), np.asarray(send, np.int64), np.asarray(weight))
+    return _Blocks(tuple(first), edges, np.asarray(d), row)
+
+
+def follower_commands(
+    followers: list[FollowerAgent], t_s: float, own: dict[str, Kinematics],
+    seen: dict[str, dict[str, NeighbourState]],
+) -> dict[str, AgentOutput]:  # fmt: skip
+    """Every given follower's command from one call of law (4.3)–(4.5).
+
+    Each follower's star graph (its own row, then a row per neighbour) is laid side by side
+    with the others', so one vectorised call computes exactly what each would alone; a
+    100-follower tick costs one law call instead of a hundred.
+    """
+    if not followers:
+        return {}
+    # The graph depends only on who is in the group; its first member keeps it.
+    cache = followers[0]._group_blocks
+    key = tuple(f.name for f in followers)
+    blocks = cache.get(key)
+    if blocks is None:
+        blocks = cache[key] = _blocks(tuple(followers))
+    vel = np.empty((blocks.n_rows, 3))
+    leader_vel = np.empty((blocks.n_rows, 3))
+    alpha = np.zeros((blocks.n_rows, 3, 3))
+    beta = np.ones(blocks.n_rows)
+    for f, first in zip(followers, blocks.first_row, strict=True):
+        rows, lv = f._rows(own[f.name], seen[f.name])
+        vel[first : first + len(rows)] = rows
+        leader_vel[first : first + len(rows)] = lv
+        alpha[first] = f.alpha[0]
+        beta[first] = f.beta[0]
+    first_agent = followers[0]
+    cmd = follower_adaptive_law(vel, leader_vel, blocks.edges, blocks.d, alpha, beta,
+                                first_agent._riccati, first_agent._gains)  # fmt: skip
+    return {f.name: f._advance(t_s, cmd, first) for f, first in zip(followers, blocks.first_row, strict=True)}
 
 
 def build_agents(mission: Mission, hierarchy: Hierarchy, law: LeaderLaw) -> dict[str, Any]:

@@ -86,3 +86,26 @@ def test_a_missing_peer_contributes_nothing_and_a_missing_leader_is_held():
     # l0 goes missing: the last l0 state is held.
     held = l2.command(0.0, own, {"l1": in_formation})
     assert np.allclose(held.u_m_s2, without_l1.u_m_s2)
+
+
+def test_followers_in_one_law_call_command_exactly_what_each_would_alone():
+    from gcs.agents.controllers import FollowerAgent, follower_commands
+
+    rng = np.random.default_rng(11)
+    alone = build_agents(MISSION, H, "finite-time")
+    batched = build_agents(MISSION, H, "finite-time")
+    names = [n for n, a in alone.items() if isinstance(a, FollowerAgent)]
+    for tick in range(4):  # α and β integrate across ticks; a stale neighbour now and then
+        t_s = 0.02 * tick
+        own = {n: Kinematics(rng.normal(size=3), rng.normal(size=3)) for n in names}
+        seen = {
+            n: {k: NeighbourState(rng.normal(size=3), rng.normal(size=3), np.zeros(3), t_s,
+                                  stale=bool(rng.random() < 0.3)) for k in alone[n].neighbours}
+            for n in names
+        }  # fmt: skip
+        one_call = follower_commands([batched[n] for n in names], t_s, own, seen)
+        for n in names:
+            want = alone[n].command(t_s, own[n], seen[n])
+            assert np.array_equal(one_call[n].u_m_s2, want.u_m_s2), (tick, n)
+            assert one_call[n].internals["beta"] == want.internals["beta"]
+            assert np.array_equal(one_call[n].internals["alpha"], want.internals["alpha"])

@@ -18,7 +18,7 @@ F64 = NDArray[np.float64]
 
 
 class StateExchange(Protocol):
-    """How agents see each other (the zenoh bus in a flight, memory in unit tests)."""
+    """How agents see each other: `ZenohExchange` in a flight, or any object with this shape."""
 
     def publish(self, name: str, stamp_s: float, state: NeighbourState) -> None: ...
 

@@ -207,7 +207,7 @@ async def _loop(
             tick = await formation_tick(
                 tau, t, agents, vehicles, flying, frame, exchange, limits, mission.yaw_ned_rad, last_u
             )
-            trace.add(tau, tick, agents)
+            trace.add(tau, tick)
             saturated += sum(bool(o.internals.get("saturated")) for o in tick.outputs.values())
             limited += sum(tick.limited.values())
             flog.tick(t, tau, tick)

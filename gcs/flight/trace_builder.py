@@ -23,7 +23,7 @@ class TraceBuilder:
         self._rows: list[tuple] = []
         self.incomplete = 0
 
-    def add(self, t_s: float, tick: TickResult, agents: dict) -> None:
+    def add(self, t_s: float, tick: TickResult) -> None:
         names = (self._l0, *self._leaders, *self._followers)
         if not any(n in tick.own and n in tick.outputs for n in names):
             return

@@ -80,7 +80,7 @@ def load_flight(path: Path) -> FlightData:
     try:
         for tick in ticks_of(side.watch(read_messages(path, strict=True))):
             start = tick.t_s - tick.tau_s
-            builder.add(tick.tau_s, tick.as_tick_result(), {})
+            builder.add(tick.tau_s, tick.as_tick_result())
     except RecordingTruncated as exc:
         truncated = str(exc)
         log.warning("%s; the report covers what was read", exc)

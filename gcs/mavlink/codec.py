@@ -181,10 +181,20 @@ class Decoder:
         self.bad_frames = 0
 
     def decode(self, data: bytes) -> list[Frame]:
-        hot = fast.decode_one(data)
-        if hot is not None:  # the common case: one telemetry frame per datagram
+        parts = fast.split_frames(data)
+        if parts is None:
+            return self._decode_slow(data)
+        frames: list[Frame] = []
+        for part in parts:
+            hot = fast.decode_one(part)
+            if hot is None:
+                frames += self._decode_slow(part)
+                continue
             msg, msg_type, sysid, compid, seq = hot
-            return [Frame(msg=msg, msg_type=msg_type, sysid=sysid, compid=compid, seq=seq, raw=bytes(data))]
+            frames.append(Frame(msg, msg_type, sysid, compid, seq, bytes(part)))
+        return frames
+
+    def _decode_slow(self, data: bytes) -> list[Frame]:
         try:
             msgs = self._mav.parse_buffer(data) or []
         except Exception:  # pymavlink raises assorted types on malformed headers

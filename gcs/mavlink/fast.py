@@ -7,8 +7,11 @@ same work with one `struct` call and one CRC call, from pymavlink's own message 
 the bytes are pymavlink's exactly (tested at byte level against it). Decoded messages are
 light named tuples with pymavlink's field names, which is all their readers use.
 
-Anything else (other types, MAVLink 1, signed frames, several frames or a bad CRC in one
-datagram) is not handled here and goes through pymavlink as before.
+A datagram may carry several frames (PX4 packs every message of one loop iteration into one
+datagram); `split_frames` cuts a datagram of whole MAVLink 2 frames at their boundaries so
+each can take this path. Anything else (other types, MAVLink 1, signed frames, a bad CRC, a
+datagram that is not a clean run of MAVLink 2 frames) is not handled here and goes through
+pymavlink as before.
 """
 
 from __future__ import annotations
@@ -82,6 +85,28 @@ HOT_TYPES = (
     mav.MAVLink_set_attitude_target_message,
 )
 _SPECS: dict[int, _Spec] = {cls.id: _spec(cls) for cls in HOT_TYPES}
+
+
+_SIGNED = 0x01  # incompat flag: a 13-byte signature follows the checksum
+_SIGNATURE_LEN = 13
+
+
+def split_frames(data: bytes) -> list[bytes] | None:
+    """The MAVLink 2 frames of a datagram made only of whole MAVLink 2 frames, else None."""
+    n = len(data)
+    if n >= 12 and data[0] == _V2_MAGIC and n == _HEADER_LEN + data[1] + 2 and not data[2] & _SIGNED:
+        return [data]  # the common case: one frame
+    frames = []
+    i = 0
+    while i < n:
+        if n - i < 12 or data[i] != _V2_MAGIC:
+            return None
+        end = i + _HEADER_LEN + data[i + 1] + 2 + (_SIGNATURE_LEN if data[i + 2] & _SIGNED else 0)
+        if end > n:
+            return None
+        frames.append(data[i:end])
+        i = end
+    return frames
 
 
 def decode_one(data: bytes) -> tuple[Any, str, int, int, int] | None:

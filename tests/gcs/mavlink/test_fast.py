@@ -90,3 +90,40 @@ def test_the_decoder_still_counts_a_bad_crc_and_splits_two_frames():
     assert [f.msg_type for f in decoder.decode(raw + raw)] == ["LOCAL_POSITION_NED"] * 2
     (frame,) = decoder.decode(raw)
     assert frame.raw == raw and frame.msg.x == 1.0 and struct.unpack_from("<I", raw, 10)[0] == 1
+
+
+def _mixed_frames(kinds: list[int], seq0: int) -> list[bytes]:
+    m = _packer(sysid=3, compid=1, seq=seq0)
+    makers = [
+        lambda: mav.MAVLink_local_position_ned_message(20, 1.0, -2.0, -3.5, 0.25, 0, -1.0),
+        lambda: mav.MAVLink_attitude_quaternion_message(20, 1.0, 0, 0, 0, 0.1, 0.2, 0.3),
+        lambda: mav.MAVLink_timesync_message(0, 20_000_000),
+        lambda: mav.MAVLink_statustext_message(6, b"not a hot type"),
+        lambda: mav.MAVLink_sys_status_message(1, 1, 1, 500, 12000, -1, 90, 0, 0, 0, 0, 0, 0),
+    ]
+    return [bytes(makers[k]().pack(m)) for k in kinds]
+
+
+@given(st.lists(st.integers(0, 4), min_size=1, max_size=8), u8)
+def test_a_datagram_of_several_frames_decodes_as_pymavlink_does(kinds, seq0):
+    frames = _mixed_frames(kinds, seq0)
+    got = Decoder().decode(b"".join(frames))
+    ref = mav.MAVLink(None).parse_buffer(b"".join(frames))
+    assert [f.raw for f in got] == frames
+    assert [f.msg_type for f in got] == [m.get_type() for m in ref]
+    for frame, msg in zip(got, ref, strict=True):
+        assert {k: getattr(frame.msg, k) for k in msg.get_fieldnames()} == {
+            k: getattr(msg, k) for k in msg.get_fieldnames()
+        }
+        assert frame.seq == msg.get_seq() and frame.sysid == 3
+
+
+def test_split_frames_declines_what_is_not_a_clean_run_of_frames():
+    a, b = _mixed_frames([0, 2], 0)
+    assert fast.split_frames(a + b) == [a, b]
+    assert fast.split_frames(b"") == []
+    for data in (a + b[:-1], a + b"\x00", b"\xfe" + a[1:], a[:5]):
+        assert fast.split_frames(data) is None
+    decoder = Decoder()
+    assert [f.msg_type for f in decoder.decode(a + b[:-1])] == ["LOCAL_POSITION_NED"]
+    assert decoder.bad_frames == 1  # the cut frame, counted; the whole one still arrives

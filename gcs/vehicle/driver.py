@@ -67,10 +67,11 @@ class VehicleLink:
 
     def tick(self, now_s: float) -> None:
         """This period's setpoints and commands, then (lockstep) the period's release."""
-        self.channel.send_all(self.vehicle.on_tick(now_s))
+        frames = self.vehicle.on_tick(now_s)
         response = self.vehicle.take_period_response()
         if response is not None:
-            self.channel.send(response)
+            frames.append(response)
+        self.channel.send_all(frames)  # one datagram: the period's setpoint, then its release
 
 
 class _Driver:

@@ -4,8 +4,9 @@ The step is what the ideal model evaluates per RK4 stage (gcs/sim/ideal.py): law
 cluster leaders on the leader graph, law (4.3)–(4.5) for all followers on the follower graph,
 the α/β Euler update, then u → attitude and thrust for every aircraft (gcs/control/setpoint.py).
 For contrast, the agents as `gcs fly` runs them (one agent object per aircraft on its local
-star graph; the followers' laws in one call, `gcs.agents.controllers.follower_commands`) and
-one `command()` call per agent (what `gcs replay` does) are timed too.
+star graph; the leaders' and the followers' laws in one call each,
+`gcs.agents.controllers.agent_commands`, which `gcs replay` uses too) and one `command()` call
+per agent are timed too.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from bench.common import Figure, at_most, generated_mission
-from gcs.agents.controllers import FollowerAgent, build_agents, follower_commands
+from gcs.agents.controllers import agent_commands, build_agents
 from gcs.agents.kinematics import Kinematics, NeighbourState
 from gcs.control.follower_law import follower_adaptive_law, initial_alpha, riccati_gain
 from gcs.control.hierarchy import build_hierarchy
@@ -70,23 +71,20 @@ def _vectorised_step(mission_path: Path):  # type: ignore[no-untyped-def]
 
 
 def _agent_steps(mission, h):  # type: ignore[no-untyped-def]
-    """(every agent's own command() call, the tick `gcs fly` runs: followers in one call)."""
+    """(every agent's own command() call, the tick `gcs fly` runs: leaders, followers in one call each)."""
     agents = build_agents(mission, h, "finite-time")
     rng = np.random.default_rng(1)
     own = {name: Kinematics(rng.normal(size=3), rng.normal(size=3)) for name in agents}
     states = {name: NeighbourState(k.pos_m, k.vel_m_s, np.zeros(3), 0.0) for name, k in own.items()}
     seen = {name: {nb: states[nb] for nb in a.neighbours} for name, a in agents.items()}
-    followers = [a for a in agents.values() if isinstance(a, FollowerAgent)]
-    others = [(n, a) for n, a in agents.items() if not isinstance(a, FollowerAgent)]
+    flown = list(agents.values())
 
     def each_alone() -> None:
         for name, agent in agents.items():
             agent.command(1.0, own[name], seen[name])
 
     def as_flown() -> None:
-        for name, agent in others:
-            agent.command(1.0, own[name], seen[name])
-        follower_commands(followers, 1.0, own, seen)
+        agent_commands(flown, 1.0, own, seen)
 
     return each_alone, as_flown
 
@@ -109,7 +107,7 @@ def run(quick: bool = False) -> list[Figure]:
             each_alone, as_flown = _agent_steps(mission, h)
             flown_ms = _best_ms(as_flown, max(3, repeats // 10))
             figures.append(Figure(
-                "4 control step", f"{n_aircraft} agents, as gcs fly runs them (followers in one call)",
+                "4 control step", f"{n_aircraft} agents, as gcs fly and replay run them",
                 flown_ms, "ms",
             ))  # fmt: skip
             if n_aircraft <= 100:

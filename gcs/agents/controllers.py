@@ -11,6 +11,7 @@ received from it, so the agent holds its course rather than chase a frozen or mi
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -89,11 +90,18 @@ class LeaderAgent:
         # Every leader reads l0's one message for the feedforward (docs/paper-notes.md).
         self.neighbours = (*self._nbr_names, self._l0)
         self._last_l0: NeighbourState | None = None
+        self._group_blocks: dict[tuple[str, ...], _LeaderBlocks] = {}  # see leader_commands
 
     def command(self, t_s: float, own: Kinematics, nbrs: dict[str, NeighbourState]) -> AgentOutput:
+        return leader_commands([self], t_s, {self.name: own}, {self.name: nbrs})[self.name]
+
+    def _rows(
+        self, own: Kinematics, nbrs: dict[str, NeighbourState]
+    ) -> tuple[list[F64], list[F64], NeighbourState]:
+        """This leader's star-graph rows (positions, velocities: itself, then each neighbour) and
+        the l0 state it pins to."""
         if _fresh(nbrs, self._l0) or self._last_l0 is None:
             self._last_l0 = nbrs.get(self._l0) or NeighbourState(own.pos_m, own.vel_m_s, np.zeros(3))
-        l0 = self._last_l0
         # An absent neighbour's row is placed exactly in formation with us: zero contribution.
         pos = [own.pos_m]
         vel = [own.vel_m_s]
@@ -101,22 +109,85 @@ class LeaderAgent:
             fresh = _fresh(nbrs, n)
             pos.append(nbrs[n].pos_m if fresh else own.pos_m - self._offsets[0] + self._offsets[k])
             vel.append(nbrs[n].vel_m_s if fresh else own.vel_m_s)
-        pos, vel = np.stack(pos), np.stack(vel)
+        return pos, vel, self._last_l0
+
+
+@dataclass(frozen=True)
+class _LeaderBlocks:
+    """Leaders' star graphs side by side, as `_Blocks` for followers."""
+
+    first_row: tuple[int, ...]
+    edges: EdgeList
+    b: F64
+    offsets_m: F64
+    n_rows: int
+
+
+def _leader_blocks(leaders: tuple[LeaderAgent, ...]) -> _LeaderBlocks:
+    first, edges = _side_by_side([a._edges for a in leaders])
+    b = np.concatenate([a._b for a in leaders])
+    offsets = np.concatenate([a._offsets for a in leaders])
+    return _LeaderBlocks(first, edges, b, offsets, edges.n_nodes)
+
+
+def _side_by_side(stars: list[EdgeList]) -> tuple[tuple[int, ...], EdgeList]:
+    """One graph made of the given graphs' rows one after the other; where each one starts."""
+    first, recv, send, weight = [], [], [], []
+    row = 0
+    for star in stars:
+        first.append(row)
+        recv += [row + int(r) for r in star.receiver]
+        send += [row + int(j) for j in star.sender]
+        weight += [float(w) for w in star.weight]
+        row += star.n_nodes
+    edges = EdgeList(row, np.asarray(recv, np.int64), np.asarray(send, np.int64), np.asarray(weight))
+    return tuple(first), edges
+
+
+def _cached_blocks(group: list[Any], build: Callable[[tuple[Any, ...]], Any]) -> Any:
+    # The graph depends only on who is in the group; its first member keeps it.
+    cache = group[0]._group_blocks
+    key = tuple(a.name for a in group)
+    blocks = cache.get(key)
+    if blocks is None:
+        blocks = cache[key] = build(tuple(group))
+    return blocks
+
+
+def leader_commands(
+    leaders: list[LeaderAgent], t_s: float, own: dict[str, Kinematics],
+    seen: dict[str, dict[str, NeighbourState]],
+) -> dict[str, AgentOutput]:  # fmt: skip
+    """Every given cluster leader's command from one call of law (3.3), as `follower_commands`
+    does for followers: each leader's star graph side by side, each pinned to its own l0 state.
+    The leaders must share one law (gains)."""
+    if not leaders:
+        return {}
+    blocks = _cached_blocks(leaders, _leader_blocks)
+    pos = np.empty((blocks.n_rows, 3))
+    vel = np.empty((blocks.n_rows, 3))
+    ref_pos = np.empty((blocks.n_rows, 3))
+    ref_vel = np.empty((blocks.n_rows, 3))
+    ff = np.empty((blocks.n_rows, 3))
+    pinned = []
+    for a, first in zip(leaders, blocks.first_row, strict=True):
+        p, v, l0 = a._rows(own[a.name], seen[a.name])
+        end = first + len(p)
+        pos[first:end], vel[first:end] = p, v
         # l0's own commanded input is (K/m) v_d + v̇_d for identical airframes.
-        u = leader_formation_input(
-            pos,
-            vel,
-            self._edges,
-            self._b,
-            self._offsets,
-            self._center,
-            l0.pos_m,
-            l0.vel_m_s,
-            l0.u_m_s2,
-            self._gains,
-        )[0]
-        err = own.pos_m - self._offsets[0] + self._center - l0.pos_m
-        return AgentOutput(u, {"formation_error_m": err, "velocity_error_m_s": own.vel_m_s - l0.vel_m_s})
+        ref_pos[first:end], ref_vel[first:end], ff[first:end] = l0.pos_m, l0.vel_m_s, l0.u_m_s2
+        pinned.append(l0)
+    first_agent = leaders[0]
+    u = leader_formation_input(pos, vel, blocks.edges, blocks.b, blocks.offsets_m, first_agent._center,
+                               ref_pos, ref_vel, ff, first_agent._gains)  # fmt: skip
+    out = {}
+    for a, first, l0 in zip(leaders, blocks.first_row, pinned, strict=True):
+        mine = own[a.name]
+        err = mine.pos_m - a._offsets[0] + a._center - l0.pos_m
+        out[a.name] = AgentOutput(
+            u[first], {"formation_error_m": err, "velocity_error_m_s": mine.vel_m_s - l0.vel_m_s}
+        )
+    return out
 
 
 class FollowerAgent:
@@ -153,21 +224,12 @@ class FollowerAgent:
         rows = [own.vel_m_s, *(nbrs[n].vel_m_s if _fresh(nbrs, n) else own.vel_m_s for n in self._nbr_names)]
         return rows, leader_vel
 
-    def _advance(self, t_s: float, cmd: FollowerCommand, row: int) -> AgentOutput:
+    def _step_s(self, t_s: float) -> float:
+        """The time since this follower's last tick: α_f and β_f take a forward Euler step of it
+        (they move slowly next to the 50 Hz control rate)."""
         dt = 0.0 if self._last_t_s is None else t_s - self._last_t_s
         self._last_t_s = t_s
-        internals = {
-            "alpha": self.alpha[0].copy(),
-            "beta": float(self.beta[0]),
-            "eta_m_s": cmd.eta_m_s[row],
-            "e_fl_m_s": cmd.e_fl_m_s[row],
-            "u_raw_m_s2": cmd.u_m_s2[row],
-            "saturated": bool(np.any(np.abs(cmd.u_m_s2[row]) > self._gains.upsilon)),
-        }
-        # Forward Euler at the control rate: α_f and β_f move slowly next to 50 Hz.
-        self.alpha = self.alpha + dt * cmd.alpha_dot[row : row + 1]
-        self.beta = self.beta + dt * cmd.beta_dot[row : row + 1]
-        return AgentOutput(cmd.u_sat_m_s2[row], internals)
+        return dt
 
 
 @dataclass(frozen=True)
@@ -181,17 +243,9 @@ class _Blocks:
 
 
 def _blocks(followers: tuple[FollowerAgent, ...]) -> _Blocks:
-    first, recv, send, weight, d = [], [], [], [], []
-    row = 0
-    for f in followers:
-        first.append(row)
-        recv += [row + int(r) for r in f._edges.receiver]
-        send += [row + int(j) for j in f._edges.sender]
-        weight += [float(w) for w in f._edges.weight]
-        d += [float(f._d[0])] + [0.0] * len(f._nbr_names)
-        row += 1 + len(f._nbr_names)
-    edges = EdgeList(row, np.asarray(recv, np.int64), np.asarray(send, np.int64), np.asarray(weight))
-    return _Blocks(tuple(first), edges, np.asarray(d), row)
+    first, edges = _side_by_side([f._edges for f in followers])
+    d = np.concatenate([[float(f._d[0])] + [0.0] * len(f._nbr_names) for f in followers])
+    return _Blocks(first, edges, d, edges.n_nodes)
 
 
 def follower_commands(
@@ -206,12 +260,7 @@ def follower_commands(
     """
     if not followers:
         return {}
-    # The graph depends only on who is in the group; its first member keeps it.
-    cache = followers[0]._group_blocks
-    key = tuple(f.name for f in followers)
-    blocks = cache.get(key)
-    if blocks is None:
-        blocks = cache[key] = _blocks(tuple(followers))
+    blocks = _cached_blocks(followers, _blocks)
     vel = np.empty((blocks.n_rows, 3))
     leader_vel = np.empty((blocks.n_rows, 3))
     alpha = np.zeros((blocks.n_rows, 3, 3))
@@ -225,7 +274,42 @@ def follower_commands(
     first_agent = followers[0]
     cmd = follower_adaptive_law(vel, leader_vel, blocks.edges, blocks.d, alpha, beta,
                                 first_agent._riccati, first_agent._gains)  # fmt: skip
-    return {f.name: f._advance(t_s, cmd, first) for f, first in zip(followers, blocks.first_row, strict=True)}
+    return _advance_all(followers, t_s, cmd, blocks, alpha, beta)
+
+
+def _advance_all(
+    followers: list[FollowerAgent], t_s: float, cmd: FollowerCommand, blocks: _Blocks, alpha: F64, beta: F64
+) -> dict[str, AgentOutput]:
+    """Every follower's output and α_f, β_f step, each array op once for the whole group."""
+    rows = np.asarray(blocks.first_row)
+    dt = np.array([f._step_s(t_s) for f in followers])
+    alpha_now, beta_now = alpha[rows], beta[rows]
+    alpha_next = alpha_now + dt[:, None, None] * cmd.alpha_dot[rows]
+    beta_next = beta_now + dt * cmd.beta_dot[rows]
+    u_raw = cmd.u_m_s2[rows]
+    saturated = (np.abs(u_raw) > followers[0]._gains.upsilon).any(axis=1).tolist()
+    eta, e_fl, u_sat = cmd.eta_m_s[rows], cmd.e_fl_m_s[rows], cmd.u_sat_m_s2[rows]
+    out = {}
+    for k, f in enumerate(followers):
+        internals = {"alpha": alpha_now[k], "beta": float(beta_now[k]), "eta_m_s": eta[k],
+                     "e_fl_m_s": e_fl[k], "u_raw_m_s2": u_raw[k], "saturated": saturated[k]}  # fmt: skip
+        f.alpha, f.beta = alpha_next[k : k + 1], beta_next[k : k + 1]
+        out[f.name] = AgentOutput(u_sat[k], internals)
+    return out
+
+
+def agent_commands(
+    agents: list[Any], t_s: float, own: dict[str, Kinematics], seen: dict[str, dict[str, NeighbourState]]
+) -> dict[str, AgentOutput]:
+    """Every given agent's command, in the given order: the leaders in one law call, the
+    followers in another. The flight and its replay both compute through here."""
+    leaders = [a for a in agents if isinstance(a, LeaderAgent)]
+    followers = [a for a in agents if isinstance(a, FollowerAgent)]
+    singles = [a for a in agents if not isinstance(a, LeaderAgent | FollowerAgent)]
+    out = {a.name: a.command(t_s, own[a.name], seen[a.name]) for a in singles}
+    out.update(leader_commands(leaders, t_s, own, seen))
+    out.update(follower_commands(followers, t_s, own, seen))
+    return {a.name: out[a.name] for a in agents}
 
 
 def build_agents(mission: Mission, hierarchy: Hierarchy, law: LeaderLaw) -> dict[str, Any]:

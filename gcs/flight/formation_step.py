@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flightmath.thrust_attitude import ThrustLimits
-from gcs.agents.controllers import AgentOutput, FollowerAgent, follower_commands
+from gcs.agents.controllers import AgentOutput, agent_commands
 from gcs.agents.kinematics import Kinematics, MissionFrame, NeighbourState
 from gcs.control.setpoint import attitude_setpoint
 from gcs.vehicle.state_machine import Vehicle
@@ -72,16 +72,13 @@ async def formation_tick(
     for name, kin in own.items():
         u = last_u.get(name, np.zeros(3))
         exchange.publish(name, stamp_s, NeighbourState(kin.pos_m, kin.vel_m_s, u, stamp_s))
-    followers = []
+    others = []
     for name in own:
         agent = agents[name]
         if agent.neighbours:
             seen[name] = await exchange.gather(name, agent.neighbours, stamp_s)
-            if isinstance(agent, FollowerAgent):
-                followers.append(agent)  # all in one law call below
-            else:
-                outputs[name] = agent.command(t_mission_s, own[name], seen[name])
-    outputs.update(follower_commands(followers, t_mission_s, own, seen))
+            others.append(agent)
+    outputs.update(agent_commands(others, t_mission_s, own, seen))  # leaders, followers: one call each
     outputs = {name: outputs[name] for name in own if name in outputs}  # fleet order, as before
     for name, out in outputs.items():
         last_u[name] = out.u_m_s2

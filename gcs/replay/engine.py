@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from flightmath.thrust_attitude import ThrustLimits
-from gcs.agents.controllers import build_agents
+from gcs.agents.controllers import agent_commands, build_agents
 from gcs.control.hierarchy import build_hierarchy
 from gcs.control.setpoint import attitude_setpoint, thrust_limits
 from gcs.record.reader import RecordingTruncated
@@ -100,7 +100,12 @@ def _replay_tick(
     tick: RecordedTick, agents: dict[str, Any], yaw_ned_rad: float, limits: ThrustLimits,
     diffs: dict[str, VehicleDiff],
 ) -> None:  # fmt: skip
-    u = np.stack([agents[a.name].command(tick.tau_s, a.own, a.seen).u_m_s2 for a in tick.agents])
+    own = {a.name: a.own for a in tick.agents}
+    seen = {a.name: a.seen for a in tick.agents}
+    # Through the flight's own path (leaders, then followers, each in one call), so the same
+    # inputs give the same bits.
+    outputs = agent_commands([agents[a.name] for a in tick.agents], tick.tau_s, own, seen)
+    u = np.stack([outputs[a.name].u_m_s2 for a in tick.agents])
     q, thrust, _ = attitude_setpoint(u, yaw_ned_rad, limits)
     for i, a in enumerate(tick.agents):
         dq = float(min(np.abs(q[i] - a.q_wxyz).max(), np.abs(q[i] + a.q_wxyz).max()))

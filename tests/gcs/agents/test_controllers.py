@@ -109,3 +109,28 @@ def test_followers_in_one_law_call_command_exactly_what_each_would_alone():
             assert np.array_equal(one_call[n].u_m_s2, want.u_m_s2), (tick, n)
             assert one_call[n].internals["beta"] == want.internals["beta"]
             assert np.array_equal(one_call[n].internals["alpha"], want.internals["alpha"])
+
+
+@pytest.mark.parametrize("law", ["finite-time", "pd"])
+def test_leaders_in_one_law_call_command_exactly_what_each_would_alone(law):
+    from gcs.agents.controllers import LeaderAgent, leader_commands
+
+    rng = np.random.default_rng(5)
+    alone = build_agents(MISSION, H, law)
+    batched = build_agents(MISSION, H, law)
+    names = [n for n, a in alone.items() if isinstance(a, LeaderAgent)]
+    for tick in range(4):  # stale neighbours and a missing l0 now and then: held states differ
+        t_s = 0.02 * tick
+        own = {n: Kinematics(rng.normal(size=3), rng.normal(size=3)) for n in names}
+        seen = {
+            n: {k: NeighbourState(rng.normal(size=3), rng.normal(size=3), rng.normal(size=3), t_s,
+                                  stale=bool(rng.random() < 0.3))
+                for k in alone[n].neighbours if tick == 0 or k != "l0" or rng.random() < 0.5}
+            for n in names
+        }  # fmt: skip
+        one_call = leader_commands([batched[n] for n in names], t_s, own, seen)
+        for n in names:
+            want = alone[n].command(t_s, own[n], seen[n])
+            assert np.array_equal(one_call[n].u_m_s2, want.u_m_s2), (tick, n)
+            for key, value in want.internals.items():
+                assert np.array_equal(one_call[n].internals[key], value), (tick, n, key)

@@ -44,5 +44,10 @@ class MissionFrame:
     def from_ned(self, pos_ned_m: F64, vel_ned_m_s: F64) -> Kinematics:
         return Kinematics(ned_to_paper(pos_ned_m) - self._origin_paper, ned_to_paper(vel_ned_m_s))
 
+    def from_ned_rows(self, pos_ned_m: F64, vel_ned_m_s: F64) -> list[Kinematics]:
+        """`from_ned` of many aircraft at once: rows of (N, 3) arrays, one conversion each."""
+        pos, vel = ned_to_paper(pos_ned_m) - self._origin_paper, ned_to_paper(vel_ned_m_s)
+        return [Kinematics(p, v) for p, v in zip(pos, vel, strict=True)]
+
     def to_ned(self, pos_m: F64) -> F64:
         return paper_to_ned(np.asarray(pos_m) + self._origin_paper)

@@ -73,6 +73,10 @@ class NeighbourInbox:
     def latest(self, name: str) -> AgentState | None:
         return self._latest.get(name)
 
+    def complete(self, names: Sequence[str], stamp_s: float) -> bool:
+        """Every one of these neighbours has a state stamped at or after `stamp_s`."""
+        return not self._missing(names, stamp_s)
+
     def _missing(self, names: Sequence[str], stamp_s: float) -> bool:
         for name in names:
             state = self._latest.get(name)
@@ -124,6 +128,9 @@ class InboxBus:
 
     def latest(self, name: str) -> AgentState | None:
         return self._inbox.latest(name)
+
+    def complete(self, names: Sequence[str], stamp_s: float) -> bool:
+        return self._inbox.complete(names, stamp_s)
 
     async def gather(
         self, names: Sequence[str], stamp_s: float, timeout_s: float

@@ -59,8 +59,9 @@ class AgentState:
 
 
 def _vec3(v: Sequence[float]) -> Vec3:
-    x, y, z = (float(c) for c in v)
-    return (x, y, z)
+    tolist = getattr(v, "tolist", None)  # a numpy array: its floats in one call
+    x, y, z = tolist() if tolist is not None else (float(c) for c in v)
+    return (float(x), float(y), float(z))
 
 
 def encode(state: AgentState) -> bytes:

@@ -22,7 +22,9 @@ class StateExchange(Protocol):
 
     def publish(self, name: str, stamp_s: float, state: NeighbourState) -> None: ...
 
-    async def gather(self, names: tuple[str, ...], stamp_s: float) -> dict[str, NeighbourState]: ...
+    async def gather_all(
+        self, requests: dict[str, tuple[str, ...]], stamp_s: float
+    ) -> dict[str, dict[str, NeighbourState]]: ...
 
 
 @dataclass(frozen=True)
@@ -35,11 +37,15 @@ class TickResult:
     limited: dict[str, bool]
 
 
-def kinematics_of(vehicle: Vehicle, frame: MissionFrame) -> Kinematics | None:
-    tel = vehicle.telemetry
-    if tel.pos_ned_m is None or tel.vel_ned_m_s is None:
-        return None
-    return frame.from_ned(np.asarray(tel.pos_ned_m), np.asarray(tel.vel_ned_m_s))
+def _kinematics(vehicles: dict[str, Vehicle], flying: set[str], frame: MissionFrame) -> dict[str, Kinematics]:
+    """Own kinematics of every flying vehicle that has a position, in fleet order."""
+    names = [n for n, v in vehicles.items() if n in flying and v.telemetry.pos_ned_m is not None
+             and v.telemetry.vel_ned_m_s is not None]  # fmt: skip
+    if not names:
+        return {}
+    pos = np.array([vehicles[n].telemetry.pos_ned_m for n in names])
+    vel = np.array([vehicles[n].telemetry.vel_ned_m_s for n in names])
+    return dict(zip(names, frame.from_ned_rows(pos, vel), strict=True))
 
 
 async def formation_tick(
@@ -60,7 +66,7 @@ async def formation_tick(
     feedforward); every other agent publishes its kinematics, then waits for its neighbours'
     states of this same tick, so a lockstep flight is deterministic.
     """
-    own = {n: k for n in flying if (k := kinematics_of(vehicles[n], frame)) is not None}
+    own = _kinematics(vehicles, flying, frame)
     outputs: dict[str, AgentOutput] = {}
     seen: dict[str, dict[str, NeighbourState]] = {}
     for name in own:
@@ -72,12 +78,8 @@ async def formation_tick(
     for name, kin in own.items():
         u = last_u.get(name, np.zeros(3))
         exchange.publish(name, stamp_s, NeighbourState(kin.pos_m, kin.vel_m_s, u, stamp_s))
-    others = []
-    for name in own:
-        agent = agents[name]
-        if agent.neighbours:
-            seen[name] = await exchange.gather(name, agent.neighbours, stamp_s)
-            others.append(agent)
+    others = [agents[n] for n in own if agents[n].neighbours]
+    seen.update(await exchange.gather_all({a.name: a.neighbours for a in others}, stamp_s))
     outputs.update(agent_commands(others, t_mission_s, own, seen))  # leaders, followers: one call each
     outputs = {name: outputs[name] for name in own if name in outputs}  # fleet order, as before
     for name, out in outputs.items():

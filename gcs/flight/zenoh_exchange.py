@@ -24,6 +24,7 @@ class ZenohExchange:
         self._wait_s = wait_s
         self._stale_s = session.config.stale_after_s
         self._buses = {name: session.bus(name) for name in neighbours}
+        self._converted: dict[str, tuple[AgentState, NeighbourState]] = {}
         for name, nbrs in neighbours.items():
             self._buses[name].subscribe(nbrs)
 
@@ -31,25 +32,37 @@ class ZenohExchange:
         self._buses[name].publish(AgentState.of(name, stamp_s, state.pos_m, state.vel_m_s, state.u_m_s2))
 
     async def gather(self, agent: str, names: tuple[str, ...], stamp_s: float) -> dict[str, NeighbourState]:
-        bus = self._buses[agent]
-        alive = []
-        for n in names:
-            last = bus.latest(n)
-            if last is None or stamp_s - last.stamp_s <= self._stale_s:
-                alive.append(n)
-        seen = await bus.gather(alive, stamp_s, self._wait_s) if alive else {}
-        out = {}
-        for n in names:
-            view = seen.get(n)
-            state = view.state if view is not None else bus.latest(n)
-            if state is None:
-                continue
-            stale = view.stale if view is not None else True
-            out[n] = NeighbourState(
-                np.asarray(state.pos_m), np.asarray(state.vel_m_s), np.asarray(state.u_m_s2),
-                state.stamp_s, stale,
-            )  # fmt: skip
-        return out
+        return (await self.gather_all({agent: names}, stamp_s))[agent]
+
+    async def gather_all(
+        self, requests: dict[str, tuple[str, ...]], stamp_s: float
+    ) -> dict[str, dict[str, NeighbourState]]:
+        """Each agent's neighbours as of this tick: {agent: {neighbour: state}}.
+
+        Only an agent whose live neighbours have not all published this tick waits (in
+        lockstep: for peers in other processes); the rest is read at once, and each
+        neighbour's state becomes arrays once however many agents read it.
+        """
+        seen = {}
+        for agent, names in requests.items():
+            bus = self._buses[agent]
+            alive = [
+                n for n in names if (last := bus.latest(n)) is None or stamp_s - last.stamp_s <= self._stale_s
+            ]
+            if alive and not bus.complete(alive, stamp_s):
+                await bus.gather(alive, stamp_s, self._wait_s)
+            seen[agent] = {n: self._as_arrays(state, stamp_s) for n in names if (state := bus.latest(n))}
+        return seen
+
+    def _as_arrays(self, state: AgentState, stamp_s: float) -> NeighbourState:
+        stale = stamp_s - state.stamp_s > self._stale_s
+        known = self._converted.get(state.name)
+        if known is None or known[0] is not state or known[1].stale is not stale:
+            arrays = [np.array(v) for v in (state.pos_m, state.vel_m_s, state.u_m_s2)]
+            for a in arrays:
+                a.flags.writeable = False  # shared by every agent that reads this state
+            known = self._converted[state.name] = (state, NeighbourState(*arrays, state.stamp_s, stale))
+        return known[1]
 
 
 async def open_zenoh_exchange(

@@ -38,3 +38,26 @@ def test_neighbours_only_and_stale_peers_are_not_waited_for():
     seen, waited = asyncio.run(scenario())
     assert seen["b"].stale and seen["b"].stamp_s == 0.02
     assert waited < 0.25
+
+
+def test_gather_all_reads_each_agents_neighbours_and_shares_read_only_arrays():
+    async def scenario():
+        port = free_port_run(1)
+        config = BusConfig(prefix=f"t{port}", listen=(f"tcp/127.0.0.1:{port}",), stale_after_s=0.1)
+        with ZenohSession(config) as session:
+            ex = ZenohExchange(session, {"a": ("c",), "b": ("a", "c"), "c": ()}, wait_s=0.5)
+            await asyncio.sleep(0.2)
+            for name, x in (("a", 1.0), ("b", 2.0), ("c", 3.0)):
+                ex.publish(name, 0.02, state(x, 0.02))
+            return await ex.gather_all({"a": ("c",), "b": ("a", "c")}, 0.02)
+
+    seen = asyncio.run(scenario())
+    assert {k: set(v) for k, v in seen.items()} == {"a": {"c"}, "b": {"a", "c"}}
+    assert seen["b"]["a"].pos_m[0] == 1.0 and seen["b"]["c"].pos_m[0] == 3.0
+    assert seen["a"]["c"] is seen["b"]["c"]  # one conversion for every reader of c's state
+    try:
+        seen["a"]["c"].pos_m[0] = 0.0
+    except ValueError:
+        pass
+    else:
+        raise AssertionError("a neighbour's shared state must not be writable")

@@ -6,30 +6,25 @@ import asyncio
 import contextlib
 import logging
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from gcs.agents.controllers import build_agents
-from gcs.agents.kinematics import MissionFrame
 from gcs.bus.zenoh_bus import BusConfig
 from gcs.clock import SimClock, WallClock
 from gcs.control.hierarchy import build_hierarchy
-from gcs.control.setpoint import thrust_limits
-from gcs.flight.formation_step import StateExchange, formation_tick
+from gcs.flight.formation_step import StateExchange
+from gcs.flight.loop import FlightLoop
 from gcs.flight.plan import flight_plan
+from gcs.flight.result import FlightResult, ProgressFn
 from gcs.flight.timing import TickTiming, compose_taps
-from gcs.flight.trace_builder import TraceBuilder
 from gcs.mavlink import ids
 from gcs.mavlink.channel import MavlinkChannel
 from gcs.mavlink.codec import Encoder
 from gcs.mavlink.transport import UdpLink
 from gcs.mission.model import LeaderLaw, Mission
-from gcs.record.flight_log import FlightLog
-from gcs.vehicle.config import Phase, VehicleConfig
+from gcs.vehicle.config import VehicleConfig
 from gcs.vehicle.driver import LockstepDriver, RealtimeDriver, VehicleLink
 from gcs.vehicle.state_machine import Vehicle
 
@@ -69,24 +64,6 @@ class FlyOptions:
     timing: TickTiming | None = None  # wall-clock stamps of the loop, for benchmarks
     exchange: StateExchange | None = None  # None: the zenoh bus of the mission
     stop: asyncio.Event | None = None  # set (e.g. on Ctrl-C): land everyone, then return
-
-
-@dataclass
-class FlightResult:
-    law: str
-    phases: dict[str, str]
-    errors: dict[str, str]
-    trace: Any
-    mission_start_s: float | None
-    sim_time_s: float  # flight duration on the flight's clock
-    wall_time_s: float
-    messages: dict[str, dict[str, int]]
-    saturated_ticks: int = 0
-    end_clock_s: float = 0.0  # the flight clock at the end (what recordings are stamped with)
-    limited_ticks: int = 0
-
-
-ProgressFn = Callable[[str, float, float | None], None]
 
 
 async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightResult:
@@ -137,9 +114,8 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
 
             neighbours = {n: a.neighbours for n, a in agents.items()}
             exchange = await open_zenoh_exchange(stack, neighbours, opts.lockstep, opts.bus)
-        result = await _loop(
-            opts, mission, hierarchy, agents, duration, driver, vehicles, exchange, fleet, progress
-        )
+        flight = FlightLoop(opts, hierarchy, agents, duration, driver, vehicles, exchange, fleet, progress)
+        result = await flight.run()
         result.wall_time_s = time.perf_counter() - started_wall
         result.messages = {lk.vehicle.name: _message_counts(lk) for lk in links}
         return result
@@ -149,95 +125,6 @@ def _tap(recorder: Any, name: str):  # type: ignore[no-untyped-def]
     if recorder is None:
         return None
     return lambda direction, t_s, _sysid, raw: recorder.raw(name, direction, t_s, raw)
-
-
-async def _loop(
-    opts: FlyOptions, mission: Mission, hierarchy, agents, duration: float, driver,
-    vehicles: dict[str, Vehicle],
-    exchange: StateExchange, fleet, progress: ProgressFn | None,
-) -> FlightResult:  # fmt: skip
-    frame = MissionFrame(mission.formation_origin_alt_m)
-    limits = thrust_limits(mission.vehicle)
-    trace = TraceBuilder(mission.exogenous.name, hierarchy)
-    flog = FlightLog(opts.recorder, mission, hierarchy)
-    last_u: dict[str, np.ndarray] = {}
-    mission_start: float | None = None
-    landing = False
-    killed: set[str] = set()
-    saturated = limited = 0
-    t = 0.0
-    t_first: float | None = None  # the flight clock's first period (wall clock: arbitrary origin)
-    names = list(vehicles)
-    while True:
-        t = await driver.next_period()
-        started = opts.timing.now_s() if opts.timing else 0.0
-        ticked = False
-        if t_first is None:
-            t_first = t
-        flog.period(t, vehicles)
-        phases = {n: v.phase for n, v in vehicles.items()}
-        if mission_start is None and not landing:
-            failed = [n for n, p in phases.items() if p in (Phase.FAILED, Phase.LOST)]
-            if failed:
-                log.error("before the mission: %s", "; ".join(_why(vehicles[n]) for n in failed))
-                flog.event(t, "land", None, "a vehicle failed before the mission", failed=failed)
-                _land_all(vehicles)
-                landing = True
-            elif all(p is Phase.READY for p in phases.values()):
-                for v in vehicles.values():
-                    v.start_mission()
-                mission_start = t
-                flog.event(t, "mission_start", None, f"{len(vehicles)} aircraft at their start points")
-                log.info("all %d aircraft at their start points: mission starts", len(vehicles))
-        if opts.stop is not None and opts.stop.is_set() and not landing:
-            log.warning("stop requested: landing the fleet")
-            flog.event(t, "land", None, "stop requested")
-            _land_all(vehicles)
-            landing = True
-        if mission_start is not None and not landing:
-            tau = t - mission_start
-            for name, at in opts.kill_at_s.items():
-                if tau >= at and name not in killed and fleet is not None:
-                    fleet.kill(names.index(name))
-                    killed.add(name)
-                    log.warning("killed %s at mission time %.2f s (test)", name, tau)
-                    flog.event(t, "kill", name, "simulated power loss (test)")
-            flying = {n for n, v in vehicles.items() if v.phase is Phase.MISSION}
-            ticked = True
-            tick = await formation_tick(
-                tau, t, agents, vehicles, flying, frame, exchange, limits, mission.yaw_ned_rad, last_u
-            )
-            trace.add(tau, tick)
-            saturated += sum(bool(o.internals.get("saturated")) for o in tick.outputs.values())
-            limited += sum(tick.limited.values())
-            flog.tick(t, tau, tick)
-            if tau >= duration or not flying:
-                _land_all(vehicles)
-                landing = True
-                log.info("mission time %.1f s reached: landing", tau)
-                flog.event(t, "land", None, "mission time reached" if flying else "no aircraft flying")
-        driver.finish_period(t)
-        if opts.timing:
-            opts.timing.period(started, opts.timing.now_s(), ticked)
-        if progress is not None:
-            phase = "mission" if mission_start is not None and not landing else _phase_summary(phases)
-            progress(phase, t, None if mission_start is None else t - mission_start)
-        if all(v.phase.terminal for v in vehicles.values()):
-            flog.period(t, vehicles)  # the final phases
-            break
-    return FlightResult(
-        law=opts.law,
-        phases={n: v.phase.value for n, v in vehicles.items()},
-        errors={n: str(v.error) for n, v in vehicles.items() if v.error is not None},
-        trace=trace.build() if len(trace) > 1 else None,
-        mission_start_s=mission_start,
-        sim_time_s=t - (t_first or 0.0),
-        end_clock_s=t,
-        wall_time_s=0.0,
-        messages={},
-        saturated_ticks=saturated,
-        limited_ticks=limited,
-    )
 
 
 def _message_counts(link: VehicleLink) -> dict[str, int]:
@@ -265,22 +152,6 @@ def _qgc_link_possible(opts: FlyOptions, n_aircraft: int) -> bool:
         )  # fmt: skip
         return False
     return opts.gcs_link
-
-
-def _why(vehicle: Vehicle) -> str:
-    return str(vehicle.error) if vehicle.error else f"{vehicle.name} is {vehicle.phase.value}"
-
-
-def _land_all(vehicles: dict[str, Vehicle]) -> None:
-    for v in vehicles.values():
-        v.request_land()
-
-
-def _phase_summary(phases: dict[str, Phase]) -> str:
-    counts: dict[str, int] = {}
-    for p in phases.values():
-        counts[p.value] = counts.get(p.value, 0) + 1
-    return ", ".join(f"{k} {n}" for k, n in sorted(counts.items()))
 
 
 def default_log_path(mission: str, law: str) -> Path:

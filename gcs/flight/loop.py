@@ -1,0 +1,164 @@
+"""The period loop of a flight: start the mission, tick the formation, land, until all are done.
+
+Each period: the driver releases it (telemetry up to `t` applied), the formation computes and
+hands out its setpoints, the driver sends them (and, in lockstep, the period's release), and
+only then is the tick booked (trace, recording): bookkeeping never delays a setpoint.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from gcs.agents.kinematics import MissionFrame
+from gcs.control.hierarchy import Hierarchy
+from gcs.control.setpoint import thrust_limits
+from gcs.flight.formation_step import StateExchange, TickResult, formation_tick
+from gcs.flight.result import FlightResult, ProgressFn
+from gcs.flight.trace_builder import TraceBuilder
+from gcs.mission.model import Mission
+from gcs.record.flight_log import FlightLog
+from gcs.vehicle.config import Phase
+from gcs.vehicle.state_machine import Vehicle
+
+if TYPE_CHECKING:
+    from gcs.flight.runner import FlyOptions
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class _Progress:
+    mission_start_s: float | None = None
+    landing: bool = False
+    killed: set[str] = field(default_factory=set)
+    saturated_ticks: int = 0
+    limited_ticks: int = 0
+
+
+class FlightLoop:
+    def __init__(
+        self, opts: FlyOptions, hierarchy: Hierarchy, agents: dict[str, Any], duration_s: float,
+        driver: Any, vehicles: dict[str, Vehicle], exchange: StateExchange, fleet: Any,
+        progress: ProgressFn | None,
+    ) -> None:  # fmt: skip
+        mission: Mission = opts.mission
+        self.opts, self.mission, self.agents = opts, mission, agents
+        self.duration_s, self.driver, self.vehicles = duration_s, driver, vehicles
+        self.exchange, self.fleet, self.progress = exchange, fleet, progress
+        self.frame = MissionFrame(mission.formation_origin_alt_m)
+        self.limits = thrust_limits(mission.vehicle)
+        self.trace = TraceBuilder(mission.exogenous.name, hierarchy)
+        self.flog = FlightLog(opts.recorder, mission, hierarchy)
+        self.last_u: dict[str, np.ndarray] = {}
+        self.state = _Progress()
+        self._names = list(vehicles)
+
+    async def run(self) -> FlightResult:
+        timing, s = self.opts.timing, self.state
+        t = 0.0
+        t_first: float | None = None  # the flight clock's first period (wall clock: arbitrary origin)
+        while True:
+            t = await self.driver.next_period()
+            started = timing.now_s() if timing else 0.0
+            if t_first is None:
+                t_first = t
+            self.flog.period(t, self.vehicles)
+            phases = {n: v.phase for n, v in self.vehicles.items()}
+            if s.mission_start_s is None and not s.landing:
+                self._start_or_abort(t, phases)
+            self._stop_if_asked(t)
+            tick = await self._mission_tick(t) if s.mission_start_s is not None and not s.landing else None
+            self.driver.finish_period(t)
+            if timing:
+                timing.period(started, timing.now_s(), tick is not None)
+            if tick is not None:
+                self._book(t, tick)
+            if self.progress is not None:
+                flying = s.mission_start_s is not None and not s.landing
+                tau = None if s.mission_start_s is None else t - s.mission_start_s
+                self.progress("mission" if flying else _phase_summary(phases), t, tau)
+            if all(v.phase.terminal for v in self.vehicles.values()):
+                self.flog.period(t, self.vehicles)  # the final phases
+                break
+        return FlightResult(
+            law=self.opts.law,
+            phases={n: v.phase.value for n, v in self.vehicles.items()},
+            errors={n: str(v.error) for n, v in self.vehicles.items() if v.error is not None},
+            trace=self.trace.build() if len(self.trace) > 1 else None,
+            mission_start_s=s.mission_start_s,
+            sim_time_s=t - (t_first or 0.0),
+            end_clock_s=t,
+            wall_time_s=0.0,
+            messages={},
+            saturated_ticks=s.saturated_ticks,
+            limited_ticks=s.limited_ticks,
+        )
+
+    def _start_or_abort(self, t: float, phases: dict[str, Phase]) -> None:
+        failed = [n for n, p in phases.items() if p in (Phase.FAILED, Phase.LOST)]
+        if failed:
+            log.error("before the mission: %s", "; ".join(_why(self.vehicles[n]) for n in failed))
+            self.flog.event(t, "land", None, "a vehicle failed before the mission", failed=failed)
+            self._land_all()
+        elif all(p is Phase.READY for p in phases.values()):
+            for v in self.vehicles.values():
+                v.start_mission()
+            self.state.mission_start_s = t
+            n = len(self.vehicles)
+            self.flog.event(t, "mission_start", None, f"{n} aircraft at their start points")
+            log.info("all %d aircraft at their start points: mission starts", n)
+
+    def _stop_if_asked(self, t: float) -> None:
+        if self.opts.stop is not None and self.opts.stop.is_set() and not self.state.landing:
+            log.warning("stop requested: landing the fleet")
+            self.flog.event(t, "land", None, "stop requested")
+            self._land_all()
+
+    async def _mission_tick(self, t: float) -> TickResult:
+        s = self.state
+        assert s.mission_start_s is not None
+        tau = t - s.mission_start_s
+        for name, at in self.opts.kill_at_s.items():
+            if tau >= at and name not in s.killed and self.fleet is not None:
+                self.fleet.kill(self._names.index(name))
+                s.killed.add(name)
+                log.warning("killed %s at mission time %.2f s (test)", name, tau)
+                self.flog.event(t, "kill", name, "simulated power loss (test)")
+        flying = {n for n, v in self.vehicles.items() if v.phase is Phase.MISSION}
+        tick = await formation_tick(
+            tau, t, self.agents, self.vehicles, flying, self.frame, self.exchange, self.limits,
+            self.mission.yaw_ned_rad, self.last_u,
+        )  # fmt: skip
+        if tau >= self.duration_s or not flying:
+            self._land_all()
+            log.info("mission time %.1f s reached: landing", tau)
+            self.flog.event(t, "land", None, "mission time reached" if flying else "no aircraft flying")
+        return tick
+
+    def _book(self, t: float, tick: TickResult) -> None:
+        assert self.state.mission_start_s is not None
+        tau = t - self.state.mission_start_s
+        self.trace.add(tau, tick)
+        self.state.saturated_ticks += sum(bool(o.internals.get("saturated")) for o in tick.outputs.values())
+        self.state.limited_ticks += sum(tick.limited.values())
+        self.flog.tick(t, tau, tick)
+
+    def _land_all(self) -> None:
+        for v in self.vehicles.values():
+            v.request_land()
+        self.state.landing = True
+
+
+def _why(vehicle: Vehicle) -> str:
+    return str(vehicle.error) if vehicle.error else f"{vehicle.name} is {vehicle.phase.value}"
+
+
+def _phase_summary(phases: dict[str, Phase]) -> str:
+    counts: dict[str, int] = {}
+    for p in phases.values():
+        counts[p.value] = counts.get(p.value, 0) + 1
+    return ", ".join(f"{k} {n}" for k, n in sorted(counts.items()))

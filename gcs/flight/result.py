@@ -1,0 +1,25 @@
+"""What a flight returns: final phases, the trace, its clock and message counts."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass
+class FlightResult:
+    law: str
+    phases: dict[str, str]
+    errors: dict[str, str]
+    trace: Any
+    mission_start_s: float | None
+    sim_time_s: float  # flight duration on the flight's clock
+    wall_time_s: float
+    messages: dict[str, dict[str, int]]
+    saturated_ticks: int = 0
+    end_clock_s: float = 0.0  # the flight clock at the end (what recordings are stamped with)
+    limited_ticks: int = 0
+
+
+ProgressFn = Callable[[str, float, float | None], None]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,14 +29,23 @@ class RiccatiGain:
         return a.T @ q + q @ a - zeta * q @ q + iota * np.eye(len(q))
 
 
+@functools.lru_cache(maxsize=32)
 def riccati_gain(drag_per_mass_1_s: float, zeta: float, iota: float) -> RiccatiGain:
-    """Solve Lemma 2.3 for the follower model (4.1): A = −(K/m) I3, B = I3."""
+    """Solve Lemma 2.3 for the follower model (4.1): A = −(K/m) I3, B = I3.
+
+    Cached: every follower of a mission shares the gains, and one solve costs milliseconds
+    (a 90-follower flight spent seconds here before its first period). The arrays are made
+    read-only, since every caller shares them.
+    """
     a = -drag_per_mass_1_s * np.eye(3)
     b = np.eye(3)
     # scipy solves AᵀX + XA − X B R⁻¹ Bᵀ X + Q = 0, so R = I/ζ and Q = ι I.
     q = solve_continuous_are(a, b, iota * np.eye(3), np.eye(3) / zeta)
     q = (q + q.T) / 2
-    return RiccatiGain(a=a, q=q, k=-b.T @ q)
+    gain = RiccatiGain(a=a, q=q, k=-b.T @ q)
+    for array in (gain.a, gain.q, gain.k):
+        array.flags.writeable = False
+    return gain
 
 
 def initial_alpha(gains: FollowerGains, n: int) -> F64:

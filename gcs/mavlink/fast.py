@@ -83,6 +83,13 @@ HOT_TYPES = (
     mav.MAVLink_timesync_message,
     mav.MAVLink_extended_sys_state_message,
     mav.MAVLink_set_attitude_target_message,
+    # Streamed by PX4 at 0.5-5 Hz per vehicle and read rarely, but at a hundred vehicles their
+    # pymavlink parses were a few percent of the ground station's time.
+    mav.MAVLink_sys_status_message,
+    mav.MAVLink_system_time_message,
+    mav.MAVLink_home_position_message,
+    mav.MAVLink_battery_status_message,
+    mav.MAVLink_command_ack_message,
 )
 _SPECS: dict[int, _Spec] = {cls.id: _spec(cls) for cls in HOT_TYPES}
 

@@ -52,6 +52,28 @@ def test_timesync_heartbeat_and_ext_state_decode_as_pymavlink_does(tc1, ts1, cus
     _assert_same(bytes(mav.MAVLink_extended_sys_state_message(a, b).pack(_packer())))
 
 
+i32 = st.integers(-(2**31), 2**31 - 1)
+u16 = st.integers(0, 2**16 - 1)
+
+
+@given(u32, i32, u16, u8, f32)
+def test_the_slower_streams_decode_as_pymavlink_does(a32, s32, a16, a8, f):
+    m = mav
+    messages = [
+        m.MAVLink_sys_status_message(
+            a32, a32, a32, a16, a16, -1, a8 % 101 - 1, a16, a16, a16, a16, a16, a16, a32, a32, a32
+        ),
+        m.MAVLink_system_time_message(a32 * 1000, a32),
+        m.MAVLink_home_position_message(s32, s32, s32, f, f, f, [1.0, f, 0.0, 0.0], f, f, f, a32),
+        m.MAVLink_battery_status_message(
+            0, 1, 1, a8 % 100, [a16] * 10, -1, s32, s32, a8 % 101, 0, 0, [a16] * 4, 0, a32
+        ),
+    ]
+    for msg in messages:
+        _assert_same(bytes(msg.pack(_packer())))
+    _assert_same(bytes(m.MAVLink_command_ack_message(a16, a8, a8, s32, a8, a8).pack(_packer())))
+
+
 @given(u32, u8, st.lists(f32, min_size=4, max_size=4), f32, f32, f32, st.floats(0, 1, width=32), u8)
 def test_the_encoder_gives_pymavlink_bytes(t, target, q, roll, pitch, yaw, thrust, seq):
     enc = Encoder()

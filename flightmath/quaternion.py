@@ -69,6 +69,10 @@ def from_rotation_matrix(rot: ArrayLike) -> F64:
     r21, r12 = rot[..., 2, 1], rot[..., 1, 2]
     r02, r20 = rot[..., 0, 2], rot[..., 2, 0]
     r10, r01 = rot[..., 1, 0], rot[..., 0, 1]
+    if not pick.any():
+        # Every row picks w (its largest component, as for any near-level attitude): only that
+        # candidate is needed, and w = s/4 > 0 already; the same numbers as the general path.
+        return normalize(np.stack([s / 4, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s], -1))
     options = np.stack(
         [
             np.stack([s / 4, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s], -1),

@@ -39,32 +39,43 @@ def attitude_thrust_from_accel(
     shrinks the horizontal one; the thrust limit clips the magnitude. The third result flags
     the setpoints that were limited.
     """
+    # Component-wise on (...,) arrays: the same arithmetic as the vector form (see the tests'
+    # textbook version, which this matches bit for bit), at a third of the numpy calls; the
+    # ground station runs it every tick for the whole fleet.
     g = limits.gravity_m_s2
     u = np.asarray(u_ned_m_s2, dtype=np.float64)
-    thrust_vec = u - np.array([0.0, 0.0, g])  # what the rotors must push, NED
+    tx, ty, tz = u[..., 0], u[..., 1], u[..., 2] - g  # what the rotors must push, NED
     # Rotors cannot pull downwards: an upward push is kept, however small.
-    no_lift = -thrust_vec[..., 2] < 1e-6 * g
-    up = np.where(no_lift, 1e-6 * g, -thrust_vec[..., 2])
-    horiz = thrust_vec[..., :2]
-    horiz_norm = np.linalg.norm(horiz, axis=-1)
+    no_lift = -tz < 1e-6 * g
+    up = np.where(no_lift, 1e-6 * g, -tz)
+    horiz_norm = np.sqrt(tx * tx + ty * ty)
     max_horiz = up * np.tan(limits.max_tilt_rad)
     tilted = horiz_norm > max_horiz
     scale = np.where(tilted, max_horiz / np.maximum(horiz_norm, 1e-12), 1.0)
-    thrust_vec = np.concatenate([horiz * scale[..., None], -up[..., None]], axis=-1)
+    tx, ty, tz = tx * scale, ty * scale, -up
+    length = np.sqrt(tx * tx + ty * ty + tz * tz)
+    z = (-tx / length, -ty / length, -tz / length)  # body z (down) in NED
 
-    body_z = -thrust_vec / np.linalg.norm(thrust_vec, axis=-1, keepdims=True)
-    yaw = np.broadcast_to(np.asarray(yaw_rad, dtype=np.float64), body_z.shape[:-1])
+    yaw = np.broadcast_to(np.asarray(yaw_rad, dtype=np.float64), length.shape)
     # body x ⟂ the yaw's lateral axis keeps the ZYX yaw exact, as PX4's bodyzToAttitude does.
-    lateral = np.stack([-np.sin(yaw), np.cos(yaw), np.zeros_like(yaw)], axis=-1)
-    body_x = np.cross(lateral, body_z)
-    body_x /= np.linalg.norm(body_x, axis=-1, keepdims=True)
-    body_y = np.cross(body_z, body_x)
-    rot = np.stack([body_x, body_y, body_z], axis=-1)
+    x = _cross((-np.sin(yaw), np.cos(yaw), np.zeros_like(yaw)), z)
+    x_len = np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+    x = (x[0] / x_len, x[1] / x_len, x[2] / x_len)
+    y = _cross(z, x)
+    rot = np.empty((*length.shape, 3, 3))
+    for col, axis in enumerate((x, y, z)):
+        for row in range(3):
+            rot[..., row, col] = axis[row]
     q = quaternion.from_rotation_matrix(rot)
 
-    raw = np.linalg.norm(thrust_vec, axis=-1) * limits.hover_thrust / g
+    raw = length * limits.hover_thrust / g
     thrust = np.clip(raw, limits.thrust_min, limits.thrust_max)
     return q, thrust, tilted | no_lift | (thrust != raw)
+
+
+def _cross(a: tuple[F64, F64, F64], b: tuple[F64, F64, F64]) -> tuple[F64, F64, F64]:
+    """a × b of component triples, term by term as `np.cross` computes it."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
 def accel_from_attitude_thrust(

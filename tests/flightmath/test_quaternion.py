@@ -41,3 +41,12 @@ def test_multiply_broadcasts_and_keeps_unit_norm():
     identity = np.array([1.0, 0.0, 0.0, 0.0])
     np.testing.assert_allclose(quaternion.multiply(p, quaternion.conjugate(p))[..., 0], 1.0)
     np.testing.assert_allclose(quaternion.multiply(identity, q), q)
+
+
+@given(arrays(np.float64, (6, 3), elements=st.floats(-0.8, 0.8)))
+def test_near_level_rows_take_the_short_path_to_the_same_bits(euler):
+    rot = quaternion.to_rotation_matrix(quaternion.from_euler(euler[:, 0], euler[:, 1], euler[:, 2]))
+    upside_down = quaternion.to_rotation_matrix(quaternion.from_euler(np.pi, 0.1, 0.2))
+    short = quaternion.from_rotation_matrix(rot)  # every row picks w
+    general = quaternion.from_rotation_matrix(np.concatenate([rot, upside_down[None]]))
+    assert np.array_equal(short, general[:-1])

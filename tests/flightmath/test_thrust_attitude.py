@@ -65,3 +65,40 @@ def test_quaternion_matrix_round_trip(q):
 def test_euler_round_trip(roll, pitch, yaw):
     r, p, y = quaternion.to_euler(quaternion.from_euler(roll, pitch, yaw))
     assert np.allclose([r, p, y], [roll, pitch, yaw], atol=1e-9)
+
+
+def _textbook_attitude_thrust(u, yaw_rad, limits):
+    """The mapping in vector form, as first written: the reference for the component form."""
+    g = limits.gravity_m_s2
+    thrust_vec = np.asarray(u, np.float64) - np.array([0.0, 0.0, g])
+    no_lift = -thrust_vec[..., 2] < 1e-6 * g
+    up = np.where(no_lift, 1e-6 * g, -thrust_vec[..., 2])
+    horiz = thrust_vec[..., :2]
+    horiz_norm = np.linalg.norm(horiz, axis=-1)
+    max_horiz = up * np.tan(limits.max_tilt_rad)
+    tilted = horiz_norm > max_horiz
+    scale = np.where(tilted, max_horiz / np.maximum(horiz_norm, 1e-12), 1.0)
+    thrust_vec = np.concatenate([horiz * scale[..., None], -up[..., None]], axis=-1)
+    body_z = -thrust_vec / np.linalg.norm(thrust_vec, axis=-1, keepdims=True)
+    yaw = np.broadcast_to(np.asarray(yaw_rad, dtype=np.float64), body_z.shape[:-1])
+    lateral = np.stack([-np.sin(yaw), np.cos(yaw), np.zeros_like(yaw)], axis=-1)
+    body_x = np.cross(lateral, body_z)
+    body_x /= np.linalg.norm(body_x, axis=-1, keepdims=True)
+    body_y = np.cross(body_z, body_x)
+    q = quaternion.from_rotation_matrix(np.stack([body_x, body_y, body_z], axis=-1))
+    raw = np.linalg.norm(thrust_vec, axis=-1) * limits.hover_thrust / g
+    thrust = np.clip(raw, limits.thrust_min, limits.thrust_max)
+    return q, thrust, tilted | no_lift | (thrust != raw)
+
+
+@given(
+    arrays(np.float64, (5, 3), elements=st.floats(-40, 40)),
+    st.floats(-np.pi, np.pi),
+    st.floats(np.deg2rad(5), np.deg2rad(80)),
+)
+def test_the_component_form_is_the_vector_form_bit_for_bit(u, yaw, tilt):
+    limits = ThrustLimits(hover_thrust=0.45, max_tilt_rad=tilt, thrust_min=0.05, thrust_max=0.95)
+    for rows in (u, u[0]):  # rows, and a single vector
+        got = attitude_thrust_from_accel(rows, yaw, limits)
+        want = _textbook_attitude_thrust(rows, yaw, limits)
+        assert all(np.array_equal(a, b) for a, b in zip(got, want, strict=True))

@@ -19,9 +19,6 @@ FrameTap = Callable[[Literal["rx", "tx"], float, int, bytes], None]
 FrameHandler = Callable[[Frame], None]
 
 _REORDER_WINDOW = 128  # a "gap" larger than this is a late or repeated frame, not loss
-# Frames sent together share datagrams up to this size, as PX4 packs one loop iteration's
-# messages: below any loopback or Ethernet MTU once IP and UDP headers are added.
-MAX_DATAGRAM_BYTES = 1400
 
 
 @dataclass(frozen=True)
@@ -67,20 +64,10 @@ class MavlinkChannel:
         self._link.send(raw)
 
     def send_all(self, frames: list[bytes]) -> None:
-        """Send frames in order, packed into as few datagrams as `MAX_DATAGRAM_BYTES` allows
-        (one syscall and one wake-up of the receiver for a period's setpoint and TIMESYNC)."""
-        batch: list[bytes] = []
-        size = 0
+        # One datagram per frame, as PX4 and QGroundControl send (and as the mock fleet's
+        # one-frame fast path expects); packing a period's two frames measured no faster.
         for raw in frames:
-            if batch and size + len(raw) > MAX_DATAGRAM_BYTES:
-                self._link.send(b"".join(batch))
-                batch, size = [], 0
-            self._sent += 1
-            self._emit_tap("tx", self.vehicle_sysid, raw)
-            batch.append(raw)
-            size += len(raw)
-        if batch:
-            self._link.send(batch[0] if len(batch) == 1 else b"".join(batch))
+            self.send(raw)
 
     def counters(self) -> LinkCounters:
         return LinkCounters(

@@ -7,11 +7,11 @@ same work with one `struct` call and one CRC call, from pymavlink's own message 
 the bytes are pymavlink's exactly (tested at byte level against it). Decoded messages are
 light named tuples with pymavlink's field names, which is all their readers use.
 
-A datagram may carry several frames (PX4 packs every message of one loop iteration into one
-datagram); `split_frames` cuts a datagram of whole MAVLink 2 frames at their boundaries so
-each can take this path. Anything else (other types, MAVLink 1, signed frames, a bad CRC, a
-datagram that is not a clean run of MAVLink 2 frames) is not handled here and goes through
-pymavlink as before.
+A datagram may carry several frames (MAVLink allows it, older PX4 releases packed one loop
+iteration's messages, and a bridge may batch); `split_frames` cuts a datagram of whole
+MAVLink 2 frames at their boundaries so each can take this path. Anything else (other types,
+MAVLink 1, signed frames, a bad CRC, a datagram that is not a clean run of MAVLink 2 frames)
+is not handled here and goes through pymavlink as before.
 """
 
 from __future__ import annotations

@@ -67,11 +67,10 @@ class VehicleLink:
 
     def tick(self, now_s: float) -> None:
         """This period's setpoints and commands, then (lockstep) the period's release."""
-        frames = self.vehicle.on_tick(now_s)
+        self.channel.send_all(self.vehicle.on_tick(now_s))
         response = self.vehicle.take_period_response()
         if response is not None:
-            frames.append(response)
-        self.channel.send_all(frames)  # one datagram: the period's setpoint, then its release
+            self.channel.send(response)
 
 
 class _Driver:

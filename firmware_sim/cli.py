@@ -33,8 +33,12 @@ STATUS_EVERY_S = 10.0
 
 
 def build_config(
-    vehicles: int | None, vehicle_config: Path | None, network: NetworkConfig,
-    clock: ClockConfig, seed: int | None, impairment: ImpairmentConfig | None,
+    vehicles: int | None,
+    vehicle_config: Path | None,
+    network: NetworkConfig,
+    clock: ClockConfig,
+    seed: int | None,
+    impairment: ImpairmentConfig | None,
 ) -> FleetConfig:
     """CLI options over the vehicle file over defaults; impairment options apply to all."""
     listed: tuple[VehicleConfig, ...] = ()
@@ -43,7 +47,11 @@ def build_config(
     if vehicle_config is not None:
         loaded = load(vehicle_config)
         listed, home, file_seed, make_default = (
-            loaded.vehicles, loaded.home, loaded.seed, loaded.default_vehicle)
+            loaded.vehicles,
+            loaded.home,
+            loaded.seed,
+            loaded.default_vehicle,
+        )
     n = vehicles if vehicles is not None else max(len(listed), 1)
     fleet = tuple(listed[i] if i < len(listed) else make_default(i) for i in range(n))
     if impairment is not None:
@@ -59,17 +67,26 @@ async def _serve(config: FleetConfig) -> None:
     async with Fleet(config) as fleet:
         net = config.network
         gcs = f"GCS links to {net.host}:{net.gcs_remote_port}" if net.gcs_enabled else "no GCS"
-        log.info("%d vehicles: API links send to %s:%d+i, %s; clock %s x%g",
-                 len(fleet.vehicles), net.host, net.api_remote_base_port, gcs,
-                 config.clock.mode, config.clock.speed)
+        log.info(
+            "%d vehicles: API links send to %s:%d+i, %s; clock %s x%g",
+            len(fleet.vehicles),
+            net.host,
+            net.api_remote_base_port,
+            gcs,
+            config.clock.mode,
+            config.clock.speed,
+        )
         wall0, sim0 = time.monotonic(), fleet.sim_time_s
         runner = asyncio.create_task(fleet.run_forever())
         while not stop.is_set() and not runner.done():
             with contextlib.suppress(TimeoutError):
                 await asyncio.wait_for(stop.wait(), STATUS_EVERY_S)
             wall = time.monotonic() - wall0
-            log.info("sim time %.1f s, real-time factor %.2f", fleet.sim_time_s,
-                     (fleet.sim_time_s - sim0) / max(wall, 1e-9))
+            log.info(
+                "sim time %.1f s, real-time factor %.2f",
+                fleet.sim_time_s,
+                (fleet.sim_time_s - sim0) / max(wall, 1e-9),
+            )
         if runner.done():
             runner.result()  # surface a crash of the simulation loop
         runner.cancel()
@@ -84,8 +101,9 @@ def run(
     host: Annotated[str, typer.Option(help="where the links send to")] = "127.0.0.1",
     bind: Annotated[str, typer.Option(help="address the vehicles bind")] = "127.0.0.1",
     base_port: Annotated[int, typer.Option(help="vehicle i's API link sends to this + i")] = 14540,
-    local_base_port: Annotated[int | None, typer.Option(help="API link i binds this + i "
-                                                        "(default base-port + 40)")] = None,
+    local_base_port: Annotated[
+        int | None, typer.Option(help="API link i binds this + i (default base-port + 40)")
+    ] = None,
     gcs_port: Annotated[int, typer.Option(help="every GCS link sends here")] = 14550,
     gcs_local_base_port: Annotated[int, typer.Option(help="GCS link i binds this + i")] = 18570,
     no_gcs: Annotated[bool, typer.Option("--no-gcs", help="no GCS links")] = False,
@@ -106,19 +124,29 @@ def run(
 
     See docs/firmware_sim.md and docs/lockstep.md.
     """
-    logging.basicConfig(level=log_level.upper(), format="%(message)s",
-                        handlers=[RichHandler(show_path=False)])
+    logging.basicConfig(
+        level=log_level.upper(), format="%(message)s", handlers=[RichHandler(show_path=False)]
+    )
     if clock not in ("realtime", "lockstep"):
         raise typer.BadParameter("realtime or lockstep", param_hint="--clock")
     impaired = loss is not None or latency_ms or jitter_ms or duplicate
     impairment = ImpairmentConfig(loss or 0.0, latency_ms, jitter_ms, duplicate) if impaired else None
     network = NetworkConfig(
-        host=host, bind_host=bind, api_remote_base_port=base_port,
+        host=host,
+        bind_host=bind,
+        api_remote_base_port=base_port,
         api_local_base_port=base_port + 40 if local_base_port is None else local_base_port,
-        gcs_enabled=not no_gcs, gcs_remote_port=gcs_port, gcs_local_base_port=gcs_local_base_port,
+        gcs_enabled=not no_gcs,
+        gcs_remote_port=gcs_port,
+        gcs_local_base_port=gcs_local_base_port,
     )
-    clock_config = ClockConfig(clock, speed, physics_step_us, lockstep_period_ms,  # type: ignore[arg-type]
-                               lockstep_timeout_ms)
+    clock_config = ClockConfig(
+        clock,
+        speed,
+        physics_step_us,
+        lockstep_period_ms,  # type: ignore[arg-type]
+        lockstep_timeout_ms,
+    )
     try:
         config = build_config(vehicles, vehicle_config, network, clock_config, seed, impairment)
     except (ConfigError, ValueError) as exc:

@@ -64,10 +64,17 @@ def _params(value: Any) -> tuple[tuple[str, float], ...]:
 
 
 VEHICLE_KEYS: dict[str, Parser] = {
-    "spawn_ned_m": _vector3, "spawn_yaw_rad": _number, "mass_kg": _number,
-    "drag_n_s_m": _number, "hover_thrust": _number, "attitude_model": _attitude_model,
-    "attitude_tau_s": _number, "paper_disturbance": _boolean, "wind_ned_m_s": _vector3,
-    "prearm_ok": _boolean, "params": _params,
+    "spawn_ned_m": _vector3,
+    "spawn_yaw_rad": _number,
+    "mass_kg": _number,
+    "drag_n_s_m": _number,
+    "hover_thrust": _number,
+    "attitude_model": _attitude_model,
+    "attitude_tau_s": _number,
+    "paper_disturbance": _boolean,
+    "wind_ned_m_s": _vector3,
+    "prearm_ok": _boolean,
+    "params": _params,
 }
 IMPAIRMENT_KEYS: dict[str, Parser] = {f.name: _number for f in dataclasses.fields(ImpairmentConfig)}
 HOME_KEYS: dict[str, Parser] = {f.name: _number for f in dataclasses.fields(HomeConfig)}
@@ -79,8 +86,9 @@ def _table(path: Path, where: str, raw: Any, keys: dict[str, Parser]) -> dict[st
     out = {}
     for key, value in raw.items():
         if key not in keys:
-            raise ConfigError(f"{path}: {where}.{key}: unknown key (expected one of "
-                              f"{', '.join(sorted(keys))})")
+            raise ConfigError(
+                f"{path}: {where}.{key}: unknown key (expected one of {', '.join(sorted(keys))})"
+            )
         try:
             out[key] = keys[key](value)
         except TypeError as exc:
@@ -101,8 +109,7 @@ def _merge(defaults: dict[str, Any], own: dict[str, Any], index: int) -> Vehicle
     fields = {"spawn_ned_m": default_spawn_ned_m(index), **defaults, **own}
     impairment = {**defaults.get("impairment", {}), **own.get("impairment", {})}
     fields["impairment"] = ImpairmentConfig(**impairment)
-    fields["params"] = tuple({**dict(defaults.get("params", ())),
-                              **dict(own.get("params", ()))}.items())
+    fields["params"] = tuple({**dict(defaults.get("params", ())), **dict(own.get("params", ()))}.items())
     return VehicleConfig(**fields)
 
 
@@ -130,6 +137,5 @@ def load(path: Path) -> VehicleFile:
     listed = raw.get("vehicles", [])
     if not isinstance(listed, list):
         raise ConfigError(f"{path}: vehicles: expected an array of tables ([[vehicles]])")
-    vehicles = tuple(_merge(defaults, _vehicle(path, f"vehicles[{i}]", v), i)
-                     for i, v in enumerate(listed))
+    vehicles = tuple(_merge(defaults, _vehicle(path, f"vehicles[{i}]", v), i) for i, v in enumerate(listed))
     return VehicleFile(vehicles, lambda i: _merge(defaults, {}, i), home, seed)

@@ -34,8 +34,9 @@ class VehicleCounters:
 
 
 def counters_of(vehicle: SimVehicle) -> VehicleCounters:
-    sums = {f.name: sum(getattr(link.counters, f.name) for link in vehicle.links)
-            for f in fields(LinkCounters)}
+    sums = {
+        f.name: sum(getattr(link.counters, f.name) for link in vehicle.links) for f in fields(LinkCounters)
+    }
     return VehicleCounters(
         **sums,
         tx_impairment_dropped=sum(link.outbox.dropped for link in vehicle.links),

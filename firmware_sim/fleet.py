@@ -56,12 +56,18 @@ def control_steps(step_us: int, period_us: int) -> int:
 def _initial_arrays(config: FleetConfig) -> tuple[FleetState, PhysicalParams, ControllerGains]:
     v = config.vehicles
     n = len(v)
-    state = FleetState.at_rest(np.array([c.spawn_ned_m for c in v], float),
-                               np.array([c.spawn_yaw_rad for c in v]))
+    state = FleetState.at_rest(
+        np.array([c.spawn_ned_m for c in v], float), np.array([c.spawn_yaw_rad for c in v])
+    )
     physical = PhysicalParams(
-        mass_kg=np.zeros(n), drag_n_s_m=np.zeros(n), hover_thrust=np.full(n, 0.5),
-        attitude_tau_s=np.full(n, 0.08), att_p=np.zeros((n, 3)), max_rate_rad_s=np.zeros((n, 3)),
-        wind_ned_m_s=np.zeros((n, 3)), paper_disturbance=np.zeros(n, bool),
+        mass_kg=np.zeros(n),
+        drag_n_s_m=np.zeros(n),
+        hover_thrust=np.full(n, 0.5),
+        attitude_tau_s=np.full(n, 0.08),
+        att_p=np.zeros((n, 3)),
+        max_rate_rad_s=np.zeros((n, 3)),
+        wind_ned_m_s=np.zeros((n, 3)),
+        paper_disturbance=np.zeros(n, bool),
     )
     gains = ControllerGains(np.full(n, 0.5), np.zeros(n), np.zeros(n))
     return state, physical, gains  # the vehicles' boot parameters fill the rows
@@ -75,8 +81,16 @@ class Fleet:
         self.lockstep = LockstepCoordinator(clock.lockstep_timeout_ms / 1000)
         self.clock = SimClock()
         self.vehicles = [
-            SimVehicle(i, config, self.state, physical, self._gains, self.clock,
-                       self.lockstep.on_response, self._wake_emission)
+            SimVehicle(
+                i,
+                config,
+                self.state,
+                physical,
+                self._gains,
+                self.clock,
+                self.lockstep.on_response,
+                self._wake_emission,
+            )
             for i in range(len(config.vehicles))
         ]
         first_order = np.array([c.attitude_model == "first_order" for c in config.vehicles])
@@ -154,9 +168,14 @@ class Fleet:
         v = self.vehicles[index]
         s = self.state
         return VehicleTruth(
-            v.sysid, tuple(s.pos_ned_m[index].tolist()), tuple(s.vel_ned_m_s[index].tolist()),
-            tuple(s.q_body_to_ned[index].tolist()), v.commander.armed, v.commander.mode,
-            v.commander.landed, v.alive,
+            v.sysid,
+            tuple(s.pos_ned_m[index].tolist()),
+            tuple(s.vel_ned_m_s[index].tolist()),
+            tuple(s.q_body_to_ned[index].tolist()),
+            v.commander.armed,
+            v.commander.mode,
+            v.commander.landed,
+            v.alive,
         )
 
     def counters(self, index: int) -> VehicleCounters:

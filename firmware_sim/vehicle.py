@@ -31,10 +31,16 @@ def boot_params(config: VehicleConfig, sysid: int) -> dict[str, float]:
     """The airframe's config as parameters, then the config's explicit overrides."""
     wind = config.wind_ned_m_s
     values = {
-        "MAV_SYS_ID": sysid, "SIM_MASS": config.mass_kg, "SIM_DRAG": config.drag_n_s_m,
-        "SIM_THR_HOVER": config.hover_thrust, "MPC_THR_HOVER": config.hover_thrust,
-        "SIM_ATT_TAU": config.attitude_tau_s, "SIM_WIND_N": wind[0], "SIM_WIND_E": wind[1],
-        "SIM_WIND_D": wind[2], "SIM_DIST_EN": int(config.paper_disturbance),
+        "MAV_SYS_ID": sysid,
+        "SIM_MASS": config.mass_kg,
+        "SIM_DRAG": config.drag_n_s_m,
+        "SIM_THR_HOVER": config.hover_thrust,
+        "MPC_THR_HOVER": config.hover_thrust,
+        "SIM_ATT_TAU": config.attitude_tau_s,
+        "SIM_WIND_N": wind[0],
+        "SIM_WIND_E": wind[1],
+        "SIM_WIND_D": wind[2],
+        "SIM_DIST_EN": int(config.paper_disturbance),
     }
     values.update(dict(config.params))
     return values
@@ -52,8 +58,14 @@ def euler_of(q: tuple[float, ...]) -> tuple[float, float, float]:
 
 class SimVehicle:
     def __init__(
-        self, index: int, fleet: FleetConfig, state: FleetState, physical: PhysicalParams,
-        gains: ControllerGains, clock: SimClock, on_lockstep_answer: Callable[[int, int], None],
+        self,
+        index: int,
+        fleet: FleetConfig,
+        state: FleetState,
+        physical: PhysicalParams,
+        gains: ControllerGains,
+        clock: SimClock,
+        on_lockstep_answer: Callable[[int, int], None],
         wake: Callable[[], None] = lambda: None,
     ):
         self.index = index
@@ -69,9 +81,12 @@ class SimVehicle:
         self.alive = True
         net, seed = fleet.network, fleet.seed
         self.api_link = UdpLink(
-            f"v{self.sysid}/api", (net.bind_host, net.api_local_base_port + index),
-            (net.host, net.api_remote_base_port + index), self.config.impairment,
-            (seed, index, API_LINK), self._on_datagram,
+            f"v{self.sysid}/api",
+            (net.bind_host, net.api_local_base_port + index),
+            (net.host, net.api_remote_base_port + index),
+            self.config.impairment,
+            (seed, index, API_LINK),
+            self._on_datagram,
         )
         self.links = [self.api_link]
         streamable = set(BUILDERS)
@@ -82,9 +97,12 @@ class SimVehicle:
         self._streams = {id(self.api_link): StreamSchedule(onboard, streamable)}
         if net.gcs_enabled:
             gcs = UdpLink(
-                f"v{self.sysid}/gcs", (net.bind_host, net.gcs_local_base_port + index),
-                (net.host, net.gcs_remote_port), self.config.impairment,
-                (seed, index, GCS_LINK), self._on_datagram,
+                f"v{self.sysid}/gcs",
+                (net.bind_host, net.gcs_local_base_port + index),
+                (net.host, net.gcs_remote_port),
+                self.config.impairment,
+                (seed, index, GCS_LINK),
+                self._on_datagram,
             )
             self.links.append(gcs)
             self._streams[id(gcs)] = StreamSchedule(GCS_RATES_HZ, streamable)
@@ -97,13 +115,15 @@ class SimVehicle:
     def _apply_param(self, name: str, value: float) -> None:
         i, p, g = self.index, self._physical, self._gains
         rows: dict[str, tuple[np.ndarray, tuple[int, ...], float]] = {
-            "SIM_MASS": (p.mass_kg, (i,), 1.0), "SIM_DRAG": (p.drag_n_s_m, (i,), 1.0),
+            "SIM_MASS": (p.mass_kg, (i,), 1.0),
+            "SIM_DRAG": (p.drag_n_s_m, (i,), 1.0),
             "SIM_THR_HOVER": (p.hover_thrust, (i,), 1.0),
             "SIM_ATT_TAU": (p.attitude_tau_s, (i,), 1.0),
             "SIM_WIND_N": (p.wind_ned_m_s, (i, 0), 1.0),
             "SIM_WIND_E": (p.wind_ned_m_s, (i, 1), 1.0),
             "SIM_WIND_D": (p.wind_ned_m_s, (i, 2), 1.0),
-            "MC_ROLL_P": (p.att_p, (i, 0), 1.0), "MC_PITCH_P": (p.att_p, (i, 1), 1.0),
+            "MC_ROLL_P": (p.att_p, (i, 0), 1.0),
+            "MC_PITCH_P": (p.att_p, (i, 1), 1.0),
             "MC_YAW_P": (p.att_p, (i, 2), 1.0),
             "MC_ROLLRATE_MAX": (p.max_rate_rad_s, (i, 0), math.pi / 180),
             "MC_PITCHRATE_MAX": (p.max_rate_rad_s, (i, 1), math.pi / 180),
@@ -120,28 +140,41 @@ class SimVehicle:
 
     def send_param(self, link: UdpLink, name: str) -> None:
         spec = self.params.spec(name)
-        self.send(link, mavlink.MAVLink_param_value_message(
-            param_id=name.encode(), param_value=wire_value(self.params[name], spec.param_type),
-            param_type=spec.param_type, param_count=len(self.params),
-            param_index=self.params.index_of(name),
-        ))
+        self.send(
+            link,
+            mavlink.MAVLink_param_value_message(
+                param_id=name.encode(),
+                param_value=wire_value(self.params[name], spec.param_type),
+                param_type=spec.param_type,
+                param_count=len(self.params),
+                param_index=self.params.index_of(name),
+            ),
+        )
 
     # ---- state views ------------------------------------------------------------------------
     def view(self) -> VehicleView:
         s, i = self._state, self.index
         yaw = euler_of(tuple(s.q_body_to_ned[i].tolist()))[2]
-        return VehicleView(tuple(s.pos_ned_m[i].tolist()), tuple(s.vel_ned_m_s[i].tolist()),
-                           yaw, bool(s.on_ground[i]))
+        return VehicleView(
+            tuple(s.pos_ned_m[i].tolist()), tuple(s.vel_ned_m_s[i].tolist()), yaw, bool(s.on_ground[i])
+        )
 
     def snapshot(self) -> VehicleSnapshot:
         s, i, c = self._state, self.index, self.commander
         q = tuple(s.q_body_to_ned[i].tolist())
         return VehicleSnapshot(
-            sysid=self.sysid, time_us=self.now_us, pos_ned_m=tuple(s.pos_ned_m[i].tolist()),
-            vel_ned_m_s=tuple(s.vel_ned_m_s[i].tolist()), q_body_to_ned=q,
+            sysid=self.sysid,
+            time_us=self.now_us,
+            pos_ned_m=tuple(s.pos_ned_m[i].tolist()),
+            vel_ned_m_s=tuple(s.vel_ned_m_s[i].tolist()),
+            q_body_to_ned=q,
             rate_body_rad_s=tuple(s.rate_body_rad_s[i].tolist()),
-            euler_rad=euler_of(q), armed=c.armed, mode=c.mode,
-            landed_state=c.landed_state, prearm_ok=c.prearm_ok, home=self.home,
+            euler_rad=euler_of(q),
+            armed=c.armed,
+            mode=c.mode,
+            landed_state=c.landed_state,
+            prearm_ok=c.prearm_ok,
+            home=self.home,
             home_ned_m=c.home_ned_m,
         )
 
@@ -166,8 +199,9 @@ class SimVehicle:
     @property
     def next_emission_us(self) -> int:
         """Earliest simulated time at which emit_streams has anything to do."""
-        return min(min(self._streams[id(link)].next_due_us, link.outbox.next_release_us)
-                   for link in self.links)
+        return min(
+            min(self._streams[id(link)].next_due_us, link.outbox.next_release_us) for link in self.links
+        )
 
     def request_lockstep(self, period_end_us: int) -> None:
         """The end-of-period TIMESYNC request of docs/lockstep.md; exempt from impairments."""

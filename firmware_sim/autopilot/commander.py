@@ -192,9 +192,7 @@ class Commander:
         self.setpoints_accepted += 1
         self._last_sp_us = now_us
         if isinstance(setpoint, AttitudeSetpoint) and setpoint.thrust is None:
-            setpoint = AttitudeSetpoint(
-                setpoint.q_ned_to_body, setpoint.rates_body_rad_s, self._last_thrust
-            )
+            setpoint = AttitudeSetpoint(setpoint.q_ned_to_body, setpoint.rates_body_rad_s, self._last_thrust)
         self.setpoint = setpoint
 
     def on_rejected_setpoint(self, reason: str) -> None:
@@ -266,8 +264,10 @@ class Commander:
             return ControlRequest(ControlKind.ATTITUDE, attitude=sp)
         if isinstance(sp, PositionSetpoint):
             yaw = view.yaw_rad if math.isnan(sp.yaw_rad) else sp.yaw_rad
-            if self.landed and all(math.isnan(v) or v >= 0 for v in sp.vel_ned_m_s) and all(
-                math.isnan(z) or z >= view.pos_ned_m[2] for z in sp.pos_ned_m[2:]
+            if (
+                self.landed
+                and all(math.isnan(v) or v >= 0 for v in sp.vel_ned_m_s)
+                and all(math.isnan(z) or z >= view.pos_ned_m[2] for z in sp.pos_ned_m[2:])
             ):
                 return IDLE  # nothing asks it to climb: stay down, as PX4 does
             return ControlRequest(ControlKind.POSITION, sp.pos_ned_m, sp.vel_ned_m_s, yaw)

@@ -29,7 +29,10 @@ class FleetController:
         self.commands = ActuatorCommands.idle(n)
 
     def update(
-        self, requests: list[ControlRequest], state: FleetState, gains: ControllerGains,
+        self,
+        requests: list[ControlRequest],
+        state: FleetState,
+        gains: ControllerGains,
         dt_s: float,
     ) -> ActuatorCommands:
         n = len(requests)
@@ -54,8 +57,13 @@ class FleetController:
         return cmd
 
     def _position_rows(
-        self, requests: list[ControlRequest], state: FleetState, gains: ControllerGains,
-        dt_s: float, rows: NDArray[np.bool_], cmd: ActuatorCommands,
+        self,
+        requests: list[ControlRequest],
+        state: FleetState,
+        gains: ControllerGains,
+        dt_s: float,
+        rows: NDArray[np.bool_],
+        cmd: ActuatorCommands,
     ) -> None:
         picked = [r for r, on in zip(requests, rows, strict=True) if on]
         targets = position_control.PositionTargets(
@@ -70,7 +78,12 @@ class FleetController:
             gains.tilt_max_rad[rows],
         )
         q, thrust, integ = position_control.control(
-            state.pos_ned_m[rows], state.vel_ned_m_s[rows], targets, limits,
-            self.integrator[rows], gains.hover_thrust[rows], dt_s,
+            state.pos_ned_m[rows],
+            state.vel_ned_m_s[rows],
+            targets,
+            limits,
+            self.integrator[rows],
+            gains.hover_thrust[rows],
+            dt_s,
         )
         cmd.q_sp[rows], cmd.thrust_sp[rows], self.integrator[rows] = q, thrust, integ

@@ -67,20 +67,29 @@ class Navigator:
         if mode == FlightMode.ALTCTL:
             # No sticks: hold altitude, brake horizontally, drift with the wind.
             return ControlRequest(
-                ControlKind.POSITION, (math.nan, math.nan, self.hold_ned_m[2]),
-                (0.0, 0.0, math.nan), self.hold_yaw_rad, limits.up_m_s, limits.down_m_s,
+                ControlKind.POSITION,
+                (math.nan, math.nan, self.hold_ned_m[2]),
+                (0.0, 0.0, math.nan),
+                self.hold_yaw_rad,
+                limits.up_m_s,
+                limits.down_m_s,
             )
         return self._position(self.hold_ned_m, limits.up_m_s, limits.down_m_s)
 
     def _position(self, pos: tuple[float, float, float], up: float, down: float) -> ControlRequest:
-        return ControlRequest(ControlKind.POSITION, pos, yaw_rad=self.hold_yaw_rad,
-                              up_limit_m_s=up, down_limit_m_s=down)
+        return ControlRequest(
+            ControlKind.POSITION, pos, yaw_rad=self.hold_yaw_rad, up_limit_m_s=up, down_limit_m_s=down
+        )
 
     def _land(self, limits: Limits) -> ControlRequest:
         north, east, _ = self.hold_ned_m
         return ControlRequest(
-            ControlKind.POSITION, (north, east, math.nan), (math.nan, math.nan, limits.land_m_s),
-            self.hold_yaw_rad, limits.up_m_s, limits.land_m_s,
+            ControlKind.POSITION,
+            (north, east, math.nan),
+            (math.nan, math.nan, limits.land_m_s),
+            self.hold_yaw_rad,
+            limits.up_m_s,
+            limits.land_m_s,
         )
 
     def _rtl(self, view: VehicleView, limits: Limits) -> ControlRequest:
@@ -88,9 +97,10 @@ class Navigator:
         if self.rtl_phase == RtlPhase.CLIMB and view.pos_ned_m[2] <= self._rtl_down_m + 0.5:
             self.rtl_phase = RtlPhase.RETURN
             self.hold_at((home_n, home_e, self._rtl_down_m))
-        elif self.rtl_phase == RtlPhase.RETURN and math.hypot(
-            view.pos_ned_m[0] - home_n, view.pos_ned_m[1] - home_e
-        ) < RTL_ACCEPT_M:
+        elif (
+            self.rtl_phase == RtlPhase.RETURN
+            and math.hypot(view.pos_ned_m[0] - home_n, view.pos_ned_m[1] - home_e) < RTL_ACCEPT_M
+        ):
             self.rtl_phase = RtlPhase.DESCEND
         if self.rtl_phase == RtlPhase.DESCEND:
             return self._land(limits)

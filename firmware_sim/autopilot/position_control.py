@@ -63,17 +63,14 @@ def control(
 ) -> tuple[F64, F64, F64]:
     """Attitude setpoints (n, 4), thrust (n,) and the updated integrator (n, 3)."""
     vel_err = velocity_setpoint(pos, targets, limits) - vel
-    integrator = np.clip(integrator + vel_err * VEL_I * dt_s, -INTEGRATOR_LIMIT_M_S2,
-                         INTEGRATOR_LIMIT_M_S2)
+    integrator = np.clip(integrator + vel_err * VEL_I * dt_s, -INTEGRATOR_LIMIT_M_S2, INTEGRATOR_LIMIT_M_S2)
     u_ned = vel_err * VEL_P + integrator
     thrust = np.empty(len(pos))
     q = np.empty((len(pos), 4))
     # Grouping by tilt limit keeps ThrustLimits scalar; fleets normally share one value.
     for tilt in np.unique(limits.tilt_max_rad):
         rows = limits.tilt_max_rad == tilt
-        unit = ThrustLimits(hover_thrust=1.0, max_tilt_rad=float(tilt), thrust_min=0.0,
-                            thrust_max=np.inf)
-        q[rows], thrust_rows, _ = attitude_thrust_from_accel(u_ned[rows], targets.yaw_rad[rows],
-                                                             unit)
+        unit = ThrustLimits(hover_thrust=1.0, max_tilt_rad=float(tilt), thrust_min=0.0, thrust_max=np.inf)
+        q[rows], thrust_rows, _ = attitude_thrust_from_accel(u_ned[rows], targets.yaw_rad[rows], unit)
         thrust[rows] = thrust_rows * hover_thrust[rows]
     return q, np.clip(thrust, THRUST_MIN, THRUST_MAX), integrator

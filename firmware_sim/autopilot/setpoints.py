@@ -40,7 +40,9 @@ def _finite(values: tuple[float, ...], what: str) -> None:
 
 
 def attitude_setpoint(
-    type_mask: int, q: tuple[float, float, float, float], rates: tuple[float, float, float],
+    type_mask: int,
+    q: tuple[float, float, float, float],
+    rates: tuple[float, float, float],
     thrust: float,
 ) -> AttitudeSetpoint:
     """SET_ATTITUDE_TARGET fields -> setpoint; q rotates NED into body FRD, thrust 0..1."""
@@ -65,8 +67,12 @@ def attitude_setpoint(
 
 
 def position_setpoint(
-    type_mask: int, frame: int, pos: tuple[float, float, float],
-    vel: tuple[float, float, float], yaw: float, yaw_rate: float,
+    type_mask: int,
+    frame: int,
+    pos: tuple[float, float, float],
+    vel: tuple[float, float, float],
+    yaw: float,
+    yaw_rate: float,
 ) -> PositionSetpoint:
     """SET_POSITION_TARGET_LOCAL_NED fields -> setpoint (MAV_FRAME_LOCAL_NED only)."""
     if frame != MAV_FRAME_LOCAL_NED:

@@ -14,8 +14,7 @@ MAX_LAG_S = 0.25  # further behind than this and we stop trying to catch up
 
 
 class Pacer:
-    def __init__(self, speed: float, wall_clock: WallClock = time.monotonic,
-                 sleep: Sleep = asyncio.sleep):
+    def __init__(self, speed: float, wall_clock: WallClock = time.monotonic, sleep: Sleep = asyncio.sleep):
         self.speed = speed
         self._wall = wall_clock
         self._sleep = sleep

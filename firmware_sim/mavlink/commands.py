@@ -41,10 +41,12 @@ class Command:
         if msg.get_type() == "COMMAND_INT":
             lat = msg.x / 1e7 if msg.x != 0 else math.nan
             lon = msg.y / 1e7 if msg.y != 0 else math.nan
-            return cls(msg.command, (msg.param1, msg.param2, msg.param3, msg.param4, lat, lon,
-                                     msg.z), msg.frame)
-        return cls(msg.command, (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5,
-                                 msg.param6, msg.param7))
+            return cls(
+                msg.command, (msg.param1, msg.param2, msg.param3, msg.param4, lat, lon, msg.z), msg.frame
+            )
+        return cls(
+            msg.command, (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
+        )
 
 
 # A handler's result, or its result and the message it answers with (sent after the ACK).
@@ -155,9 +157,7 @@ HANDLERS: dict[int, Handler] = {
     M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: lambda v, link, c: _reply_with(
         v, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION
     ),
-    M.MAV_CMD_GET_HOME_POSITION: lambda v, link, c: _reply_with(
-        v, M.MAVLINK_MSG_ID_HOME_POSITION
-    ),
+    M.MAV_CMD_GET_HOME_POSITION: lambda v, link, c: _reply_with(v, M.MAVLINK_MSG_ID_HOME_POSITION),
 }
 
 
@@ -173,9 +173,16 @@ def execute(v: SimVehicle, link: UdpLink, msg: M.MAVLink_message) -> None:
         log.exception("vehicle %d: command %d failed", v.sysid, cmd.command)
         link.counters.handler_errors += 1
         result = Result.FAILED
-    v.send(link, M.MAVLink_command_ack_message(
-        command=cmd.command, result=int(result), progress=0, result_param2=0,
-        target_system=msg.get_srcSystem(), target_component=msg.get_srcComponent(),
-    ))
+    v.send(
+        link,
+        M.MAVLink_command_ack_message(
+            command=cmd.command,
+            result=int(result),
+            progress=0,
+            result_param2=0,
+            target_system=msg.get_srcSystem(),
+            target_component=msg.get_srcComponent(),
+        ),
+    )
     if reply is not None:
         v.send(link, reply)

@@ -32,8 +32,10 @@ def _ignore(v: SimVehicle, link: UdpLink, msg: M.MAVLink_message) -> None:
 def _attitude_target(v: SimVehicle, link: UdpLink, msg: M.MAVLink_message) -> None:
     try:
         sp = setpoints.attitude_setpoint(
-            msg.type_mask, tuple(msg.q), (msg.body_roll_rate, msg.body_pitch_rate,
-                                          msg.body_yaw_rate), msg.thrust,
+            msg.type_mask,
+            tuple(msg.q),
+            (msg.body_roll_rate, msg.body_pitch_rate, msg.body_yaw_rate),
+            msg.thrust,
         )
     except setpoints.SetpointRejected as exc:
         v.commander.on_rejected_setpoint(str(exc))
@@ -44,8 +46,12 @@ def _attitude_target(v: SimVehicle, link: UdpLink, msg: M.MAVLink_message) -> No
 def _position_target(v: SimVehicle, link: UdpLink, msg: M.MAVLink_message) -> None:
     try:
         sp = setpoints.position_setpoint(
-            msg.type_mask, msg.coordinate_frame, (msg.x, msg.y, msg.z), (msg.vx, msg.vy, msg.vz),
-            msg.yaw, msg.yaw_rate,
+            msg.type_mask,
+            msg.coordinate_frame,
+            (msg.x, msg.y, msg.z),
+            (msg.vx, msg.vy, msg.vz),
+            msg.yaw,
+            msg.yaw_rate,
         )
     except setpoints.SetpointRejected as exc:
         v.commander.on_rejected_setpoint(str(exc))
@@ -86,13 +92,19 @@ def _param_set(v: SimVehicle, link: UdpLink, msg: M.MAVLink_message) -> None:
 
 def _mission_request_list(v: SimVehicle, link: UdpLink, msg: M.MAVLink_message) -> None:
     # No missions: an empty list keeps ground stations from retrying.
-    v.send(link, M.MAVLink_mission_count_message(
-        msg.get_srcSystem(), msg.get_srcComponent(), 0, msg.mission_type))
+    v.send(
+        link,
+        M.MAVLink_mission_count_message(msg.get_srcSystem(), msg.get_srcComponent(), 0, msg.mission_type),
+    )
 
 
 def _mission_clear_all(v: SimVehicle, link: UdpLink, msg: M.MAVLink_message) -> None:
-    v.send(link, M.MAVLink_mission_ack_message(
-        msg.get_srcSystem(), msg.get_srcComponent(), M.MAV_MISSION_ACCEPTED, msg.mission_type))
+    v.send(
+        link,
+        M.MAVLink_mission_ack_message(
+            msg.get_srcSystem(), msg.get_srcComponent(), M.MAV_MISSION_ACCEPTED, msg.mission_type
+        ),
+    )
 
 
 TABLE: dict[str, Handler] = {

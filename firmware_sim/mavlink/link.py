@@ -38,8 +38,13 @@ class LinkCounters:
 
 class UdpLink(asyncio.DatagramProtocol):
     def __init__(
-        self, name: str, local: Address, remote: Address, impairment: ImpairmentConfig,
-        seed: tuple[int, ...], on_datagram: Callable[[UdpLink, bytes], None],
+        self,
+        name: str,
+        local: Address,
+        remote: Address,
+        impairment: ImpairmentConfig,
+        seed: tuple[int, ...],
+        on_datagram: Callable[[UdpLink, bytes], None],
     ):
         self.name = name
         self.local = local

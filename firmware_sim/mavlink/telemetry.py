@@ -40,8 +40,12 @@ def heartbeat(s: VehicleSnapshot) -> mavlink.MAVLink_message:
     base = s.mode.base_mode_flags | (mavlink.MAV_MODE_FLAG_SAFETY_ARMED if s.armed else 0)
     status = mavlink.MAV_STATE_ACTIVE if s.armed else mavlink.MAV_STATE_STANDBY
     return mavlink.MAVLink_heartbeat_message(
-        type=mavlink.MAV_TYPE_QUADROTOR, autopilot=mavlink.MAV_AUTOPILOT_PX4, base_mode=base,
-        custom_mode=s.mode.custom_mode, system_status=status, mavlink_version=3,
+        type=mavlink.MAV_TYPE_QUADROTOR,
+        autopilot=mavlink.MAV_AUTOPILOT_PX4,
+        base_mode=base,
+        custom_mode=s.mode.custom_mode,
+        system_status=status,
+        mavlink_version=3,
     )
 
 
@@ -50,9 +54,17 @@ def sys_status(s: VehicleSnapshot) -> mavlink.MAVLink_message:
     return mavlink.MAVLink_sys_status_message(
         onboard_control_sensors_present=SENSORS | PREARM,
         onboard_control_sensors_enabled=SENSORS | PREARM,
-        onboard_control_sensors_health=health, load=200, voltage_battery=16200,
-        current_battery=-1, battery_remaining=100, drop_rate_comm=0, errors_comm=0,
-        errors_count1=0, errors_count2=0, errors_count3=0, errors_count4=0,
+        onboard_control_sensors_health=health,
+        load=200,
+        voltage_battery=16200,
+        current_battery=-1,
+        battery_remaining=100,
+        drop_rate_comm=0,
+        errors_comm=0,
+        errors_count1=0,
+        errors_count2=0,
+        errors_count3=0,
+        errors_count4=0,
     )
 
 
@@ -81,9 +93,13 @@ def global_position_int(s: VehicleSnapshot) -> mavlink.MAVLink_message:
     home_down = (s.home_ned_m or (0.0, 0.0, 0.0))[2]
     heading = math.degrees(s.euler_rad[2]) % 360.0
     return mavlink.MAVLink_global_position_int_message(
-        s.time_boot_ms, round(lat * 1e7), round(lon * 1e7), round(alt * 1000),
+        s.time_boot_ms,
+        round(lat * 1e7),
+        round(lon * 1e7),
+        round(alt * 1000),
         round((home_down - s.pos_ned_m[2]) * 1000),
-        *(round(v * 100) for v in s.vel_ned_m_s), round(heading * 100) % 36000,
+        *(round(v * 100) for v in s.vel_ned_m_s),
+        round(heading * 100) % 36000,
     )
 
 
@@ -91,31 +107,60 @@ def home_position(s: VehicleSnapshot) -> mavlink.MAVLink_message:
     home = s.home_ned_m or s.pos_ned_m
     lat, lon, alt = geo.ned_to_global(s.home, home)
     return mavlink.MAVLink_home_position_message(
-        latitude=round(lat * 1e7), longitude=round(lon * 1e7), altitude=round(alt * 1000),
-        x=home[0], y=home[1], z=home[2], q=[1.0, 0.0, 0.0, 0.0], approach_x=0.0,
-        approach_y=0.0, approach_z=0.0, time_usec=s.time_us,
+        latitude=round(lat * 1e7),
+        longitude=round(lon * 1e7),
+        altitude=round(alt * 1000),
+        x=home[0],
+        y=home[1],
+        z=home[2],
+        q=[1.0, 0.0, 0.0, 0.0],
+        approach_x=0.0,
+        approach_y=0.0,
+        approach_z=0.0,
+        time_usec=s.time_us,
     )
 
 
 def odometry(s: VehicleSnapshot) -> mavlink.MAVLink_message:
     nan21 = [math.nan] + [0.0] * 20
     return mavlink.MAVLink_odometry_message(
-        time_usec=s.time_us, frame_id=mavlink.MAV_FRAME_LOCAL_NED,
-        child_frame_id=mavlink.MAV_FRAME_BODY_FRD, x=s.pos_ned_m[0], y=s.pos_ned_m[1],
-        z=s.pos_ned_m[2], q=list(s.q_body_to_ned), vx=s.vel_ned_m_s[0], vy=s.vel_ned_m_s[1],
-        vz=s.vel_ned_m_s[2], rollspeed=s.rate_body_rad_s[0], pitchspeed=s.rate_body_rad_s[1],
-        yawspeed=s.rate_body_rad_s[2], pose_covariance=nan21, velocity_covariance=nan21,
-        reset_counter=0, estimator_type=mavlink.MAV_ESTIMATOR_TYPE_NAIVE, quality=100,
+        time_usec=s.time_us,
+        frame_id=mavlink.MAV_FRAME_LOCAL_NED,
+        child_frame_id=mavlink.MAV_FRAME_BODY_FRD,
+        x=s.pos_ned_m[0],
+        y=s.pos_ned_m[1],
+        z=s.pos_ned_m[2],
+        q=list(s.q_body_to_ned),
+        vx=s.vel_ned_m_s[0],
+        vy=s.vel_ned_m_s[1],
+        vz=s.vel_ned_m_s[2],
+        rollspeed=s.rate_body_rad_s[0],
+        pitchspeed=s.rate_body_rad_s[1],
+        yawspeed=s.rate_body_rad_s[2],
+        pose_covariance=nan21,
+        velocity_covariance=nan21,
+        reset_counter=0,
+        estimator_type=mavlink.MAV_ESTIMATOR_TYPE_NAIVE,
+        quality=100,
     )
 
 
 def battery_status(s: VehicleSnapshot) -> mavlink.MAVLink_message:
     """A full 4S pack that never drains (the mock has no energy model)."""
     return mavlink.MAVLink_battery_status_message(
-        id=0, battery_function=mavlink.MAV_BATTERY_FUNCTION_ALL, type=mavlink.MAV_BATTERY_TYPE_LIPO,
-        temperature=32767, voltages=[4050] * 4 + [65535] * 6, current_battery=-1,
-        current_consumed=-1, energy_consumed=-1, battery_remaining=100, time_remaining=0,
-        charge_state=mavlink.MAV_BATTERY_CHARGE_STATE_OK, voltages_ext=[0] * 4, mode=0,
+        id=0,
+        battery_function=mavlink.MAV_BATTERY_FUNCTION_ALL,
+        type=mavlink.MAV_BATTERY_TYPE_LIPO,
+        temperature=32767,
+        voltages=[4050] * 4 + [65535] * 6,
+        current_battery=-1,
+        current_consumed=-1,
+        energy_consumed=-1,
+        battery_remaining=100,
+        time_remaining=0,
+        charge_state=mavlink.MAV_BATTERY_CHARGE_STATE_OK,
+        voltages_ext=[0] * 4,
+        mode=0,
         fault_bitmask=0,
     )
 
@@ -130,10 +175,17 @@ def timesync_request(s: VehicleSnapshot) -> mavlink.MAVLink_message:
 
 def autopilot_version(s: VehicleSnapshot) -> mavlink.MAVLink_message:
     return mavlink.MAVLink_autopilot_version_message(
-        capabilities=AUTOPILOT_CAPABILITIES, flight_sw_version=PX4_VERSION,
-        middleware_sw_version=PX4_VERSION, os_sw_version=0, board_version=0,
-        flight_custom_version=[0] * 8, middleware_custom_version=[0] * 8,
-        os_custom_version=[0] * 8, vendor_id=0, product_id=0, uid=0x5F51_0000 + s.sysid,
+        capabilities=AUTOPILOT_CAPABILITIES,
+        flight_sw_version=PX4_VERSION,
+        middleware_sw_version=PX4_VERSION,
+        os_sw_version=0,
+        board_version=0,
+        flight_custom_version=[0] * 8,
+        middleware_custom_version=[0] * 8,
+        os_custom_version=[0] * 8,
+        vendor_id=0,
+        product_id=0,
+        uid=0x5F51_0000 + s.sysid,
     )
 
 

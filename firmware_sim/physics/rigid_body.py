@@ -7,6 +7,11 @@ Attitude, model "px4": PX4's attitude P controller (rate_sp = 2 P imag(canonical
 feed-forward, clipped to MC_*RATE_MAX), and the rate loop's closed-loop response modelled as a
 first-order lag of RATE_LOOP_TAU_S. Model "first_order": the attitude moves towards the setpoint
 along the shortest rotation with time constant attitude_tau_s (no rate limit).
+
+A step runs 400 times per simulated second on arrays of a few rows, so numpy's per-call overhead
+is what it costs: formulas are written with few calls (masks as factors, one gather for the
+rotation column, no ground-contact work while everybody is airborne), each giving the bits the
+textbook form gives (tests/firmware_sim/physics_reference.py checks that).
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ from firmware_sim.physics.state import ActuatorCommands, FleetState, PhysicalPar
 from flightmath import quaternion
 
 GRAVITY_M_S2 = 9.81
+_GRAVITY_NED = np.array([0.0, 0.0, GRAVITY_M_S2])
 # Closed-loop bandwidth of a tuned PX4 rate loop is roughly 40-60 rad/s.
 RATE_LOOP_TAU_S = 0.02
 
@@ -39,8 +45,10 @@ class RigidBodyPhysics:
         s, p = self.state, self.params
         err = rotations.error_body(s.q_body_to_ned, cmd.q_sp)
         att = cmd.attitude_enabled[:, None]
-        rate_sp = np.where(att, 2.0 * err[:, 1:] * p.att_p, 0.0) + cmd.rate_ff_body_rad_s
-        rate_sp = np.clip(rate_sp, -p.max_rate_rad_s, p.max_rate_rad_s)
+        # 2 err P where the attitude is controlled; the factor 2 is exact wherever it goes.
+        rate_sp = err[:, 1:] * np.where(att, 2.0 * p.att_p, 0.0) + cmd.rate_ff_body_rad_s
+        max_rate = p.max_rate_rad_s
+        rate_sp = np.minimum(np.maximum(rate_sp, -max_rate), max_rate)  # np.clip, minus dispatch
         rate_px4 = s.rate_body_rad_s + (rate_sp - s.rate_body_rad_s) * (dt_s / RATE_LOOP_TAU_S)
 
         rate = rate_px4
@@ -52,22 +60,26 @@ class RigidBodyPhysics:
             )
             rate = np.where(self.first_order[:, None], rate_simple, rate_px4)
         q = quaternion.multiply(s.q_body_to_ned, rotations.from_rotation_vector(rate * dt_s))
-        s.q_body_to_ned = q / np.linalg.norm(q, axis=1, keepdims=True)
+        s.q_body_to_ned = q / rotations.norm_last(q)
         s.rate_body_rad_s = rate
 
     def _step_translation(self, cmd: ActuatorCommands, t_s: float, dt_s: float) -> None:
         s, p = self.state, self.params
         m = p.mass_kg
-        thrust01 = np.where(cmd.motors_on, np.clip(cmd.thrust_sp, 0.0, 1.0), 0.0)
+        thrust01 = np.where(cmd.motors_on, np.minimum(np.maximum(cmd.thrust_sp, 0.0), 1.0), 0.0)
         s.thrust_n = thrust01 * m * GRAVITY_M_S2 / p.hover_thrust
-        force_ned = -s.thrust_n[:, None] * _body_z_in_ned(s.q_body_to_ned)
+        force_ned = _body_z_in_ned(s.q_body_to_ned) * -s.thrust_n[:, None]
         acc = force_ned / m[:, None] - (p.drag_n_s_m / m)[:, None] * (s.vel_ned_m_s - p.wind_ned_m_s)
-        acc[:, 2] += GRAVITY_M_S2
-        if p.paper_disturbance.any():
-            acc += np.where(p.paper_disturbance[:, None], paper_disturbance_ned_m_s2(t_s), 0.0)
+        acc += _GRAVITY_NED
+        disturbed = p.paper_disturbance
+        if disturbed.any():
+            acc += disturbed[:, None] * paper_disturbance_ned_m_s2(t_s)  # adds 0 where off
         before = s.pos_ned_m
         s.vel_ned_m_s = s.vel_ned_m_s + acc * dt_s
         s.pos_ned_m = s.pos_ned_m + s.vel_ned_m_s * dt_s
+        if np.maximum.reduce(s.pos_ned_m[:, 2]) < 0.0:  # everybody airborne: no contact
+            s.on_ground = np.zeros(len(m), bool)
+            return
         self._ground_contact(force_ned, before)
 
     def _ground_contact(self, force_ned: np.ndarray, before: np.ndarray) -> None:
@@ -87,7 +99,17 @@ class RigidBodyPhysics:
         s.on_ground = resting
 
 
+# Third column of R(q) as products of q's components gathered in one go:
+#   [2 (xz + wy), 2 (yz - wx), 1 - 2 (xx + yy)] = ([xz, yz, xx] + [wy, wx, yy] * [1, -1, 1])
+#                                                  * [2, 2, -2] + [0, 0, 1]
+_BZ_GATHER = np.array([1, 2, 1, 0, 0, 2, 3, 3, 1, 2, 1, 2])  # (x, y, x, w, w, y) * (z, z, x, y, x, y)
+_BZ_SIGN = np.array([1.0, -1.0, 1.0])
+_BZ_SCALE = np.array([2.0, 2.0, -2.0])
+_BZ_OFFSET = np.array([0.0, 0.0, 1.0])
+
+
 def _body_z_in_ned(q: np.ndarray) -> np.ndarray:
     """Third column of the body->NED rotation matrix: where the body's down axis points."""
-    w, x, y, z = q.T
-    return np.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], axis=1)
+    g = q[:, _BZ_GATHER]
+    prod = g[:, :6] * g[:, 6:]
+    return (prod[:, :3] + prod[:, 3:] * _BZ_SIGN) * _BZ_SCALE + _BZ_OFFSET

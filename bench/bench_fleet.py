@@ -4,7 +4,8 @@
 
 Every vehicle is armed and taken off through its commander (as a MAVLink command would), then
 the fleet runs unpaced (speed 1e6) with its default streams on both links, sending to free
-loopback ports nobody reads. The figure is simulated seconds per wall second.
+loopback ports nobody reads. The figure is simulated seconds per wall second; the process's CPU
+time is printed too, being what to compare on a machine shared with other jobs.
 """
 
 from __future__ import annotations
@@ -55,13 +56,14 @@ async def _measure(n: int, sim_seconds: float, gcs: bool) -> float:
         await fleet.wait_sim_time(5.0)  # climbed to MIS_TAKEOFF_ALT and holding
         assert all(fleet.truth(i).pos_ned_m[2] < -2.0 for i in range(n)), "not hovering"
         sent_before = sum(fleet.counters(i).tx_datagrams for i in range(n))
-        start_sim, start_wall = fleet.sim_time_s, time.perf_counter()
+        start_sim, start_wall, start_cpu = fleet.sim_time_s, time.perf_counter(), time.process_time()
         await fleet.wait_sim_time(start_sim + sim_seconds)
         wall = time.perf_counter() - start_wall
+        cpu = time.process_time() - start_cpu
         sent = sum(fleet.counters(i).tx_datagrams for i in range(n)) - sent_before
     rtf = sim_seconds / wall
     print(f"{n:4d} vehicles, GCS link {'on ' if gcs else 'off'}: real-time factor {rtf:7.2f} "
-          f"({sim_seconds:.0f} s simulated in {wall:.2f} s wall; "
+          f"({sim_seconds:.0f} s simulated in {wall:.2f} s wall, {cpu:.2f} s CPU; "
           f"{sent / sim_seconds / n:.0f} datagrams per simulated second per vehicle)")
     return rtf
 

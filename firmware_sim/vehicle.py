@@ -19,7 +19,7 @@ from firmware_sim.mavlink import codec, inbound
 from firmware_sim.mavlink.link import UdpLink
 from firmware_sim.mavlink.snapshot import VehicleSnapshot
 from firmware_sim.mavlink.streams import GCS_RATES_HZ, ONBOARD_RATES_HZ, StreamSchedule
-from firmware_sim.mavlink.telemetry import BUILDERS
+from firmware_sim.mavlink.telemetry import BUILDERS, WIRE_FIELDS, Fields
 from firmware_sim.physics.state import FleetState, PhysicalParams
 
 log = logging.getLogger(__name__)
@@ -184,8 +184,17 @@ class SimVehicle:
 
     def send(self, link: UdpLink, msg: mavlink.MAVLink_message, impaired: bool = True) -> None:
         frame = codec.encode(msg, sysid=self.sysid, compid=COMPID, seq=link.next_seq())
-        link.send(frame, self.now_us, impaired)
-        self._wake()  # a delayed datagram may now be due before the fleet's next emission
+        self._send_frame(link, frame, impaired)
+
+    def send_fields(self, link: UdpLink, msg_id: int, fields: Fields, impaired: bool = True) -> None:
+        """send() of the message msg_id with these field values in wire order, without building
+        a pymavlink message (codec.encode_fields: the same bytes)."""
+        frame = codec.encode_fields(msg_id, fields, sysid=self.sysid, compid=COMPID, seq=link.next_seq())
+        self._send_frame(link, frame, impaired)
+
+    def _send_frame(self, link: UdpLink, frame: bytes, impaired: bool) -> None:
+        if link.send(frame, self.now_us, impaired):
+            self._wake()  # a delayed datagram may now be due before the fleet's next emission
 
     def emit_streams(self, now_us: int) -> None:
         """Send every stream message due by now_us, and release delayed datagrams."""
@@ -193,7 +202,11 @@ class SimVehicle:
         for link in self.links:
             for msg_id in self._streams[id(link)].due(now_us):
                 snapshot = snapshot or self.snapshot()
-                self.send(link, BUILDERS[msg_id](snapshot))
+                fields = WIRE_FIELDS.get(msg_id)
+                if fields is None:
+                    self.send(link, BUILDERS[msg_id](snapshot))
+                else:
+                    self.send_fields(link, msg_id, fields(snapshot))
             link.flush(now_us)
 
     @property
@@ -205,8 +218,7 @@ class SimVehicle:
 
     def request_lockstep(self, period_end_us: int) -> None:
         """The end-of-period TIMESYNC request of docs/lockstep.md; exempt from impairments."""
-        msg = mavlink.MAVLink_timesync_message(tc1=0, ts1=period_end_us * 1000)
-        self.send(self.api_link, msg, impaired=False)
+        self.send_fields(self.api_link, mavlink.MAVLINK_MSG_ID_TIMESYNC, (0, period_end_us * 1000), False)
 
     def on_timesync_response(self, ts1_ns: int) -> None:
         self._on_lockstep_answer(self.index, ts1_ns)

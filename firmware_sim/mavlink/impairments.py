@@ -18,7 +18,7 @@ class ImpairedOutbox:
 
     def __init__(self, config: ImpairmentConfig, seed: tuple[int, ...]):
         self.config = config
-        self._clean = config.is_clean  # checked for every datagram
+        self.clean = config.is_clean  # checked for every datagram
         self._rng = np.random.default_rng(list(seed))
         self._queue: list[tuple[int, int, bytes]] = []
         self._order = 0
@@ -27,7 +27,7 @@ class ImpairedOutbox:
 
     def push(self, datagram: bytes, now_us: int) -> list[bytes]:
         """Datagrams to send now; the rest wait in the queue for `release`."""
-        if self._clean:
+        if self.clean:
             return [datagram]
         c = self.config
         if c.loss_prob and self._rng.random() < c.loss_prob:
@@ -50,6 +50,10 @@ class ImpairedOutbox:
     @property
     def pending(self) -> bool:
         return bool(self._queue)
+
+    @property
+    def pending_count(self) -> int:
+        return len(self._queue)
 
     @property
     def next_release_us(self) -> int:

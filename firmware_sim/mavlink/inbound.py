@@ -61,7 +61,7 @@ def _position_target(v: SimVehicle, link: UdpLink, msg: M.MAVLink_message) -> No
 
 def _timesync(v: SimVehicle, link: UdpLink, msg: M.MAVLink_message) -> None:
     if msg.tc1 == 0:  # a request: answer with our (simulated) clock, as PX4 does
-        v.send(link, M.MAVLink_timesync_message(tc1=v.now_us * 1000, ts1=msg.ts1))
+        v.send_fields(link, M.MAVLINK_MSG_ID_TIMESYNC, (v.now_us * 1000, msg.ts1))
     elif link is v.api_link:
         v.on_timesync_response(msg.ts1)
 

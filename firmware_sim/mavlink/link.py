@@ -80,13 +80,18 @@ class UdpLink(asyncio.DatagramProtocol):
         self.seq = (self.seq + 1) & 0xFF
         return self.seq
 
-    def send(self, frame: bytes, now_us: int, impaired: bool = True) -> None:
+    def send(self, frame: bytes, now_us: int, impaired: bool = True) -> bool:
+        """Send one frame now, or later if the impairments delay it; True when delayed."""
         if not self.alive or self._transport is None:
-            return
+            return False
         self.counters.tx_messages += 1
-        ready = self.outbox.push(frame, now_us) if impaired else [frame]
-        for datagram in ready:
+        if not impaired or self.outbox.clean:
+            self._sendto(frame)
+            return False
+        queued = self.outbox.pending_count
+        for datagram in self.outbox.push(frame, now_us):
             self._sendto(datagram)
+        return self.outbox.pending_count > queued
 
     def flush(self, now_us: int) -> None:
         if not self.outbox.pending:

@@ -2,16 +2,19 @@
 
 Values go out as the wire types (float32, scaled integers), which is the discretisation a real
 link has. BUILDERS maps message id -> builder; it is also what REQUEST_MESSAGE can ask for.
+WIRE_FIELDS holds the hot streams' field values, BUILDERS wraps them.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
 from firmware_sim import geo
+from firmware_sim.mavlink import codec
 from firmware_sim.mavlink.snapshot import VehicleSnapshot
 
 # Simulated wall-clock epoch (2026-01-01T00:00:00Z) so SYSTEM_TIME is deterministic too.
@@ -36,17 +39,52 @@ AUTOPILOT_CAPABILITIES = (
 PX4_VERSION = 0x010F0400 | 255  # v1.15.4, release
 
 
-def heartbeat(s: VehicleSnapshot) -> mavlink.MAVLink_message:
+# The streams sent every period build their field values in wire order (arrays flat), which the
+# codec frames without a pymavlink message (codec.encode_fields); their BUILDERS entries wrap the
+# same values in a message (codec.message_of), so both paths send the same bytes.
+Fields = tuple[Any, ...]
+
+
+def heartbeat_fields(s: VehicleSnapshot) -> Fields:
     base = s.mode.base_mode_flags | (mavlink.MAV_MODE_FLAG_SAFETY_ARMED if s.armed else 0)
     status = mavlink.MAV_STATE_ACTIVE if s.armed else mavlink.MAV_STATE_STANDBY
-    return mavlink.MAVLink_heartbeat_message(
-        type=mavlink.MAV_TYPE_QUADROTOR,
-        autopilot=mavlink.MAV_AUTOPILOT_PX4,
-        base_mode=base,
-        custom_mode=s.mode.custom_mode,
-        system_status=status,
-        mavlink_version=3,
-    )
+    # custom_mode, type, autopilot, base_mode, system_status, mavlink_version
+    return s.mode.custom_mode, mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4, base, status, 3
+
+
+def attitude_fields(s: VehicleSnapshot) -> Fields:
+    return s.time_boot_ms, *s.euler_rad, *s.rate_body_rad_s
+
+
+def attitude_quaternion_fields(s: VehicleSnapshot) -> Fields:
+    return s.time_boot_ms, *s.q_body_to_ned, *s.rate_body_rad_s, 0.0, 0.0, 0.0, 0.0  # repr_offset_q
+
+
+def local_position_ned_fields(s: VehicleSnapshot) -> Fields:
+    return s.time_boot_ms, *s.pos_ned_m, *s.vel_ned_m_s
+
+
+def global_position_int_fields(s: VehicleSnapshot) -> Fields:
+    lat, lon, alt = geo.ned_to_global(s.home, s.pos_ned_m)
+    home_down = (s.home_ned_m or (0.0, 0.0, 0.0))[2]
+    heading = math.degrees(s.euler_rad[2]) % 360.0
+    vn, ve, vd = (round(v * 100) for v in s.vel_ned_m_s)
+    return (s.time_boot_ms, round(lat * 1e7), round(lon * 1e7), round(alt * 1000),
+            round((home_down - s.pos_ned_m[2]) * 1000), vn, ve, vd, round(heading * 100) % 36000)  # fmt: skip
+
+
+def timesync_request_fields(s: VehicleSnapshot) -> Fields:
+    return 0, s.time_us * 1000  # tc1 = 0 (a request), ts1 = our clock in ns
+
+
+WIRE_FIELDS: dict[int, Callable[[VehicleSnapshot], Fields]] = {
+    mavlink.MAVLINK_MSG_ID_HEARTBEAT: heartbeat_fields,
+    mavlink.MAVLINK_MSG_ID_ATTITUDE: attitude_fields,
+    mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: attitude_quaternion_fields,
+    mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: local_position_ned_fields,
+    mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: global_position_int_fields,
+    mavlink.MAVLINK_MSG_ID_TIMESYNC: timesync_request_fields,
+}
 
 
 def sys_status(s: VehicleSnapshot) -> mavlink.MAVLink_message:
@@ -71,35 +109,6 @@ def sys_status(s: VehicleSnapshot) -> mavlink.MAVLink_message:
 def extended_sys_state(s: VehicleSnapshot) -> mavlink.MAVLink_message:
     return mavlink.MAVLink_extended_sys_state_message(
         vtol_state=mavlink.MAV_VTOL_STATE_UNDEFINED, landed_state=int(s.landed_state)
-    )
-
-
-def attitude(s: VehicleSnapshot) -> mavlink.MAVLink_message:
-    return mavlink.MAVLink_attitude_message(s.time_boot_ms, *s.euler_rad, *s.rate_body_rad_s)
-
-
-def attitude_quaternion(s: VehicleSnapshot) -> mavlink.MAVLink_message:
-    return mavlink.MAVLink_attitude_quaternion_message(
-        s.time_boot_ms, *s.q_body_to_ned, *s.rate_body_rad_s, repr_offset_q=[0.0, 0.0, 0.0, 0.0]
-    )
-
-
-def local_position_ned(s: VehicleSnapshot) -> mavlink.MAVLink_message:
-    return mavlink.MAVLink_local_position_ned_message(s.time_boot_ms, *s.pos_ned_m, *s.vel_ned_m_s)
-
-
-def global_position_int(s: VehicleSnapshot) -> mavlink.MAVLink_message:
-    lat, lon, alt = geo.ned_to_global(s.home, s.pos_ned_m)
-    home_down = (s.home_ned_m or (0.0, 0.0, 0.0))[2]
-    heading = math.degrees(s.euler_rad[2]) % 360.0
-    return mavlink.MAVLink_global_position_int_message(
-        s.time_boot_ms,
-        round(lat * 1e7),
-        round(lon * 1e7),
-        round(alt * 1000),
-        round((home_down - s.pos_ned_m[2]) * 1000),
-        *(round(v * 100) for v in s.vel_ned_m_s),
-        round(heading * 100) % 36000,
     )
 
 
@@ -169,10 +178,6 @@ def system_time(s: VehicleSnapshot) -> mavlink.MAVLink_message:
     return mavlink.MAVLink_system_time_message(SIM_EPOCH_UNIX_US + s.time_us, s.time_boot_ms)
 
 
-def timesync_request(s: VehicleSnapshot) -> mavlink.MAVLink_message:
-    return mavlink.MAVLink_timesync_message(tc1=0, ts1=s.time_us * 1000)
-
-
 def autopilot_version(s: VehicleSnapshot) -> mavlink.MAVLink_message:
     return mavlink.MAVLink_autopilot_version_message(
         capabilities=AUTOPILOT_CAPABILITIES,
@@ -189,19 +194,17 @@ def autopilot_version(s: VehicleSnapshot) -> mavlink.MAVLink_message:
     )
 
 
+def _wrapped(msg_id: int, fields: Callable[[VehicleSnapshot], Fields]) -> Builder:
+    return lambda s: codec.message_of(msg_id, fields(s))
+
+
 Builder = Callable[[VehicleSnapshot], mavlink.MAVLink_message]
 BUILDERS: dict[int, Builder] = {
-    mavlink.MAVLINK_MSG_ID_HEARTBEAT: heartbeat,
     mavlink.MAVLINK_MSG_ID_SYS_STATUS: sys_status,
     mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: extended_sys_state,
-    mavlink.MAVLINK_MSG_ID_ATTITUDE: attitude,
-    mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: attitude_quaternion,
-    mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: local_position_ned,
-    mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: global_position_int,
     mavlink.MAVLINK_MSG_ID_HOME_POSITION: home_position,
     mavlink.MAVLINK_MSG_ID_ODOMETRY: odometry,
     mavlink.MAVLINK_MSG_ID_SYSTEM_TIME: system_time,
     mavlink.MAVLINK_MSG_ID_BATTERY_STATUS: battery_status,
-    mavlink.MAVLINK_MSG_ID_TIMESYNC: timesync_request,
     mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION: autopilot_version,
-}
+} | {msg_id: _wrapped(msg_id, fields) for msg_id, fields in WIRE_FIELDS.items()}

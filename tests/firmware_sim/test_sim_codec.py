@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import struct
 
 import numpy as np
@@ -100,9 +101,9 @@ def _snapshot(**kw: object) -> VehicleSnapshot:
 
 def test_telemetry_builders_encode_px4_conventions() -> None:
     s = _snapshot()
-    hb = telemetry.heartbeat(s)
+    hb = telemetry.BUILDERS[M.MAVLINK_MSG_ID_HEARTBEAT](s)
     assert hb.custom_mode == 6 << 16 and hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
-    gpi = telemetry.global_position_int(s)
+    gpi = telemetry.BUILDERS[M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT](s)
     assert gpi.time_boot_ms == 12_345
     assert gpi.lat == 470_010_000 and gpi.lon == 80_000_000  # 111.195 m north = 0.001 deg
     assert (gpi.alt, gpi.relative_alt) == (510_000, 10_000)
@@ -111,7 +112,7 @@ def test_telemetry_builders_encode_px4_conventions() -> None:
     status = telemetry.sys_status(_snapshot(prearm_ok=False))
     assert status.onboard_control_sensors_present & M.MAV_SYS_STATUS_PREARM_CHECK
     assert not status.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK
-    assert telemetry.timesync_request(s).ts1 == 12_345_678_000
+    assert telemetry.BUILDERS[M.MAVLINK_MSG_ID_TIMESYNC](s).ts1 == 12_345_678_000
     assert telemetry.system_time(s).time_unix_usec == telemetry.SIM_EPOCH_UNIX_US + 12_345_678
 
 
@@ -122,3 +123,83 @@ def test_scalar_euler_matches_flightmath(roll: float, pitch: float, yaw: float) 
 
     q = tuple(quaternion.from_euler(roll, pitch, yaw).tolist())
     assert euler_of(q) == pytest.approx(tuple(float(a) for a in quaternion.to_euler(q)), abs=1e-9)
+
+
+_F32 = st.floats(-1e6, 1e6, width=32) | st.just(0.0)
+
+
+def _int(fmt: str) -> st.SearchStrategy[int]:
+    bits = struct.calcsize(fmt) * 8
+    if fmt.isupper():
+        return st.integers(0, 2**bits - 1)
+    return st.integers(-(2 ** (bits - 1)), 2 ** (bits - 1) - 1)
+
+
+def _wire_values(msg_id: int) -> st.SearchStrategy[tuple[object, ...]]:
+    """Values in wire order for msg_id's fields, zeros likely (trailing ones get trimmed)."""
+    fmt = M.mavlink_map[msg_id].unpacker.format.lstrip("<")
+    codes = "".join(c * int(n or 1) for n, c in re.findall(r"(\d*)([a-zA-Z])", fmt))
+    parts = [(_F32 if c in "fd" else _int(c)) | st.just(0) for c in codes]
+    return st.tuples(*parts)
+
+
+@pytest.mark.parametrize("msg_id", sorted(telemetry.WIRE_FIELDS))
+@given(data=st.data(), seq=st.integers(0, 255), sysid=st.integers(1, 255))
+def test_fast_frames_are_pymavlinks_bytes(msg_id: int, data: st.DataObject, seq: int, sysid: int) -> None:
+    values = data.draw(_wire_values(msg_id))
+    cls = M.mavlink_map[msg_id]
+    # The pymavlink message built by keyword, independently of codec.message_of.
+    by_name, at = {}, 0
+    for name, n in zip(cls.ordered_fieldnames, cls.array_lengths, strict=True):
+        by_name[name] = list(values[at : at + n]) if n else values[at]
+        at += max(n, 1)
+    expected = codec.encode(cls(**by_name), sysid=sysid, compid=1, seq=seq)
+    assert codec.encode_fields(msg_id, values, sysid=sysid, compid=1, seq=seq) == expected
+    assert codec.encode(codec.message_of(msg_id, values), sysid=sysid, compid=1, seq=seq) == expected
+
+
+def test_fast_frames_match_a_hand_built_frame() -> None:
+    payload = struct.pack("<Iffffff", 1234, 0.5, 0, 0, 0, 0, 0)
+    fields = (1234, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert codec.encode_fields(30, fields, sysid=1, compid=1, seq=300) == frame(44, 1, 1, 30, payload, 39)
+    assert codec.encode_fields(0, (0,) * 6, sysid=1, compid=1, seq=0)[1] == 1  # all zero: one byte
+
+
+def test_every_hot_stream_has_a_builder_with_its_values() -> None:
+    s = _snapshot(q_body_to_ned=(0.9, 0.1, -0.3, 0.2), rate_body_rad_s=(0.1, 0.2, 0.3))
+    for msg_id, fields in telemetry.WIRE_FIELDS.items():
+        msg = telemetry.BUILDERS[msg_id](s)
+        assert msg.id == msg_id
+        assert codec.encode(msg, sysid=1, compid=1, seq=0) == codec.encode_fields(
+            msg_id, fields(s), sysid=1, compid=1, seq=0
+        )
+
+
+def _pymavlink_decode(data: bytes) -> list[object]:
+    parser = M.MAVLink(None)
+    parser.robust_parsing = True
+    return parser.parse_buffer(data) or []
+
+
+@pytest.mark.parametrize("msg_id", sorted(codec.HOT_INBOUND))
+@given(data=st.data(), seq=st.integers(0, 255), sysid=st.integers(1, 255))
+def test_fast_decoding_is_pymavlinks(msg_id: int, data: st.DataObject, seq: int, sysid: int) -> None:
+    raw = codec.encode_fields(msg_id, data.draw(_wire_values(msg_id)), sysid=sysid, compid=190, seq=seq)
+    assert codec._decode_single(raw) is not None  # the fast path took it
+    (got,) = codec.decode_datagram(raw).messages
+    (want,) = _pymavlink_decode(raw)
+    assert got.to_dict() == want.to_dict() and got.get_type() == want.get_type()
+    assert vars(got.get_header()) == vars(want.get_header())
+    assert got.get_msgbuf() == want.get_msgbuf()
+
+
+def test_what_the_fast_decoder_declines_still_decodes() -> None:
+    timesync = codec.encode_fields(M.MAVLINK_MSG_ID_TIMESYNC, (5, 6), sysid=9, compid=1, seq=1)
+    command = codec.encode(M.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0), sysid=9,
+                           compid=1, seq=2)  # fmt: skip
+    bad_crc = timesync[:-1] + bytes([timesync[-1] ^ 1])
+    for raw in (timesync + timesync, command, bad_crc, timesync[:-1]):
+        assert codec._decode_single(raw) is None
+    assert len(codec.decode_datagram(timesync + command).messages) == 2
+    assert codec.decode_datagram(command).messages[0].command == 400
+    assert codec.decode_datagram(bad_crc).bad_crc == 1

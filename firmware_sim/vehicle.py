@@ -201,7 +201,8 @@ class SimVehicle:
         snapshot = None
         for link in self.links:
             for msg_id in self._streams[id(link)].due(now_us):
-                snapshot = snapshot or self.snapshot()
+                if snapshot is None:
+                    snapshot = self.snapshot()
                 fields = WIRE_FIELDS.get(msg_id)
                 if fields is None:
                     self.send(link, BUILDERS[msg_id](snapshot))

@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from firmware_sim.autopilot.commander import LandedState
 from firmware_sim.autopilot.modes import FlightMode
 from firmware_sim.config import HomeConfig
 
 
-@dataclass(frozen=True, slots=True)
-class VehicleSnapshot:
+class VehicleSnapshot(NamedTuple):
+    """Immutable like a frozen dataclass, but built in half the time: a vehicle takes one at
+    every physics step at which one of its streams is due."""
+
     sysid: int
     time_us: int
     pos_ned_m: tuple[float, float, float]

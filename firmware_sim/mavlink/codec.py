@@ -12,6 +12,7 @@ pymavlink's own message classes, so the two paths cannot disagree on the dialect
 
 from __future__ import annotations
 
+import functools
 import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -56,15 +57,23 @@ def encode_fields(msg_id: int, wire_values: Sequence[Any], *, sysid: int, compid
     return b"\xfd" + body + _crc(body, cls.crc_extra).to_bytes(2, "little")
 
 
+@functools.cache
+def _layout(msg_id: int) -> tuple[type[Message], tuple[tuple[str, int, int], ...]]:
+    """msg_id's class and its fields in wire order as (name, index of the first value, array
+    length or 0 for a scalar)."""
+    cls = mavlink.mavlink_map[msg_id]
+    fields, at = [], 0
+    for name, length in zip(cls.ordered_fieldnames, cls.array_lengths, strict=True):
+        fields.append((name, at, length))
+        at += max(length, 1)
+    return cls, tuple(fields)
+
+
 def message_of(msg_id: int, wire_values: Sequence[Any]) -> Message:
     """The pymavlink message whose encode() equals encode_fields(msg_id, wire_values)."""
-    cls = mavlink.mavlink_map[msg_id]
-    fields: dict[str, Any] = {}
-    at = 0
-    for name, length in zip(cls.ordered_fieldnames, cls.array_lengths, strict=True):
-        fields[name] = list(wire_values[at : at + length]) if length else wire_values[at]
-        at += max(length, 1)
-    return cls(**fields)
+    cls, layout = _layout(msg_id)
+    v = wire_values
+    return cls(**{name: list(v[at : at + n]) if n else v[at] for name, at, n in layout})
 
 
 @dataclass(frozen=True)

@@ -169,3 +169,39 @@ def test_one_gcs_port_sees_the_whole_fleet_and_can_command_it() -> None:
             assert time.monotonic() < deadline, "arming over the GCS link failed"
             time.sleep(0.01)
         assert not fleet.fleet.truth(0).armed and not fleet.fleet.truth(2).armed
+
+
+class _Transport:
+    """Stands in for the socket: the frames a link hands over, in order."""
+
+    def __init__(self) -> None:
+        self.sent: list[bytes] = []
+
+    def sendto(self, data: bytes, addr: object) -> None:
+        self.sent.append(data)
+
+    def close(self) -> None:
+        pass
+
+
+def test_only_a_delayed_frame_wakes_the_emission_loop() -> None:
+    """A reply sent outside the emission loop (an ACK, a STATUSTEXT) must pull the next
+    emission forward only when the impairments hold it back; otherwise the loop keeps its
+    one-comparison skip."""
+    clean = VehicleConfig()
+    slow = VehicleConfig(impairment=ImpairmentConfig(latency_ms=3.0))
+    fleet = Fleet(FleetConfig(vehicles=(clean, slow)))
+    transports = []
+    for vehicle in fleet.vehicles:
+        for link in vehicle.links:
+            transports.append(_Transport())
+            link._transport = transports[-1]  # type: ignore[assignment]
+    fleet._emit_due()
+    assert fleet._next_emission_us > 0
+    statustext = mavlink.MAVLink_statustext_message(6, b"hello")
+    fleet.vehicles[0].send(fleet.vehicles[0].api_link, statustext)
+    assert fleet._next_emission_us > 0 and transports[0].sent  # sent at once, no wake
+    fleet.vehicles[1].send(fleet.vehicles[1].api_link, statustext)
+    assert fleet._next_emission_us == 0  # held 3 ms: the loop must look at every step
+    api = fleet.vehicles[1].api_link
+    assert api.outbox.next_release_us == fleet.sim_time_us + 3000

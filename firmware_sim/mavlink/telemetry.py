@@ -39,7 +39,7 @@ AUTOPILOT_CAPABILITIES = (
 PX4_VERSION = 0x010F0400 | 255  # v1.15.4, release
 
 
-# The streams sent every period build their field values in wire order (arrays flat), which the
+# The hot streams (and HEARTBEAT) build their field values in wire order (arrays flat), which the
 # codec frames without a pymavlink message (codec.encode_fields); their BUILDERS entries wrap the
 # same values in a message (codec.message_of), so both paths send the same bytes.
 Fields = tuple[Any, ...]

@@ -1,4 +1,4 @@
-"""Decoded JSON channels of a flight, built on the recorder's writer thread.
+"""Decoded JSON channels of a flight, built in the recorder's writer process.
 
 Per control tick and agent: `/agent/<name>/control` (its own kinematics, its input u and the
 law's internals), `/agent/<name>/bus` (the neighbour states it received) and
@@ -12,6 +12,7 @@ Floats are written with Python's repr, which round-trips exactly.
 from __future__ import annotations
 
 import dataclasses
+import operator
 from collections.abc import Iterator
 from typing import Any
 
@@ -20,8 +21,6 @@ import numpy as np
 from gcs.record import schemas
 from gcs.record.recorder import JsonMessage
 from gcs.vehicle.telemetry import VehicleTelemetry
-
-_TELEMETRY_FIELDS = tuple(f.name for f in dataclasses.fields(VehicleTelemetry))  # flat: floats, tuples
 
 
 def plain(value: Any) -> Any:
@@ -37,44 +36,99 @@ def plain(value: Any) -> Any:
     return value
 
 
-def neighbour_json(state: Any) -> dict[str, Any]:
-    return {
-        "pos_m": state.pos_m.tolist(),
-        "vel_m_s": state.vel_m_s.tolist(),
-        "u_m_s2": np.asarray(state.u_m_s2).tolist(),
-        "stamp_s": float(state.stamp_s),
-        "stale": bool(state.stale),
-    }
+# A tick as the loop ships it: per agent (name, internals' layout: (key, array shape or None),
+# internals' other values in order, received (sender, stamp_s, stale)s, has a setpoint, thrust,
+# limited), and every float array of the tick, in the order `tick_messages` takes them, as one
+# float64 buffer.
+PackedTick = tuple[list[tuple[Any, ...]], bytes]
 
 
-def tick_messages(t_s: float, tau_s: float, tick: Any) -> Iterator[JsonMessage]:
-    """One `TickResult`: control, bus inbox and setpoint of every agent that flew this tick."""
-    batch = list(tick.outputs)  # the row order of this tick's attitude_setpoint call
-    for index, name in enumerate(batch):
-        own, out = tick.own[name], tick.outputs[name]
-        internals = plain(out.internals)
+def pack_tick(tick: Any) -> PackedTick:
+    """The loop's side of `tick_messages`: a `TickResult` in a form that pickles cheaply.
+
+    Its ~150 small arrays would cost ~2 µs each to pickle one by one (a third of a millisecond
+    a tick, on the loop); one buffer of them costs a few µs, and float64 bytes are exact.
+    """
+    arrays: list[Any] = []
+    agents = []
+    for name, out in tick.outputs.items():
+        own = tick.own[name]
+        arrays += (own.pos_m, own.vel_m_s, out.u_m_s2)
+        layout, scalars = [], []
+        for key, value in out.internals.items():
+            if isinstance(value, np.ndarray) and value.dtype.kind == "f":
+                layout.append((key, value.shape))
+                arrays.append(value.ravel())
+            else:
+                layout.append((key, None))
+                scalars.append(value)
+        received = []
+        for sender, state in tick.seen.get(name, {}).items():
+            arrays += (state.pos_m, state.vel_m_s, state.u_m_s2)
+            received.append((sender, float(state.stamp_s), bool(state.stale)))
+        q = tick.q_wxyz.get(name)
+        if q is not None:
+            arrays.append(q)
+        agents.append(
+            (name, layout, scalars, received, q is not None, tick.thrust.get(name), tick.limited.get(name))
+        )
+    flat = np.concatenate(arrays, dtype=np.float64) if arrays else np.empty(0)
+    return agents, flat.tobytes()
+
+
+def tick_messages(t_s: float, tau_s: float, packed: PackedTick) -> Iterator[JsonMessage]:
+    """One tick (`pack_tick`): control, bus inbox and setpoint of every agent that flew it."""
+    agents, buffer = packed
+    values = np.frombuffer(buffer).tolist()
+    at = 0
+
+    def take(n: int) -> list[float]:
+        nonlocal at
+        at += n
+        return values[at - n : at]
+
+    batch_size = len(agents)  # the rows of this tick's attitude_setpoint call, in order
+    for index, (name, layout, scalars, received, has_setpoint, thrust, limited) in enumerate(agents):
+        pos, vel, u = take(3), take(3), take(3)
+        internals: dict[str, Any] = {}
+        others = iter(scalars)
+        for key, shape in layout:
+            if shape is None:
+                internals[key] = plain(next(others))
+            elif len(shape) == 1:
+                internals[key] = take(shape[0])
+            else:
+                internals[key] = np.reshape(take(int(np.prod(shape))), shape).tolist()
         yield (
             f"/agent/{name}/control", "gcs.AgentControl", schemas.AGENT_CONTROL, t_s,
             {
-                "t_s": t_s, "tau_s": tau_s, "pos_m": own.pos_m.tolist(), "vel_m_s": own.vel_m_s.tolist(),
-                "u_m_s2": out.u_m_s2.tolist(), "saturated": bool(internals.get("saturated", False)),
-                "internals": internals,
+                "t_s": t_s, "tau_s": tau_s, "pos_m": pos, "vel_m_s": vel, "u_m_s2": u,
+                "saturated": bool(internals.get("saturated", False)), "internals": internals,
             },
         )  # fmt: skip
-        received = {n: neighbour_json(s) for n, s in tick.seen.get(name, {}).items()}
-        yield f"/agent/{name}/bus", "gcs.BusInbox", schemas.BUS_INBOX, t_s, {"t_s": t_s, "received": received}
-        if name in tick.q_wxyz:
+        inbox = {
+            sender: {"pos_m": take(3), "vel_m_s": take(3), "u_m_s2": take(3), "stamp_s": s, "stale": stale}
+            for sender, s, stale in received
+        }  # fmt: skip
+        yield f"/agent/{name}/bus", "gcs.BusInbox", schemas.BUS_INBOX, t_s, {"t_s": t_s, "received": inbox}
+        if has_setpoint:
             yield (
                 f"/agent/{name}/setpoint", "gcs.AttitudeSetpoint", schemas.SETPOINT, t_s,
                 {
-                    "t_s": t_s, "q_wxyz": tick.q_wxyz[name].tolist(), "thrust": tick.thrust[name],
-                    "limited": tick.limited[name], "batch_index": index, "batch_size": len(batch),
+                    "t_s": t_s, "q_wxyz": take(4), "thrust": thrust, "limited": limited,
+                    "batch_index": index, "batch_size": batch_size,
                 },
             )  # fmt: skip
+    if at != len(values):  # the packing and this disagree: no message of this tick is written
+        raise ValueError(f"tick at t = {t_s} s: {len(values)} values packed, {at} taken")
 
 
-def telemetry_messages(t_s: float, snapshot: list[tuple[str, str, Any]]) -> Iterator[JsonMessage]:
-    """(name, phase, VehicleTelemetry) per vehicle, as the state machine saw it this period."""
-    for name, phase, tel in snapshot:
-        obj = {"t_s": t_s, "phase": phase, **{f: getattr(tel, f) for f in _TELEMETRY_FIELDS}}
+TELEMETRY_FIELDS = tuple(f.name for f in dataclasses.fields(VehicleTelemetry))  # flat: floats, tuples
+telemetry_values = operator.attrgetter(*TELEMETRY_FIELDS)  # the loop's side: one C call per vehicle
+
+
+def telemetry_messages(t_s: float, rows: list[tuple[str, str, tuple[Any, ...]]]) -> Iterator[JsonMessage]:
+    """(name, phase, telemetry_values(tel)) per vehicle, as the state machine saw it this period."""
+    for name, phase, values in rows:
+        obj = {"t_s": t_s, "phase": phase, **dict(zip(TELEMETRY_FIELDS, values, strict=True))}
         yield f"/vehicle/{name}/telemetry", "gcs.VehicleTelemetry", schemas.VEHICLE_TELEMETRY, t_s, obj

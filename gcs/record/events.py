@@ -31,13 +31,21 @@ class VehicleStatus:
     error: str | None
 
 
-def status_of(vehicle: Any) -> VehicleStatus:
-    tel = vehicle.telemetry
-    main = _MAIN_MODES.get(tel.px4_main_mode, str(tel.px4_main_mode))
-    if tel.px4_main_mode == ids.PX4_MAIN_MODE_AUTO:
-        main += "." + _AUTO_SUB_MODES.get(tel.px4_sub_mode, str(tel.px4_sub_mode))
-    error = None if vehicle.error is None else str(vehicle.error)
-    return VehicleStatus(vehicle.phase.value, tel.armed, main, _LANDED.get(tel.landed_state, "?"), error)
+# What the events are found from, cheap enough to take on the loop each period:
+# (phase, armed, PX4 main mode, PX4 sub mode, landed state).
+StatusKey = tuple[str, bool, int, int, int]
+
+
+def status_key(phase: str, tel: Any) -> StatusKey:
+    return phase, tel.armed, tel.px4_main_mode, tel.px4_sub_mode, tel.landed_state
+
+
+def vehicle_status(key: StatusKey, error: str | None = None) -> VehicleStatus:
+    phase, armed, main_mode, sub_mode, landed = key
+    main = _MAIN_MODES.get(main_mode, str(main_mode))
+    if main_mode == ids.PX4_MAIN_MODE_AUTO:
+        main += "." + _AUTO_SUB_MODES.get(sub_mode, str(sub_mode))
+    return VehicleStatus(phase, armed, main, _LANDED.get(landed, "?"), error)
 
 
 def event(t_s: float, kind: str, vehicle: str | None, detail: str = "", **data: Any) -> JsonMessage:

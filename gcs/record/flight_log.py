@@ -1,20 +1,35 @@
 """What the flight tells its recorder: per period, per control tick, events and the outcome.
 
-Every method only hands immutable values to the recorder's writer thread (`submit`); the JSON
-is built there. Without a recorder every method returns at once.
+`FlightLog` runs on the loop and only hands plain values to the recorder (`submit`); the
+builders below run in the recorder's writer process and turn them into JSON messages. So a
+builder is a module-level function of its arguments. Without a recorder every method returns
+at once.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from gcs.control.hierarchy import Hierarchy
-from gcs.mission.model import Mission
 from gcs.record import schemas
-from gcs.record.channels import plain, telemetry_messages, tick_messages
-from gcs.record.events import VehicleStatus, changes, event, status_of
+from gcs.record.channels import (
+    TELEMETRY_FIELDS,
+    pack_tick,
+    plain,
+    telemetry_messages,
+    telemetry_values,
+    tick_messages,
+)
+from gcs.record.events import StatusKey, changes, event, status_key, vehicle_status
 from gcs.record.foxglove import FleetScene
 from gcs.record.recorder import JsonMessage
+
+if TYPE_CHECKING:  # not imported at run time: the writer process imports this module
+    from gcs.control.hierarchy import Hierarchy
+    from gcs.mission.model import Mission
+
+_POS, _Q = TELEMETRY_FIELDS.index("pos_ned_m"), TELEMETRY_FIELDS.index("q_wxyz")
+# A vehicle whose status changed this period: (name, previous key or None, key, error or None).
+StatusChange = tuple[str, StatusKey | None, StatusKey, str | None]
 
 
 class FlightLog:
@@ -25,48 +40,69 @@ class FlightLog:
         self._scene = FleetScene(mission.exogenous.name, hierarchy)
         self._every = foxglove_every  # Foxglove channels at control rate / 5 (10 Hz at 50 Hz)
         self._periods = 0
-        self._status: dict[str, VehicleStatus] = {}  # touched on the writer thread only
+        self._status: dict[str, StatusKey] = {}
 
     def period(self, t_s: float, vehicles: dict[str, Any]) -> None:
-        """Once per control period, after the period's telemetry arrived."""
+        """Once per control period, after the period's telemetry arrived; ends the last one's batch."""
         if self._rec is None:
             return
-        snapshot = [(n, v.phase.value, v.telemetry, status_of(v)) for n, v in vehicles.items()]
-        self._rec.submit(self._period_messages, t_s, snapshot, self._periods % self._every == 0)
+        self._rec.flush()
+        rows, changed = [], []
+        for name, v in vehicles.items():
+            phase = v.phase.value
+            rows.append((name, phase, telemetry_values(v.telemetry)))
+            key = status_key(phase, v.telemetry)
+            if key != (old := self._status.get(name)):  # a tuple compare: the events are built later
+                self._status[name] = key
+                changed.append((name, old, key, None if v.error is None else str(v.error)))
+        scene = self._scene if self._periods % self._every == 0 else None
+        self._rec.submit(period_messages, t_s, rows, changed, scene)
         self._periods += 1
 
     def tick(self, t_s: float, tau_s: float, tick: Any) -> None:
         if self._rec is not None:
-            self._rec.submit(tick_messages, t_s, tau_s, tick)
+            self._rec.submit(tick_messages, t_s, tau_s, pack_tick(tick))
 
     def event(self, t_s: float, kind: str, vehicle: str | None = None, detail: str = "", **data: Any) -> None:
         if self._rec is not None:
-            self._rec.submit(lambda: [event(t_s, kind, vehicle, detail, **data)])
-
-    def _period_messages(self, t_s: float, snapshot: list[tuple[str, str, Any, VehicleStatus]], scene: bool):
-        out: list[JsonMessage] = list(telemetry_messages(t_s, [(n, p, tel) for n, p, tel, _ in snapshot]))
-        for name, _, _, status in snapshot:
-            out += changes(t_s, name, self._status.get(name), status)
-            self._status[name] = status
-        if scene:
-            poses = {
-                n: (tel.pos_ned_m, tel.q_wxyz)
-                for n, _, tel, _ in snapshot
-                if tel.pos_ned_m is not None and tel.q_wxyz is not None
-            }
-            out += self._scene.messages(t_s, poses)
-        return out
+            self._rec.submit(event_messages, t_s, kind, vehicle, detail, data)
 
 
 def record_outcome(recorder: Any, t_s: float, summary: dict[str, Any], failures: list[str]) -> None:
     """The flight summary (the numbers `gcs fly` printed) and one event per objective verdict."""
+    recorder.submit(outcome_messages, t_s, summary, failures)
 
-    def build() -> list[JsonMessage]:
-        out = [("/flight/summary", "gcs.FlightSummary", schemas.FLIGHT_SUMMARY, t_s, plain(summary))]
-        if failures:
-            out += [event(t_s, "objective_failed", None, line) for line in failures]
-        else:
-            out.append(event(t_s, "objectives_met", None, "all objectives held"))
-        return out
 
-    recorder.submit(build)
+# --- builders: run in the writer process ------------------------------------------------------
+def period_messages(
+    t_s: float,
+    rows: list[tuple[str, str, tuple[Any, ...]]],
+    changed: list[StatusChange],
+    scene: FleetScene | None,
+) -> list[JsonMessage]:
+    out: list[JsonMessage] = list(telemetry_messages(t_s, rows))
+    for name, old, new, error in changed:
+        out += changes(t_s, name, None if old is None else vehicle_status(old), vehicle_status(new, error))
+    if scene is not None:
+        poses = {
+            name: (pos, q)
+            for name, _, values in rows
+            if (pos := values[_POS]) is not None and (q := values[_Q]) is not None
+        }
+        out += scene.messages(t_s, poses)
+    return out
+
+
+def event_messages(
+    t_s: float, kind: str, vehicle: str | None, detail: str, data: dict[str, Any]
+) -> list[JsonMessage]:
+    return [event(t_s, kind, vehicle, detail, **data)]
+
+
+def outcome_messages(t_s: float, summary: dict[str, Any], failures: list[str]) -> list[JsonMessage]:
+    out = [("/flight/summary", "gcs.FlightSummary", schemas.FLIGHT_SUMMARY, t_s, plain(summary))]
+    if failures:
+        out += [event(t_s, "objective_failed", None, line) for line in failures]
+    else:
+        out.append(event(t_s, "objectives_met", None, "all objectives held"))
+    return out

@@ -8,15 +8,17 @@ the aircraft as spheres, the cluster leaders' triangle and each follower's link 
 from __future__ import annotations
 
 from collections.abc import Iterator
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from flightmath import quaternion
 from flightmath.frames import ned_to_paper
-from gcs.control.hierarchy import Hierarchy
 from gcs.record import schemas
 from gcs.record.recorder import JsonMessage
+
+if TYPE_CHECKING:  # not at run time: the recorder's writer process imports this module
+    from gcs.control.hierarchy import Hierarchy
 
 WORLD = "world"
 _ENU_FROM_NED = ned_to_paper(np.eye(3))  # symmetric: rows or columns alike

@@ -1,108 +1,232 @@
-"""An MCAP writer on its own thread, so recording never stalls the control loop.
+"""Flight recording that costs the control loop almost nothing: the MCAP writer is a child process.
 
-The loop only puts tuples on a queue. Chunks are small (64 KiB) so a flight killed with SIGKILL
-loses at most the last chunk; `close()` (also on SIGINT/SIGTERM via the flight's `finally`)
-writes the summary section so the file is complete and indexed.
+The loop appends a tuple per message to a list. `flush()` (once per control period, from
+`FlightLog.period`) pickles the list every `SHIP_EVERY_S` and writes it to the writer process's
+stdin without waiting: what the pipe does not take now stays queued here for the next flush.
+The writer process (gcs/record/writer.py) builds the JSON, writes the MCAP and compresses it,
+on another core, so none of that holds this interpreter's lock.
+
+Not waiting means the buffer here is unbounded: if the writer falls behind, memory grows (with
+a warning past `BACKLOG_WARN_BYTES`) rather than the loop slowing down; nothing is dropped.
+`close()` (also on SIGINT/SIGTERM via the flight's `finally`) sends the rest and waits for the
+writer to finish the file: summary section and index. If this process dies without closing
+(SIGKILL), the writer sees its input end and finishes the file with everything it received:
+only the last unshipped batch is lost. If the writer itself is killed, the file reads up to
+its last complete 64 KiB chunk.
 """
 
 from __future__ import annotations
 
-import json
+import collections
+import contextlib
+import fcntl
 import logging
-import queue
-import threading
+import os
+import pickle
+import subprocess
+import sys
+import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, Literal
 
-from mcap.writer import CompressionType, Writer
+from gcs.record.writer import BUILD, JSON, RAW
 
 log = logging.getLogger(__name__)
 
-MAVLINK_ENCODING = "mavlink2"  # raw frames exactly as on the wire
-_STOP = object()
-
 # A decoded message for the writer: (topic, schema name, JSON schema, time_s, JSON-ready object).
 JsonMessage = tuple[str, str, dict[str, Any], float, Any]
+
+SHIP_EVERY_S = 0.05  # wall time between batches: a SIGKILL of the flight loses at most this much
+SHIP_ITEMS = 4096  # or this many messages, for callers that never flush()
+PIPE_BYTES = 1 << 20  # Linux's default limit for an unprivileged pipe; the default is 64 KiB
+BACKLOG_WARN_BYTES = 64 << 20
+CLOSE_TIMEOUT_S = 120.0  # for the writer to catch up and finish the file
+_CLOSE_FRAME = bytes(8)  # a zero-length frame
+
+
+class RecordingError(RuntimeError):
+    """The recording could not be completed (the writer process failed or died)."""
 
 
 class FlightRecorder:
     def __init__(self, path: Path, metadata: dict[str, str], attachments: dict[str, str]) -> None:
         self.path = path
         path.parent.mkdir(parents=True, exist_ok=True)
-        # A finished chunk (larger than the file buffer) reaches the OS as it is written, so a
-        # SIGKILL loses only the chunk still being filled.
-        self._file = path.open("wb")
-        self._writer = Writer(self._file, chunk_size=64 * 1024, compression=CompressionType.ZSTD)
-        self._writer.start(profile="", library="formation-gcs")
-        self._writer.add_metadata("flight", metadata)
-        for name, text in attachments.items():
-            self._writer.add_attachment(0, 0, name, "text/plain", text.encode("utf-8"))
-        self._channels: dict[str, int] = {}
-        self._schemas: dict[str, int] = {}
+        with path.open("wb") as file:  # opened here, so a bad path fails here, in the caller
+            self._proc = subprocess.Popen(
+                [sys.executable, "-P", "-m", "gcs.record.writer", str(file.fileno()), str(path)],
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE, pass_fds=(file.fileno(),),
+                env=_child_env(),
+            )  # fmt: skip
+        assert self._proc.stdin is not None
+        self._fd = self._proc.stdin.fileno()
+        with contextlib.suppress(OSError):  # a bigger pipe holds more while the writer starts up
+            fcntl.fcntl(self._fd, fcntl.F_SETPIPE_SZ, PIPE_BYTES)
+        os.set_blocking(self._fd, False)
+        self._batch: list[tuple[Any, ...]] = []
+        self._shipped_at = time.monotonic()
+        self._pending: collections.deque[memoryview] = collections.deque()
+        self._pending_bytes = 0
+        self._warned_backlog = False
+        self._writer_gone = False
+        self._lost_items = 0  # not recorded because the writer was gone or they could not be pickled
+        self._errors: list[str] = []
         self._counts: dict[str, int] = {}
-        self._queue: queue.SimpleQueue[Any] = queue.SimpleQueue()
-        self._thread = threading.Thread(target=self._run, name="mcap-recorder", daemon=True)
-        self._thread.start()
+        self._closed = False
+        self._queue(_frame(pickle.dumps((metadata, attachments))))
 
-    # --- called from the control loop: never blocks ----------------------------------------
+    # --- called from the control loop: never blocks, costs a tuple and an append ------------
     def raw(self, vehicle: str, direction: Literal["rx", "tx"], time_s: float, frame: bytes) -> None:
-        self._queue.put(("raw", f"/mavlink/{vehicle}/{direction}", time_s, frame))
+        self._batch.append((RAW, vehicle, direction, time_s, frame))
+        if len(self._batch) >= SHIP_ITEMS:
+            self._ship()
 
     def json(self, topic: str, schema_name: str, schema: dict[str, Any], time_s: float, obj: Any) -> None:
-        self._queue.put(("json", topic, time_s, (schema_name, schema, obj)))
+        self._batch.append((JSON, topic, schema_name, schema, time_s, obj))
 
     def submit(self, build: Callable[..., Iterable[JsonMessage]], *args: Any) -> None:
-        """Run `build(*args)` on the writer thread and write the JSON messages it returns.
+        """Run `build(*args)` in the writer process and write the JSON messages it returns.
 
-        The loop hands over its (immutable) values as they are; turning them into JSON costs
-        the loop nothing.
+        `build` and `args` cross to the writer by pickle: `build` must be a function defined at
+        module level (not in `__main__`, not a lambda or closure), `args` plain values or
+        instances of importable classes. Values must not change after they are submitted.
         """
-        self._queue.put(("build", "", 0.0, (build, args)))
+        self._batch.append((BUILD, build, args))
+
+    def flush(self) -> None:
+        """Ship the batch if it is due, and hand the pipe what it takes of the backlog."""
+        if self._batch and time.monotonic() - self._shipped_at >= SHIP_EVERY_S:
+            self._ship()
+        elif self._pending:
+            self._drain()
 
     @property
     def counts(self) -> dict[str, int]:
-        """Messages written per topic (settled after close())."""
+        """Messages written per topic (known after close(): the writer process counts them)."""
         return dict(self._counts)
 
+    @property
+    def errors(self) -> list[str]:
+        """What could not be recorded (known after close()); each also logged when it happened."""
+        return list(self._errors)
+
     def close(self) -> None:
-        self._queue.put(_STOP)
-        self._thread.join(timeout=30)
-        self._writer.finish()
-        self._file.close()
+        """Send the rest, wait for the writer to finish the file, report what went wrong.
 
-    # --- writer thread ---------------------------------------------------------------------
-    def _run(self) -> None:
-        while (item := self._queue.get()) is not _STOP:
-            try:
-                self._write(*item)
-            except Exception:  # a bad record must not end the recording
-                log.exception("recorder: could not write a message")
-
-    def _write(self, kind: str, topic: str, time_s: float, payload: Any) -> None:
-        if kind == "build":
-            build, args = payload
-            for topic_, schema_name, schema, t_s, obj in build(*args):
-                self._write("json", topic_, t_s, (schema_name, schema, obj))
+        Messages that could not be recorded are logged and listed in `errors`; a recording
+        that could not be completed (the writer failed or died) raises RecordingError.
+        """
+        if self._closed:
             return
-        stamp_ns = max(0, round(time_s * 1e9))
-        if kind == "raw":
-            channel = self._channel(topic, MAVLINK_ENCODING, 0, {"dialect": "common", "mavlink": "2"})
-            data = payload
-        else:
-            schema_name, schema, obj = payload
-            schema_id = self._schemas.get(schema_name)
-            if schema_id is None:
-                schema_id = self._writer.register_schema(
-                    schema_name, "jsonschema", json.dumps(schema).encode()
-                )
-                self._schemas[schema_name] = schema_id
-            channel = self._channel(topic, "json", schema_id, {})
-            data = json.dumps(obj, separators=(",", ":")).encode()
-        self._writer.add_message(channel, log_time=stamp_ns, data=data, publish_time=stamp_ns)
-        self._counts[topic] = self._counts.get(topic, 0) + 1
+        self._closed = True
+        try:
+            if self._batch:
+                self._ship()
+            self._queue(_CLOSE_FRAME)
+            os.set_blocking(self._fd, True)
+            self._drain()
+            out, _ = self._proc.communicate(timeout=CLOSE_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            raise RecordingError(
+                f"the recording's writer did not finish {self.path} within {CLOSE_TIMEOUT_S:.0f} s;"
+                " it was stopped and the file reads up to its last complete chunk"
+            ) from None
+        finally:
+            if self._proc.poll() is None:  # interrupted or timed out: do not leave it behind
+                self._proc.kill()
+                self._proc.wait()
+        self._report(out)
 
-    def _channel(self, topic: str, encoding: str, schema_id: int, meta: dict[str, str]) -> int:
-        if topic not in self._channels:
-            self._channels[topic] = self._writer.register_channel(topic, encoding, schema_id, meta)
-        return self._channels[topic]
+    # --- internals --------------------------------------------------------------------------
+    def _ship(self) -> None:
+        batch, self._batch = self._batch, []
+        self._shipped_at = time.monotonic()
+        if self._writer_gone:
+            self._lost_items += len(batch)
+            return
+        try:
+            data = pickle.dumps(batch, protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception:
+            data = pickle.dumps(self._picklable(batch), protocol=pickle.HIGHEST_PROTOCOL)
+        self._queue(_frame(data))
+
+    def _picklable(self, batch: list[tuple[Any, ...]]) -> list[tuple[Any, ...]]:
+        """The items of `batch` that pickle; the others are logged as errors and counted lost."""
+        keep = []
+        for item in batch:
+            try:
+                pickle.dumps(item, protocol=pickle.HIGHEST_PROTOCOL)
+            except Exception as exc:
+                what = getattr(item[1], "__qualname__", item[1])
+                self._lost_items += 1
+                if len(self._errors) < 20:
+                    self._errors.append(f"{what}: cannot be sent to the writer: {exc}")
+                    log.error("recorder: %s cannot be sent to the writer process: %s", what, exc)
+            else:
+                keep.append(item)
+        return keep
+
+    def _queue(self, data: bytes) -> None:
+        if self._writer_gone:
+            return
+        self._pending.append(memoryview(data))
+        self._pending_bytes += len(data)
+        if self._pending_bytes > BACKLOG_WARN_BYTES and not self._warned_backlog:
+            self._warned_backlog = True
+            log.warning("recorder: the writer process is %d MiB behind; memory grows until it catches up",
+                        self._pending_bytes >> 20)  # fmt: skip
+        self._drain()
+
+    def _drain(self) -> None:
+        """Write queued frames as far as the pipe takes them now (all of them once blocking)."""
+        while self._pending:
+            try:
+                n = os.write(self._fd, self._pending[0])
+            except BlockingIOError:
+                return
+            except BrokenPipeError:
+                self._writer_ended()
+                return
+            self._pending_bytes -= n
+            if n < len(self._pending[0]):
+                self._pending[0] = self._pending[0][n:]
+            else:
+                self._pending.popleft()
+
+    def _writer_ended(self) -> None:
+        self._writer_gone = True
+        self._pending.clear()
+        self._pending_bytes = 0
+        log.error("recorder: the writer process of %s has ended (exit status %s); the rest of the flight"
+                  " is not recorded", self.path, self._proc.poll())  # fmt: skip
+
+    def _report(self, out: bytes) -> None:
+        try:
+            outcome = pickle.loads(out)
+        except Exception:
+            raise RecordingError(
+                f"the recording's writer died (exit status {self._proc.returncode}); {self.path} reads"
+                " up to its last complete chunk"
+            ) from None
+        self._counts = outcome["counts"]
+        self._errors += outcome["errors"]
+        errors = outcome["error_count"] + self._lost_items
+        log.debug("recorder: %d messages in %s, writer CPU %.2f s", sum(self._counts.values()),
+                  self.path, outcome["cpu_s"])  # fmt: skip
+        if outcome["fatal"]:
+            raise RecordingError(f"writing {self.path} failed: {outcome['fatal']}")
+        if errors:
+            log.error("recorder: %d messages could not be recorded in %s; the first: %s", errors,
+                      self.path, self._errors[0] if self._errors else "?")  # fmt: skip
+
+
+def _frame(data: bytes) -> bytes:
+    return len(data).to_bytes(8, "little") + data
+
+
+def _child_env() -> dict[str, str]:
+    """The writer unpickles builders by module name, so it gets this process's import path
+    (with -P, nothing in front of it): the same code, whatever the working directory."""
+    paths = [p or os.getcwd() for p in sys.path]
+    return {**os.environ, "PYTHONPATH": os.pathsep.join(paths)}

@@ -123,19 +123,66 @@ def test_a_file_cut_mid_way_reads_up_to_the_cut_with_a_clear_message(flight, tmp
         list(read_messages(cut, strict=True))
 
 
-def test_a_flight_killed_with_sigkill_leaves_a_readable_file(tmp_path):
-    path = tmp_path / "killed.mcap"
+def _killed_mid_flight(path: Path, group: bool) -> int:
+    """Fly the kit in its own process group, SIGKILL it (with `group`, its writer process too)
+    once a few chunks are on disk; the writer's pid."""
     kit = Path(__file__).with_name("recording_kit.py")
-    proc = subprocess.Popen([sys.executable, str(kit), str(path), "30"], cwd=tmp_path)
+    proc = subprocess.Popen(
+        [sys.executable, str(kit), str(path), "30"], cwd=path.parent, start_new_session=True
+    )
     try:
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline and (not path.exists() or path.stat().st_size < 300_000):
             time.sleep(0.2)  # until a few chunks are on disk
         assert proc.poll() is None, "the flight ended before it could be killed"
+        (writer,) = _children(proc.pid)
     finally:
-        proc.send_signal(signal.SIGKILL)
+        if group:
+            os.killpg(proc.pid, signal.SIGKILL)
+        else:
+            proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
     assert proc.returncode == -signal.SIGKILL
+    return writer
+
+
+def _children(pid: int) -> list[int]:
+    return [
+        int(c)
+        for task in Path(f"/proc/{pid}/task").iterdir()
+        for c in (task / "children").read_text().split()
+    ]
+
+
+def _wait_ended(pid: int, timeout_s: float) -> bool:
+    """Whether `pid` ended (exited or a zombie) within the timeout."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except (FileNotFoundError, ProcessLookupError):
+            return True
+        if state in ("Z", "X"):
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def test_sigkill_of_the_flight_leaves_a_complete_file_finished_by_the_writer(tmp_path):
+    """The writer process sees its input end, writes what it received, indexes it and exits."""
+    path = tmp_path / "killed.mcap"
+    writer = _killed_mid_flight(path, group=False)
+    assert _wait_ended(writer, timeout_s=30), "the writer process outlived its flight"
+    topics = Counter(m.topic for m in read_messages(path, strict=True))  # complete: summary and index
+    assert topics["/mavlink/l0/rx"] > 0 and topics["/vehicle/l0/telemetry"] > 0
+    assert topics["/flight/summary"] == 0  # the flight never got that far
+    with path.open("rb") as f:
+        assert make_reader(f).get_summary() is not None
+
+
+def test_sigkill_of_flight_and_writer_leaves_a_file_readable_up_to_its_last_chunk(tmp_path):
+    path = tmp_path / "killed.mcap"
+    _killed_mid_flight(path, group=True)
     topics = Counter(m.topic for m in read_messages(path))
     assert topics["/mavlink/l0/rx"] > 0 and topics["/vehicle/l0/telemetry"] > 0
     with pytest.raises(RecordingTruncated):

@@ -1,19 +1,24 @@
 import json
 import os
+import pickle
+import signal
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common
 
-from gcs.agents.kinematics import NeighbourState
-from gcs.record.channels import neighbour_json
+from gcs.agents.controllers import AgentOutput
+from gcs.agents.kinematics import Kinematics, NeighbourState
+from gcs.flight.formation_step import TickResult
+from gcs.record.channels import pack_tick, tick_messages
 from gcs.record.reader import RecordingTruncated, read_messages, read_metadata
-from gcs.record.recorder import FlightRecorder
+from gcs.record.recorder import SHIP_ITEMS, FlightRecorder, RecordingError
 
 
 def frames(n):
@@ -53,13 +58,13 @@ def test_cut_file_reads_up_to_the_cut_with_a_clear_message(tmp_path):
         list(read_messages(cut, strict=True))
 
 
+def slow(i):
+    time.sleep(0.05)
+    return [("/slow", "gcs.Slow", {"type": "object"}, i * 0.02, {"i": i})]
+
+
 def test_a_slow_writer_never_holds_up_the_caller(tmp_path):
-    """The loop only queues: builds that take 50 ms each on the writer thread cost it nothing."""
-
-    def slow(i):
-        time.sleep(0.05)
-        return [("/slow", "gcs.Slow", {"type": "object"}, i * 0.02, {"i": i})]
-
+    """The loop only queues: builds that take 50 ms each in the writer process cost it nothing."""
     rec = FlightRecorder(tmp_path / "f.mcap", {}, {})
     started = time.perf_counter()
     for i in range(20):
@@ -72,10 +77,93 @@ def test_a_slow_writer_never_holds_up_the_caller(tmp_path):
     ]
 
 
-@given(st.lists(st.floats(allow_nan=False, allow_infinity=False), min_size=9, max_size=9))
-def test_recorded_bus_states_read_back_to_the_identical_doubles(values):
-    """What replay feeds the agents is bit for bit what they received in flight."""
-    state = NeighbourState(np.array(values[:3]), np.array(values[3:6]), np.array(values[6:]), values[0])
-    back = json.loads(json.dumps(neighbour_json(state), separators=(",", ":")))
+def broken(i):
+    if i == 1:
+        raise ValueError("no such field")
+    return [("/ok", "gcs.Ok", {"type": "object"}, 0.0, {"i": i})]
+
+
+def test_bad_messages_are_reported_after_close_and_the_rest_is_written(tmp_path, caplog):
+    rec = FlightRecorder(tmp_path / "f.mcap", {}, {})
+    for i in range(3):
+        rec.submit(broken, i)
+    rec.submit(lambda: [])  # cannot cross to the writer process
+    rec.json("/bad", "gcs.Bad", {"type": "object"}, 0.0, {"x": object()})  # not JSON
+    rec.close()
+    assert rec.counts == {"/ok": 2}
+    assert [e.split(":")[0] for e in rec.errors] == [
+        "test_bad_messages_are_reported_after_close_and_the_rest_is_written.<locals>.<lambda>",
+        "broken",
+        "/bad",
+    ]
+    assert "ValueError: no such field" in rec.errors[1]
+    assert "3 messages could not be recorded" in caplog.text
+    assert [m.topic for m in read_messages(tmp_path / "f.mcap", strict=True)] == ["/ok", "/ok"]
+
+
+def test_a_full_disk_fails_close_with_the_reason(tmp_path):
+    rec = FlightRecorder(Path("/dev/full"), {}, {})
+    for i, raw in enumerate(frames(5000)):
+        rec.raw("l0", "rx", i * 0.001, raw)
+    with pytest.raises(RecordingError, match="No space left on device"):
+        rec.close()
+
+
+def test_a_killed_writer_is_reported_and_the_caller_goes_on(tmp_path, caplog):
+    rec = FlightRecorder(tmp_path / "f.mcap", {}, {})
+    rec._proc.kill()
+    rec._proc.wait()
+    for i, raw in enumerate(frames(3 * SHIP_ITEMS)):  # ships batches into a closed pipe
+        rec.raw("l0", "rx", i * 0.001, raw)
+    assert "writer process of" in caplog.text and "has ended" in caplog.text
+    with pytest.raises(RecordingError, match="writer died"):
+        rec.close()
+
+
+def test_the_writer_ignores_a_ctrl_c_of_the_process_group_and_closes_when_told(tmp_path):
+    """A terminal's Ctrl-C reaches the writer too; the flight decides when the file ends."""
+    rec = FlightRecorder(tmp_path / "f.mcap", {}, {})
+    time.sleep(1.0)  # the writer has started and set its signals
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        rec._proc.send_signal(sig)
+    for i, raw in enumerate(frames(100)):
+        rec.raw("l0", "rx", i * 0.02, raw)
+    rec.close()
+    assert rec._proc.returncode == 0
+    assert rec.counts == {"/mavlink/l0/rx": 100}
+    assert len(list(read_messages(tmp_path / "f.mcap", strict=True))) == 100
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.floats(allow_nan=False, allow_infinity=False), min_size=13, max_size=13))
+def test_recorded_tick_values_read_back_to_the_identical_doubles(values):
+    """What replay feeds the agents is bit for bit what they had in flight, through the pickle
+    to the writer process and the JSON."""
+    v = np.array(values)
+    state = NeighbourState(v[:3], v[3:6], v[6:9], values[9], stale=False)
+    out = AgentOutput(v[3:6], {"alpha": v[:9].reshape(3, 3), "beta": values[10], "saturated": True})
+    tick = TickResult(
+        own={"f1": Kinematics(v[:3], v[6:9])}, seen={"f1": {"l1": state}}, outputs={"f1": out},
+        q_wxyz={"f1": v[9:13]}, thrust={"f1": values[11]}, limited={"f1": False},
+    )  # fmt: skip
+    packed = pickle.loads(pickle.dumps(pack_tick(tick), protocol=pickle.HIGHEST_PROTOCOL))
+    msgs = {
+        m[0]: json.loads(json.dumps(m[4], separators=(",", ":"))) for m in tick_messages(1.0, 0.5, packed)
+    }
+    control, bus, setpoint = msgs["/agent/f1/control"], msgs["/agent/f1/bus"], msgs["/agent/f1/setpoint"]
+
+    def same(a, b):
+        return np.array_equal(np.asarray(a, dtype=float).view(np.int64), np.asarray(b).view(np.int64))
+
+    assert (
+        same(control["pos_m"], v[:3]) and same(control["vel_m_s"], v[6:9]) and same(control["u_m_s2"], v[3:6])
+    )
+    assert same(control["internals"]["alpha"], out.internals["alpha"])
+    assert list(control["internals"]) == ["alpha", "beta", "saturated"] and control["saturated"] is True
+    assert same(control["internals"]["beta"], values[10])
+    received = bus["received"]["l1"]
     for key in ("pos_m", "vel_m_s", "u_m_s2"):
-        assert np.array_equal(np.array(back[key]).view(np.int64), getattr(state, key).view(np.int64))
+        assert same(received[key], getattr(state, key))
+    assert same(received["stamp_s"], values[9]) and received["stale"] is False
+    assert same(setpoint["q_wxyz"], v[9:13]) and same(setpoint["thrust"], values[11])
+    assert setpoint["batch_index"] == 0 and setpoint["batch_size"] == 1

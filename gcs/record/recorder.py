@@ -20,6 +20,7 @@ from __future__ import annotations
 import collections
 import contextlib
 import fcntl
+import io
 import logging
 import os
 import pickle
@@ -41,7 +42,8 @@ SHIP_EVERY_S = 0.05  # wall time between batches: a SIGKILL of the flight loses 
 SHIP_ITEMS = 4096  # or this many messages, for callers that never flush()
 PIPE_BYTES = 1 << 20  # Linux's default limit for an unprivileged pipe; the default is 64 KiB
 BACKLOG_WARN_BYTES = 64 << 20
-CLOSE_TIMEOUT_S = 120.0  # for the writer to catch up and finish the file
+CLOSE_PATIENCE_S = 2.0  # then close() says it is waiting for the writer to catch up
+CLOSE_TIMEOUT_S = 600.0  # on a saturated machine the writer (lowest priority) can lag far behind
 _CLOSE_FRAME = bytes(8)  # a zero-length frame
 
 
@@ -58,6 +60,7 @@ class FlightRecorder:
                 [sys.executable, "-P", "-m", "gcs.record.writer", str(file.fileno()), str(path)],
                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, pass_fds=(file.fileno(),),
                 env=_child_env(),
+                start_new_session=True,  # a terminal's Ctrl-C or hang-up is the flight's to handle
             )  # fmt: skip
         assert self._proc.stdin is not None
         self._fd = self._proc.stdin.fileno()
@@ -123,10 +126,15 @@ class FlightRecorder:
         try:
             if self._batch:
                 self._ship()
-            self._queue(_CLOSE_FRAME)
-            os.set_blocking(self._fd, True)
-            self._drain()
-            out, _ = self._proc.communicate(timeout=CLOSE_TIMEOUT_S)
+            # The rest goes through communicate(), which waits with a timeout where a blocking
+            # write would wait for ever on a writer that gets no CPU.
+            rest = b"".join(self._pending) + _CLOSE_FRAME if not self._writer_gone else None
+            self._pending.clear()
+            try:
+                out, _ = self._proc.communicate(rest, timeout=CLOSE_PATIENCE_S)
+            except subprocess.TimeoutExpired:
+                log.warning("recorder: waiting for the writer process to finish %s", self.path)
+                out, _ = self._proc.communicate(timeout=CLOSE_TIMEOUT_S)
         except subprocess.TimeoutExpired:
             raise RecordingError(
                 f"the recording's writer did not finish {self.path} within {CLOSE_TIMEOUT_S:.0f} s;"
@@ -146,9 +154,9 @@ class FlightRecorder:
             self._lost_items += len(batch)
             return
         try:
-            data = pickle.dumps(batch, protocol=pickle.HIGHEST_PROTOCOL)
+            data = _dumps(batch)
         except Exception:
-            data = pickle.dumps(self._picklable(batch), protocol=pickle.HIGHEST_PROTOCOL)
+            data = _dumps(self._picklable(batch))
         self._queue(_frame(data))
 
     def _picklable(self, batch: list[tuple[Any, ...]]) -> list[tuple[Any, ...]]:
@@ -156,7 +164,7 @@ class FlightRecorder:
         keep = []
         for item in batch:
             try:
-                pickle.dumps(item, protocol=pickle.HIGHEST_PROTOCOL)
+                _dumps(item)
             except Exception as exc:
                 what = getattr(item[1], "__qualname__", item[1])
                 self._lost_items += 1
@@ -219,6 +227,16 @@ class FlightRecorder:
         if errors:
             log.error("recorder: %d messages could not be recorded in %s; the first: %s", errors,
                       self.path, self._errors[0] if self._errors else "?")  # fmt: skip
+
+
+def _dumps(obj: Any) -> bytes:
+    """Pickle without the memo: a batch is mostly small tuples referenced once, and not
+    memoising them saves a quarter of the time (the batches hold no cycles)."""
+    out = io.BytesIO()
+    pickler = pickle.Pickler(out, protocol=pickle.HIGHEST_PROTOCOL)
+    pickler.fast = True
+    pickler.dump(obj)
+    return out.getvalue()
 
 
 def _frame(data: bytes) -> bytes:

@@ -5,8 +5,9 @@ the MCAP file open on FD, and feeds its stdin with frames: an 8-byte length, the
 list of items (the first frame: metadata and attachments). A zero-length frame is a clean
 close. The process lives exactly as long as that pipe: end of input without the closing frame
 means the flight process died (SIGKILL, a crash), and the file is finished all the same, with
-everything that arrived. SIGINT and SIGTERM are ignored because a Ctrl-C reaches the whole
-process group and the flight, which first lands the fleet, decides when recording ends.
+everything that arrived. It runs in its own session, so a terminal's Ctrl-C or hang-up
+does not reach it, and ignores SIGINT and SIGTERM (a service manager may signal all of a
+service's processes): the flight, which first lands the fleet, decides when recording ends.
 
 The outcome (messages per topic, errors, CPU time) goes back to the parent pickled on stdout.
 """
@@ -33,6 +34,7 @@ CHUNK_BYTES = 64 * 1024  # what a SIGKILL of this process loses at most (plus th
 RAW = 0  # (RAW, vehicle, "rx" | "tx", time_s, frame bytes)
 JSON = 1  # (JSON, topic, schema name, JSON schema, time_s, JSON-ready object)
 BUILD = 2  # (BUILD, build, args): build(*args) returns (topic, schema name, schema, time_s, obj)s
+POLL_S = 0.01  # how often the writer looks for input (see FrameReader)
 _ERRORS_KEPT = 20  # messages of the first errors, for the parent to show
 
 
@@ -103,24 +105,47 @@ def _ns(time_s: float) -> int:
     return max(0, round(time_s * 1e9))
 
 
-def read_frame(stream: BinaryIO) -> bytes | None:
-    """The next frame's payload; None at the end of input, b"" for the closing frame."""
-    head = stream.read(8)
-    if len(head) < 8:
-        return None
-    size = int.from_bytes(head, "little")
-    data = stream.read(size)
-    return data if len(data) == size else None  # cut short: the parent died mid-write
+class FrameReader:
+    """Frames from a pipe, read without blocking and polled every `POLL_S`.
+
+    Why not a blocking read: a reader blocked on a pipe is woken by each write as a "sync"
+    wake-up, which the kernel serves by running the reader on the writer's core (it expects the
+    writer to wait). The writer here is the control loop, which does not wait, so each batch
+    cost it about a millisecond on a busy machine. A reader that wakes on its own timer goes to
+    whichever core is free.
+    """
+
+    def __init__(self, fd: int) -> None:
+        os.set_blocking(fd, False)
+        self._fd = fd
+        self._buffer = bytearray()
+        self._ended = False
+
+    def next(self) -> bytes | None:
+        """The next frame's payload; None at the end of input, b"" for the closing frame."""
+        while True:
+            if len(self._buffer) >= 8:
+                end = 8 + int.from_bytes(self._buffer[:8], "little")
+                if len(self._buffer) >= end:
+                    data = bytes(self._buffer[8:end])
+                    del self._buffer[:end]
+                    return data
+            if self._ended:
+                return None  # a frame cut short, if anything: the parent died mid-write
+            try:
+                chunk = os.read(self._fd, 1 << 16)
+            except BlockingIOError:
+                time.sleep(POLL_S)
+                continue
+            self._ended = not chunk
+            self._buffer += chunk
 
 
 def main(argv: list[str]) -> int:
     """argv: the file's descriptor and its path (for messages)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    # Below the flight's priority: when the cores are busy, the recording falls behind (and
-    # catches up after the flight) rather than the control loop. Without it, the writer woken
-    # by each batch tends to run on the loop's core and delay it by a millisecond or so.
-    os.nice(10)
+    _lowest_priority()
     logging.basicConfig(level=logging.INFO, format="recorder (writer process) %(levelname)s: %(message)s")
     results = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)  # stdout carries the outcome only; a stray print goes to stderr
@@ -133,7 +158,7 @@ def main(argv: list[str]) -> int:
     }
     try:
         with os.fdopen(int(argv[0]), "wb") as file:
-            _record(sys.stdin.buffer, file, argv[1], outcome)
+            _record(FrameReader(sys.stdin.fileno()), file, argv[1], outcome)
     except Exception as exc:  # the file itself failed (disk full, ...): nothing more can be written
         outcome["fatal"] = f"{type(exc).__name__}: {exc}"
         log.exception("writing %s failed", argv[1])
@@ -144,14 +169,26 @@ def main(argv: list[str]) -> int:
     return 1 if outcome["fatal"] else 0
 
 
-def _record(stream: BinaryIO, file: BinaryIO, path: str, outcome: dict[str, Any]) -> None:
-    header = read_frame(stream)
+def _lowest_priority() -> None:
+    """Run only on CPU time the flight does not want (Linux SCHED_IDLE, else nice 19).
+
+    On a busy machine the recording then falls behind, and catches up once the flight is
+    over, instead of the control loop giving way: a writer at normal priority, or even nice
+    19, took 5-10 % of the loop's speed on a shared two-core machine, SCHED_IDLE 0-5 %.
+    """
+    os.nice(19)
+    with contextlib.suppress(AttributeError, OSError):
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+
+
+def _record(frames: FrameReader, file: BinaryIO, path: str, outcome: dict[str, Any]) -> None:
+    header = frames.next()
     metadata, attachments = pickle.loads(header) if header else ({}, {})
     sink = McapSink(file, metadata, attachments)
     # The outcome reads the sink's live counters, so they are there even if the file fails.
     outcome.update(counts=sink.counts, errors=sink.errors)
     try:
-        while (frame := read_frame(stream)) != b"":
+        while (frame := frames.next()) != b"":
             if frame is None:
                 outcome["parent_lost"] = True
                 log.warning("the flight process is gone; finishing %s with what arrived", path)

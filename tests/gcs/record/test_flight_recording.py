@@ -123,13 +123,12 @@ def test_a_file_cut_mid_way_reads_up_to_the_cut_with_a_clear_message(flight, tmp
         list(read_messages(cut, strict=True))
 
 
-def _killed_mid_flight(path: Path, group: bool) -> int:
-    """Fly the kit in its own process group, SIGKILL it (with `group`, its writer process too)
-    once a few chunks are on disk; the writer's pid."""
+def _killed_mid_flight(path: Path, writer_too: bool) -> int:
+    """Fly the kit, SIGKILL it (and, `writer_too`, its writer process) once a few chunks are
+    on disk; the writer's pid."""
     kit = Path(__file__).with_name("recording_kit.py")
-    proc = subprocess.Popen(
-        [sys.executable, str(kit), str(path), "30"], cwd=path.parent, start_new_session=True
-    )
+    proc = subprocess.Popen([sys.executable, str(kit), str(path), "30"], cwd=path.parent)
+    writer = None
     try:
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline and (not path.exists() or path.stat().st_size < 300_000):
@@ -137,12 +136,12 @@ def _killed_mid_flight(path: Path, group: bool) -> int:
         assert proc.poll() is None, "the flight ended before it could be killed"
         (writer,) = _children(proc.pid)
     finally:
-        if group:
-            os.killpg(proc.pid, signal.SIGKILL)
-        else:
-            proc.send_signal(signal.SIGKILL)
+        if writer is not None and writer_too:
+            os.kill(writer, signal.SIGKILL)  # first, or it might finish the file in between
+        proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
     assert proc.returncode == -signal.SIGKILL
+    assert _wait_ended(writer, timeout_s=60), "the writer process outlived its flight"
     return writer
 
 
@@ -171,8 +170,7 @@ def _wait_ended(pid: int, timeout_s: float) -> bool:
 def test_sigkill_of_the_flight_leaves_a_complete_file_finished_by_the_writer(tmp_path):
     """The writer process sees its input end, writes what it received, indexes it and exits."""
     path = tmp_path / "killed.mcap"
-    writer = _killed_mid_flight(path, group=False)
-    assert _wait_ended(writer, timeout_s=30), "the writer process outlived its flight"
+    _killed_mid_flight(path, writer_too=False)
     topics = Counter(m.topic for m in read_messages(path, strict=True))  # complete: summary and index
     assert topics["/mavlink/l0/rx"] > 0 and topics["/vehicle/l0/telemetry"] > 0
     assert topics["/flight/summary"] == 0  # the flight never got that far
@@ -182,7 +180,7 @@ def test_sigkill_of_the_flight_leaves_a_complete_file_finished_by_the_writer(tmp
 
 def test_sigkill_of_flight_and_writer_leaves_a_file_readable_up_to_its_last_chunk(tmp_path):
     path = tmp_path / "killed.mcap"
-    _killed_mid_flight(path, group=True)
+    _killed_mid_flight(path, writer_too=True)
     topics = Counter(m.topic for m in read_messages(path))
     assert topics["/mavlink/l0/rx"] > 0 and topics["/vehicle/l0/telemetry"] > 0
     with pytest.raises(RecordingTruncated):

@@ -120,12 +120,23 @@ def test_a_killed_writer_is_reported_and_the_caller_goes_on(tmp_path, caplog):
         rec.close()
 
 
-def test_the_writer_ignores_a_ctrl_c_of_the_process_group_and_closes_when_told(tmp_path):
-    """A terminal's Ctrl-C reaches the writer too; the flight decides when the file ends."""
+def _ignores(pid: int, *signals: int) -> bool:
+    line = next(x for x in Path(f"/proc/{pid}/status").read_text().splitlines() if x.startswith("SigIgn:"))
+    mask = int(line.split()[1], 16)
+    return all(mask >> (sig - 1) & 1 for sig in signals)
+
+
+def test_the_writer_is_out_of_reach_of_ctrl_c_and_closes_when_told(tmp_path):
+    """A terminal's Ctrl-C goes to the flight, which lands the fleet and then closes the file."""
     rec = FlightRecorder(tmp_path / "f.mcap", {}, {})
-    time.sleep(1.0)  # the writer has started and set its signals
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        rec._proc.send_signal(sig)
+    pid = rec._proc.pid
+    assert os.getsid(pid) == pid  # its own session: the terminal's signals do not reach it
+    deadline = time.monotonic() + 30
+    while not _ignores(pid, signal.SIGINT, signal.SIGTERM):  # set once it has started
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    for sig in (signal.SIGINT, signal.SIGTERM):  # sent to it directly, they change nothing
+        os.kill(pid, sig)
     for i, raw in enumerate(frames(100)):
         rec.raw("l0", "rx", i * 0.02, raw)
     rec.close()

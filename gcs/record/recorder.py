@@ -79,7 +79,7 @@ class FlightRecorder:
         self._closed = False
         self._queue(_frame(pickle.dumps((metadata, attachments))))
 
-    # --- called from the control loop: never blocks, costs a tuple and an append ------------
+    # --- called from the control loop (one thread): never blocks, a tuple and an append ----
     def raw(self, vehicle: str, direction: Literal["rx", "tx"], time_s: float, frame: bytes) -> None:
         self._batch.append((RAW, vehicle, direction, time_s, frame))
         if len(self._batch) >= SHIP_ITEMS:
@@ -187,7 +187,7 @@ class FlightRecorder:
         self._drain()
 
     def _drain(self) -> None:
-        """Write queued frames as far as the pipe takes them now (all of them once blocking)."""
+        """Write queued frames as far as the pipe takes them now."""
         while self._pending:
             try:
                 n = os.write(self._fd, self._pending[0])

@@ -3,7 +3,7 @@
 The Foxglove schemas are written by hand, as the subset of the published `foxglove.*` JSON
 schemas that we fill (Foxglove picks the panel by schema name; the fields follow
 https://docs.foxglove.dev/docs/visualization/message-schemas). This keeps the recorder on its
-own writer thread and `mcap`, with no second, native MCAP writer (foxglove-sdk) in the process.
+own writer process and `mcap`, with no second, native MCAP writer (foxglove-sdk) besides it.
 """
 
 from __future__ import annotations

@@ -151,7 +151,6 @@ def main(argv: list[str]) -> int:
     os.dup2(2, 1)  # stdout carries the outcome only; a stray print goes to stderr
     outcome: dict[str, Any] = {
         "fatal": None,
-        "parent_lost": False,
         "counts": {},
         "errors": [],
         "error_count": 0,
@@ -173,8 +172,8 @@ def _lowest_priority() -> None:
     """Run only on CPU time the flight does not want (Linux SCHED_IDLE, else nice 19).
 
     On a busy machine the recording then falls behind, and catches up once the flight is
-    over, instead of the control loop giving way: a writer at normal priority, or even nice
-    19, took 5-10 % of the loop's speed on a shared two-core machine, SCHED_IDLE 0-5 %.
+    over, instead of the control loop giving way: on a shared two-core machine a writer at
+    normal priority took 12-18 % of the loop's speed, at nice 19 6-10 %, SCHED_IDLE 0-5 %.
     """
     os.nice(19)
     with contextlib.suppress(AttributeError, OSError):
@@ -190,7 +189,6 @@ def _record(frames: FrameReader, file: BinaryIO, path: str, outcome: dict[str, A
     try:
         while (frame := frames.next()) != b"":
             if frame is None:
-                outcome["parent_lost"] = True
                 log.warning("the flight process is gone; finishing %s with what arrived", path)
                 break
             try:

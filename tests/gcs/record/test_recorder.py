@@ -77,6 +77,25 @@ def test_a_slow_writer_never_holds_up_the_caller(tmp_path):
     ]
 
 
+def test_a_stalled_writer_never_holds_up_the_caller_and_loses_nothing(tmp_path):
+    """The pipe full and the writer stopped: the batches wait in memory, the caller goes on."""
+    rec = FlightRecorder(tmp_path / "f.mcap", {}, {})
+    sent = frames(1)[0] * 20  # ~0.4 KB a frame, so 20 000 of them overfill the 1 MiB pipe
+    os.kill(rec._proc.pid, signal.SIGSTOP)
+    try:
+        started = time.perf_counter()
+        for i in range(20000):
+            rec.raw("l0", "tx", i * 0.001, sent)
+            if i % 100 == 0:
+                rec.flush()
+        assert time.perf_counter() - started < 2.0
+        assert rec._pending  # not all of it went into the pipe
+    finally:
+        os.kill(rec._proc.pid, signal.SIGCONT)
+    rec.close()
+    assert rec.counts == {"/mavlink/l0/tx": 20000}
+
+
 def broken(i):
     if i == 1:
         raise ValueError("no such field")

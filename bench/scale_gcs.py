@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import gc
 import json
 import logging
 import time
@@ -19,6 +20,31 @@ from gcs.flight.runner import FlyOptions, fly
 from gcs.flight.timing import TickTiming
 from gcs.mission import load_mission
 from gcs.record.recorder import FlightRecorder
+
+
+class GcPauses:
+    """Python's cyclic collector stops the loop; how often, and for how long, per generation."""
+
+    def __init__(self) -> None:
+        self.pauses_ms: dict[int, list[float]] = {0: [], 1: [], 2: []}
+        self._start = 0.0
+
+    def __enter__(self) -> GcPauses:
+        gc.callbacks.append(self._on_gc)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        gc.callbacks.remove(self._on_gc)
+
+    def _on_gc(self, phase: str, info: dict[str, int]) -> None:
+        if phase == "start":
+            self._start = time.perf_counter()
+        else:
+            self.pauses_ms[info["generation"]].append((time.perf_counter() - self._start) * 1e3)
+
+    def report(self) -> dict[str, dict[str, float]]:
+        return {f"gen{g}": {"count": len(p), "max_ms": round(max(p, default=0.0), 3),
+                            "total_ms": round(sum(p), 1)} for g, p in self.pauses_ms.items()}  # fmt: skip
 
 
 async def _fly(args: argparse.Namespace) -> dict[str, object]:
@@ -33,7 +59,8 @@ async def _fly(args: argparse.Namespace) -> dict[str, object]:
                       recorder=recorder)  # fmt: skip
     start = time.perf_counter()
     try:
-        result = await fly(opts)
+        with GcPauses() as pauses:
+            result = await fly(opts)
     finally:
         if recorder is not None:
             recorder.close()
@@ -43,6 +70,7 @@ async def _fly(args: argparse.Namespace) -> dict[str, object]:
         "wall_s": time.perf_counter() - start,
         "timing": timing.report().as_dict(),
         "messages_lost": sum(m["lost"] for m in result.messages.values()),
+        "gc_pauses": pauses.report(),
     }
 
 

@@ -8,6 +8,7 @@ only then is the tick booked (trace, recording): bookkeeping never delays a setp
 from __future__ import annotations
 
 import logging
+import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -61,11 +62,12 @@ class FlightLoop:
         timing, s = self.opts.timing, self.state
         t = 0.0
         t_first: float | None = None  # the flight clock's first period (wall clock: arbitrary origin)
+        wall_first = 0.0
         while True:
             t = await self.driver.next_period()
             started = timing.now_s() if timing else 0.0
             if t_first is None:
-                t_first = t
+                t_first, wall_first = t, time.perf_counter()
             self.flog.period(t, self.vehicles)
             phases = {n: v.phase for n, v in self.vehicles.items()}
             if s.mission_start_s is None and not s.landing:
@@ -92,7 +94,7 @@ class FlightLoop:
             mission_start_s=s.mission_start_s,
             sim_time_s=t - (t_first or 0.0),
             end_clock_s=t,
-            wall_time_s=0.0,
+            wall_time_s=time.perf_counter() - wall_first if t_first is not None else 0.0,
             messages={},
             saturated_ticks=s.saturated_ticks,
             limited_ticks=s.limited_ticks,

@@ -15,7 +15,7 @@ class FlightResult:
     trace: Any
     mission_start_s: float | None
     sim_time_s: float  # flight duration on the flight's clock
-    wall_time_s: float
+    wall_time_s: float  # wall time over the same span (start-up and shutdown outside both)
     messages: dict[str, dict[str, int]]
     saturated_ticks: int = 0
     end_clock_s: float = 0.0  # the flight clock at the end (what recordings are stamped with)

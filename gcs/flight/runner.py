@@ -72,7 +72,6 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
     hierarchy = build_hierarchy(mission)
     duration = mission.duration_s if opts.duration_s is None else opts.duration_s
     clock: SimClock | WallClock = SimClock() if opts.lockstep else WallClock()
-    started_wall = time.perf_counter()
     async with contextlib.AsyncExitStack() as stack:
         fleet = None
         if not opts.connect:
@@ -116,7 +115,6 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
             exchange = await open_zenoh_exchange(stack, neighbours, opts.lockstep, opts.bus)
         flight = FlightLoop(opts, hierarchy, agents, duration, driver, vehicles, exchange, fleet, progress)
         result = await flight.run()
-        result.wall_time_s = time.perf_counter() - started_wall
         result.messages = {lk.vehicle.name: _message_counts(lk) for lk in links}
         return result
 

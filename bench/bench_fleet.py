@@ -44,9 +44,13 @@ def _free_block(n: int) -> int:
 
 
 async def _measure(n: int, sim_seconds: float, gcs: bool) -> float:
-    network = NetworkConfig(api_remote_base_port=_free_block(n), api_local_base_port=_free_block(n),
-                            gcs_enabled=gcs, gcs_remote_port=_free_block(1),
-                            gcs_local_base_port=_free_block(n))
+    network = NetworkConfig(
+        api_remote_base_port=_free_block(n),
+        api_local_base_port=_free_block(n),
+        gcs_enabled=gcs,
+        gcs_remote_port=_free_block(1),
+        gcs_local_base_port=_free_block(n),
+    )
     config = fleet_of(n, network=network, clock=ClockConfig(speed=1e6))
     async with Fleet(config) as fleet:
         await fleet.wait_sim_time(0.1)
@@ -62,9 +66,11 @@ async def _measure(n: int, sim_seconds: float, gcs: bool) -> float:
         cpu = time.process_time() - start_cpu
         sent = sum(fleet.counters(i).tx_datagrams for i in range(n)) - sent_before
     rtf = sim_seconds / wall
-    print(f"{n:4d} vehicles, GCS link {'on ' if gcs else 'off'}: real-time factor {rtf:7.2f} "
-          f"({sim_seconds:.0f} s simulated in {wall:.2f} s wall, {cpu:.2f} s CPU; "
-          f"{sent / sim_seconds / n:.0f} datagrams per simulated second per vehicle)")
+    print(
+        f"{n:4d} vehicles, GCS link {'on ' if gcs else 'off'}: real-time factor {rtf:7.2f} "
+        f"({sim_seconds:.0f} s simulated in {wall:.2f} s wall, {cpu:.2f} s CPU; "
+        f"{sent / sim_seconds / n:.0f} datagrams per simulated second per vehicle)"
+    )
     return rtf
 
 
@@ -73,8 +79,10 @@ def main() -> None:
     parser.add_argument("--sim-seconds", type=float, default=10.0)
     parser.add_argument("--counts", type=int, nargs="+", default=[10, 100])
     args = parser.parse_args()
-    print(f"python {sys.version.split()[0]}, {os.cpu_count()} CPUs, physics step "
-          f"{dataclasses.fields(ClockConfig)[2].default} us")
+    print(
+        f"python {sys.version.split()[0]}, {os.cpu_count()} CPUs, physics step "
+        f"{dataclasses.fields(ClockConfig)[2].default} us"
+    )
     for n in args.counts:
         for gcs in (True, False):
             asyncio.run(_measure(n, args.sim_seconds, gcs))

@@ -44,7 +44,8 @@ def _color(rgb: tuple[float, float, float], a: float = 1.0) -> dict[str, float]:
 
 
 def enu_pose(pos_ned_m: Any, q_wxyz_ned_frd: Any) -> tuple[np.ndarray, np.ndarray]:
-    """NED position and body-FRD→NED attitude to ENU position and body-FLU→ENU (w, x, y, z)."""
+    """NED position and body-FRD→NED attitude to ENU position and body-FLU→ENU (w, x, y, z);
+    rows of (N, 3) and (N, 4) arrays alike."""
     rot = _ENU_FROM_NED @ quaternion.to_rotation_matrix(q_wxyz_ned_frd) @ _FRD_FROM_FLU
     return ned_to_paper(pos_ned_m), quaternion.from_rotation_matrix(rot)
 
@@ -66,7 +67,13 @@ class FleetScene:
     def messages(self, t_s: float, poses: dict[str, tuple[Any, Any]]) -> Iterator[JsonMessage]:
         """`poses`: name → (pos_ned_m, q_wxyz) of every vehicle with telemetry."""
         stamp = _time(t_s)
-        enu = {n: enu_pose(p, q) for n, (p, q) in poses.items()}
+        enu: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        if poses:  # the whole fleet in one conversion (the writer does this every 5th period)
+            names = list(poses)
+            pos_enu, q_enu = enu_pose(
+                np.array([poses[n][0] for n in names]), np.array([poses[n][1] for n in names])
+            )
+            enu = {n: (pos_enu[i], q_enu[i]) for i, n in enumerate(names)}
         transforms = []
         for name, (pos, q) in enu.items():
             orientation = {"x": float(q[1]), "y": float(q[2]), "z": float(q[3]), "w": float(q[0])}

@@ -11,8 +11,8 @@ import typer
 from rich.console import Console
 from rich.logging import RichHandler
 
+from gcs.analysis.tables import simulation_table
 from gcs.mission import MissionConfigError, load_mission
-from gcs.report_table import simulation_table
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
 console = Console()

@@ -14,13 +14,13 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
+from gcs.analysis.tables import summary_rows
 from gcs.bus.zenoh_bus import BusConfig
 from gcs.flight.objectives import failed_objectives, flight_summary
 from gcs.flight.runner import FlyOptions, default_log_path, fly
 from gcs.mission.model import Mission
 from gcs.record.flight_log import record_outcome
 from gcs.record.recorder import FlightRecorder
-from gcs.report_table import summary_rows
 
 log = logging.getLogger(__name__)
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from gcs.analysis.tables import summary_rows
 from gcs.report.flight_data import FlightData
-from gcs.report_table import summary_rows
 
 _ROUTINE = ("phase", "landed_state", "mode", "armed", "disarmed")  # per vehicle: left to the file
 

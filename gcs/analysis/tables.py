@@ -30,9 +30,11 @@ def summary_rows(summary: dict[str, Any]) -> list[tuple[str, str]]:
         ("leader |u| / bound (4.22), max", _fmt(summary["leader_accel_bound_ratio"])),
         ("follower |sat(u)|, max", _fmt(summary["follower_input_max"], " m/s²")),
         ("min β_f", _fmt(summary["min_beta"], "", 5)),
-        ("simulated time", _fmt(summary["sim_time_s"], " s")),
-        ("wall time", _fmt(summary.get("wall_time_s"), " s")),
+        ("formation time, simulated", _fmt(summary["sim_time_s"], " s")),
     ]
+    if "flight_sim_time_s" in summary:  # a flight: take-off and landing too, on the flight's clock
+        rows.append(("flight, take-off to landing, simulated", _fmt(summary["flight_sim_time_s"], " s")))
+    rows.append(("wall time", _fmt(summary.get("wall_time_s"), " s")))
     return rows
 
 

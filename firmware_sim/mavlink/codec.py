@@ -4,31 +4,29 @@ No sockets, no clocks: the sequence number and every timestamp are arguments. Th
 module of firmware_sim that touches pymavlink's parser state.
 
 `encode_fields` is the telemetry's fast path: the frame `encode` gives, built from a message's
-field values in wire order with one struct call and one CRC call, because pymavlink's packer
-builds a message object, a header object and two CRC objects per frame and the fleet sends a
-few hundred frames per vehicle per simulated second. Its layout and CRC-extra come from
-pymavlink's own message classes, so the two paths cannot disagree on the dialect.
+field values in wire order by `mavframe` (one struct call and one CRC call; the ground station
+frames with it too), because pymavlink's packer builds a message object, a header object and
+two CRC objects per frame and the fleet sends a few hundred frames per vehicle per simulated
+second. Layouts and CRC-extras come from pymavlink's own message classes, so the two paths
+cannot disagree on the dialect.
 """
 
 from __future__ import annotations
 
 import functools
-import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
+import mavframe
+
 Message = mavlink.MAVLink_message
 
 _packer = mavlink.MAVLink(None)
 _parser = mavlink.MAVLink(None)
 _parser.robust_parsing = True
-
-# magic, payload length, incompat flags, compat flags, seq, sysid, compid, msg id (24 bits)
-_HEADER = struct.Struct("<BBBBBBBHB")
-_crc16 = getattr(mavlink, "mcrf4xx", None)  # pymavlink's C CRC (fastcrc) when installed
 
 
 def encode(msg: Message, *, sysid: int, compid: int, seq: int) -> bytes:
@@ -37,24 +35,10 @@ def encode(msg: Message, *, sysid: int, compid: int, seq: int) -> bytes:
     return bytes(msg.pack(_packer))
 
 
-def _crc(data: bytes, crc_extra: int) -> int:
-    """CRC-16/MCRF4XX of data followed by the message's CRC-extra byte."""
-    if _crc16 is not None:
-        return _crc16(bytes((crc_extra,)), _crc16(data, 0xFFFF))
-    crc = mavlink.x25crc(data)
-    crc.accumulate(bytes((crc_extra,)))
-    return crc.crc
-
-
 def encode_fields(msg_id: int, wire_values: Sequence[Any], *, sysid: int, compid: int, seq: int) -> bytes:
     """encode() of the message msg_id whose fields, in wire order with arrays flattened, are
     wire_values; the same bytes (tested), without a pymavlink message."""
-    cls = mavlink.mavlink_map[msg_id]
-    payload = cls.unpacker.pack(*wire_values)
-    payload = payload.rstrip(b"\0") or b"\0"  # MAVLink 2 trims trailing zeros, keeps one byte
-    body = _HEADER.pack(0xFD, len(payload), 0, 0, seq & 0xFF, sysid, compid, msg_id & 0xFFFF, msg_id >> 16)
-    body = body[1:] + payload  # the CRC covers everything after the magic byte
-    return b"\xfd" + body + _crc(body, cls.crc_extra).to_bytes(2, "little")
+    return mavframe.pack(msg_id, wire_values, sysid, compid, seq)
 
 
 @functools.cache
@@ -99,21 +83,13 @@ HOT_INBOUND = frozenset({
 def _decode_single(data: bytes) -> Message | None:
     """The message if data is exactly one unsigned MAVLink 2 frame of a HOT_INBOUND type with a
     good CRC, as pymavlink would decode it (fields, header); None for anything else."""
-    n = len(data)
-    if n < 12 or data[0] != 0xFD or data[2] != 0 or n != data[1] + 12:
+    unpacked = mavframe.unpack(data, HOT_INBOUND)
+    if unpacked is None:
         return None
-    msg_id = data[7] | data[8] << 8 | data[9] << 16
-    if msg_id not in HOT_INBOUND:
-        return None
-    cls = mavlink.mavlink_map[msg_id]
-    if _crc(data[1 : n - 2], cls.crc_extra) != data[n - 2] | data[n - 1] << 8:
-        return None
-    payload = data[10 : n - 2]
-    missing = cls.unpacker.size - len(payload)
-    if missing < 0:
-        return None  # longer than this dialect knows: leave it to pymavlink
-    msg = message_of(msg_id, cls.unpacker.unpack(payload + bytes(missing)))  # zeros were trimmed
-    msg._header = mavlink.MAVLink_header(msg_id, 0, data[3], len(payload), data[4], data[5], data[6])
+    msg_id, values, sysid, compid, seq = unpacked
+    msg = message_of(msg_id, values)
+    plen, n = data[1], len(data)
+    msg._header = mavlink.MAVLink_header(msg_id, 0, data[3], plen, seq, sysid, compid)
     msg._msgbuf, msg._crc = bytearray(data), data[n - 2] | data[n - 1] << 8
     return msg
 

@@ -120,14 +120,13 @@ class _LeaderBlocks:
     edges: EdgeList
     b: F64
     offsets_m: F64
-    n_rows: int
 
 
 def _leader_blocks(leaders: tuple[LeaderAgent, ...]) -> _LeaderBlocks:
     first, edges = _side_by_side([a._edges for a in leaders])
     b = np.concatenate([a._b for a in leaders])
     offsets = np.concatenate([a._offsets for a in leaders])
-    return _LeaderBlocks(first, edges, b, offsets, edges.n_nodes)
+    return _LeaderBlocks(first, edges, b, offsets)
 
 
 def _side_by_side(stars: list[EdgeList]) -> tuple[tuple[int, ...], EdgeList]:
@@ -164,11 +163,8 @@ def leader_commands(
     if not leaders:
         return {}
     blocks = _cached_blocks(leaders, _leader_blocks)
-    pos = np.empty((blocks.n_rows, 3))
-    vel = np.empty((blocks.n_rows, 3))
-    ref_pos = np.empty((blocks.n_rows, 3))
-    ref_vel = np.empty((blocks.n_rows, 3))
-    ff = np.empty((blocks.n_rows, 3))
+    n_rows = blocks.edges.n_nodes
+    pos, vel, ref_pos, ref_vel, ff = (np.empty((n_rows, 3)) for _ in range(5))
     pinned = []
     for a, first in zip(leaders, blocks.first_row, strict=True):
         p, v, l0 = a._rows(own[a.name], seen[a.name])
@@ -239,13 +235,12 @@ class _Blocks:
     first_row: tuple[int, ...]  # per follower, the row of the follower itself
     edges: EdgeList
     d: F64
-    n_rows: int
 
 
 def _blocks(followers: tuple[FollowerAgent, ...]) -> _Blocks:
     first, edges = _side_by_side([f._edges for f in followers])
     d = np.concatenate([[float(f._d[0])] + [0.0] * len(f._nbr_names) for f in followers])
-    return _Blocks(first, edges, d, edges.n_nodes)
+    return _Blocks(first, edges, d)
 
 
 def follower_commands(
@@ -261,10 +256,10 @@ def follower_commands(
     if not followers:
         return {}
     blocks = _cached_blocks(followers, _blocks)
-    vel = np.empty((blocks.n_rows, 3))
-    leader_vel = np.empty((blocks.n_rows, 3))
-    alpha = np.zeros((blocks.n_rows, 3, 3))
-    beta = np.ones(blocks.n_rows)
+    n_rows = blocks.edges.n_nodes
+    vel, leader_vel = np.empty((n_rows, 3)), np.empty((n_rows, 3))
+    alpha = np.zeros((n_rows, 3, 3))
+    beta = np.ones(n_rows)
     for f, first in zip(followers, blocks.first_row, strict=True):
         rows, lv = f._rows(own[f.name], seen[f.name])
         vel[first : first + len(rows)] = rows

@@ -32,7 +32,7 @@ log = logging.getLogger(__name__)
 
 
 @dataclass
-class _Progress:
+class _FlightState:
     mission_start_s: float | None = None
     landing: bool = False
     killed: set[str] = field(default_factory=set)
@@ -55,7 +55,7 @@ class FlightLoop:
         self.trace = TraceBuilder(mission.exogenous.name, hierarchy)
         self.flog = FlightLog(opts.recorder, mission, hierarchy)
         self.last_u: dict[str, np.ndarray] = {}
-        self.state = _Progress()
+        self.state = _FlightState()
         self._names = list(vehicles)
 
     async def run(self) -> FlightResult:

@@ -16,34 +16,18 @@ is not handled here and goes through pymavlink as before.
 
 from __future__ import annotations
 
-import struct
 from collections import namedtuple
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import mavframe
 from gcs.mavlink._dialect import mav
-
-_V2_MAGIC = 0xFD
-_HEADER = struct.Struct("<BBBBBBBHB")
-_HEADER_LEN = 10
-_crc16 = mav.mcrf4xx  # fastcrc's CRC-16/MCRF4XX (pymavlink's own fast path)
-
-
-def _x25(data: bytes, crc_extra: int) -> int:
-    if _crc16 is not None:
-        return _crc16(bytes((crc_extra,)), _crc16(data, 0xFFFF))
-    crc = mav.x25crc(data)
-    crc.accumulate(bytes((crc_extra,)))
-    return crc.crc
 
 
 @dataclass(frozen=True)
 class _Spec:
-    msg_id: int
     name: str
-    crc_extra: int
-    unpacker: struct.Struct  # the payload in wire order, arrays flat
     make: Callable[[tuple[Any, ...]], Any]  # wire values -> message
 
 
@@ -73,7 +57,7 @@ def _spec(cls: Any) -> _Spec:
 
     else:
         make = light._make
-    return _Spec(cls.id, cls.msgname, cls.crc_extra, cls.unpacker, make)
+    return _Spec(cls.msgname, make)
 
 
 HOT_TYPES = (
@@ -94,59 +78,24 @@ HOT_TYPES = (
 _SPECS: dict[int, _Spec] = {cls.id: _spec(cls) for cls in HOT_TYPES}
 
 
-_SIGNED = 0x01  # incompat flag: a 13-byte signature follows the checksum
-_SIGNATURE_LEN = 13
-
-
 def split_frames(data: bytes) -> list[bytes] | None:
     """The MAVLink 2 frames of a datagram made only of whole MAVLink 2 frames, else None."""
-    n = len(data)
-    if n >= 12 and data[0] == _V2_MAGIC and n == _HEADER_LEN + data[1] + 2 and not data[2] & _SIGNED:
-        return [data]  # the common case: one frame
-    frames = []
-    i = 0
-    while i < n:
-        if n - i < 12 or data[i] != _V2_MAGIC:
-            return None
-        end = i + _HEADER_LEN + data[i + 1] + 2 + (_SIGNATURE_LEN if data[i + 2] & _SIGNED else 0)
-        if end > n:
-            return None
-        frames.append(data[i:end])
-        i = end
-    return frames
+    return mavframe.split(data)
 
 
 def decode_one(data: bytes) -> tuple[Any, str, int, int, int] | None:
     """(message, type name, sysid, compid, seq) if `data` is exactly one unsigned MAVLink 2
     frame of a hot type with a good CRC; None for anything else (the caller falls back)."""
-    n = len(data)
-    if n < 12 or data[0] != _V2_MAGIC or data[2] != 0:
+    unpacked = mavframe.unpack(data, _SPECS)
+    if unpacked is None:
         return None
-    plen = data[1]
-    if n != _HEADER_LEN + plen + 2:
-        return None
-    spec = _SPECS.get(data[7] | data[8] << 8 | data[9] << 16)
-    if spec is None:
-        return None
-    if _x25(data[1 : _HEADER_LEN + plen], spec.crc_extra) != data[n - 2] | data[n - 1] << 8:
-        return None
-    payload = data[_HEADER_LEN : _HEADER_LEN + plen]
-    size = spec.unpacker.size
-    if plen < size:
-        payload = payload + bytes(size - plen)  # MAVLink 2 trims trailing zero bytes
-    elif plen > size:
-        return None
-    return spec.make(spec.unpacker.unpack(payload)), spec.name, data[5], data[6], data[4]
+    msg_id, values, sysid, compid, seq = unpacked
+    spec = _SPECS[msg_id]
+    return spec.make(values), spec.name, sysid, compid, seq
 
 
 def encode(msg_id: int, values: Sequence[Any], sysid: int, compid: int, seq: int) -> bytes:
     """One MAVLink 2 frame of a hot type from its field values in wire order (arrays flat)."""
-    spec = _SPECS[msg_id]
-    payload = spec.unpacker.pack(*values)
-    plen = len(payload)
-    while plen > 1 and payload[plen - 1] == 0:
-        plen -= 1
-    header = _HEADER.pack(_V2_MAGIC, plen, 0, 0, seq, sysid, compid, msg_id & 0xFFFF, msg_id >> 16)
-    body = header[1:] + payload[:plen]
-    crc = _x25(body, spec.crc_extra)
-    return b"\xfd" + body + bytes((crc & 0xFF, crc >> 8))
+    if msg_id not in _SPECS:
+        raise KeyError(f"message {msg_id} is not one of the hot types")
+    return mavframe.pack(msg_id, values, sysid, compid, seq)

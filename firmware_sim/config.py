@@ -1,8 +1,9 @@
 """Typed, frozen configuration of a simulated fleet.
 
 Everything deeper than this module and `config_toml` reads these dataclasses, never raw dicts.
-Frames: every position is NED in the fleet's common local frame, whose origin is the shared home
-(`HomeConfig`); ground is at down = 0.
+Frames: every position here is NED in the fleet's world frame, a PX4-style local frame around the
+site (`HomeConfig`); ground is at down = 0. What a vehicle reports is in its own EKF frame
+(`firmware_sim.geo.VehicleFrame`), as on PX4.
 """
 
 from __future__ import annotations
@@ -42,18 +43,22 @@ class VehicleConfig:
     paper_disturbance: bool = False
     wind_ned_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
     prearm_ok: bool = True
+    prearm_delay_s: float = 5.0  # PX4 SIH passes its pre-arm checks 4-6 s after boot
     impairment: ImpairmentConfig = field(default_factory=ImpairmentConfig)
     # Parameter overrides applied at boot, as if stored in the autopilot's flash.
     params: tuple[tuple[str, float], ...] = ()
+    # Where its EKF origin (GPS_GLOBAL_ORIGIN) lies from its spawn point, world NED; None: the
+    # fleet's seeded GPS noise (`FleetConfig.origin_noise_m`). Its home starts at the spawn point.
+    origin_offset_ned_m: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)
 class HomeConfig:
-    """Shared home: the origin of every vehicle's LOCAL_POSITION_NED."""
+    """The site: origin of the fleet's world frame (PX4 SIH's SIH_LOC_LAT0/LON0/H0 defaults)."""
 
     lat_deg: float = 47.397742
     lon_deg: float = 8.545594
-    alt_m: float = 488.0
+    alt_m: float = 489.4
 
 
 @dataclass(frozen=True)
@@ -85,6 +90,9 @@ class FleetConfig:
     network: NetworkConfig = field(default_factory=NetworkConfig)
     clock: ClockConfig = field(default_factory=ClockConfig)
     seed: int = 0
+    # Standard deviation of each vehicle's EKF origin from its spawn point, (horizontal per
+    # axis, vertical), metres: PX4 SIH's boot-time GPS sets its origins up to ~2 m apart.
+    origin_noise_m: tuple[float, float] = (0.5, 0.3)
 
     def __post_init__(self) -> None:
         if not self.vehicles:
@@ -96,6 +104,8 @@ class FleetConfig:
             raise ValueError("physics_step_us above 4000 makes the attitude loop unstable")
         if self.clock.speed <= 0:
             raise ValueError("speed must be positive")
+        if min(self.origin_noise_m) < 0:
+            raise ValueError("origin_noise_m must not be negative")
 
 
 def default_spawn_ned_m(index: int) -> tuple[float, float, float]:

@@ -74,6 +74,8 @@ VEHICLE_KEYS: dict[str, Parser] = {
     "paper_disturbance": _boolean,
     "wind_ned_m_s": _vector3,
     "prearm_ok": _boolean,
+    "prearm_delay_s": _number,
+    "origin_offset_ned_m": _vector3,
     "params": _params,
 }
 IMPAIRMENT_KEYS: dict[str, Parser] = {f.name: _number for f in dataclasses.fields(ImpairmentConfig)}

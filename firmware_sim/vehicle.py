@@ -15,12 +15,14 @@ from firmware_sim.autopilot.params import ParamStore, wire_value
 from firmware_sim.autopilot.requests import VehicleView
 from firmware_sim.clock.sim_clock import SimClock
 from firmware_sim.config import FleetConfig, VehicleConfig
+from firmware_sim.geo import VehicleFrame, origin_offset_ned_m
 from firmware_sim.mavlink import codec, inbound
 from firmware_sim.mavlink.link import UdpLink
 from firmware_sim.mavlink.snapshot import VehicleSnapshot
 from firmware_sim.mavlink.streams import GCS_RATES_HZ, ONBOARD_RATES_HZ, StreamSchedule
 from firmware_sim.mavlink.telemetry import BUILDERS, WIRE_FIELDS, Fields
 from firmware_sim.physics.state import FleetState, PhysicalParams
+from flightmath.geodesy import GeoPoint
 
 log = logging.getLogger(__name__)
 COMPID = mavlink.MAV_COMP_ID_AUTOPILOT1
@@ -71,13 +73,19 @@ class SimVehicle:
         self.index = index
         self.sysid = index + 1
         self.config = fleet.vehicles[index]
-        self.home = fleet.home
+        self.site = fleet.home  # the world frame's origin
         self.clock = clock
         self._wake = wake  # tells the fleet that emission schedules may have moved
         self._state, self._physical, self._gains = state, physical, gains
         self._on_lockstep_answer = on_lockstep_answer
         self.params = ParamStore(boot_params(self.config, self.sysid), self._apply_param)
-        self.commander = Commander(self.params, self.config.prearm_ok, self._notify, clock)
+        self.commander = Commander(
+            self.params, self.config.prearm_ok, self._notify, clock, self.config.prearm_delay_s
+        )
+        self.commander.set_home(self.config.spawn_ned_m)  # PX4 sets home at boot, again on arming
+        spawn, offset = self.config.spawn_ned_m, origin_offset_ned_m(fleet, index)
+        origin_ned = (spawn[0] + offset[0], spawn[1] + offset[1], spawn[2] + offset[2])
+        self.frame = VehicleFrame.at(fleet.home, origin_ned, clock.now_us)
         self.alive = True
         net, seed = fleet.network, fleet.seed
         self.api_link = UdpLink(
@@ -89,6 +97,7 @@ class SimVehicle:
             self._on_datagram,
         )
         self.links = [self.api_link]
+        self._origin_sent: dict[int, tuple[GeoPoint, int]] = {}  # per link: what it last streamed
         streamable = set(BUILDERS)
         onboard = dict(ONBOARD_RATES_HZ)
         if fleet.clock.mode == "lockstep":
@@ -160,23 +169,33 @@ class SimVehicle:
         )
 
     def snapshot(self) -> VehicleSnapshot:
-        s, i, c = self._state, self.index, self.commander
+        """What telemetry reports: positions in the vehicle's own EKF frame. The attitude stays
+        as it is: the frames' rotation, ~1e-5 rad across a field, is below float32's noise."""
+        s, i, c, to_local = self._state, self.index, self.commander, self.frame.to_local
         q = tuple(s.q_body_to_ned[i].tolist())
+        home = c.home_ned_m
         return VehicleSnapshot(
             sysid=self.sysid,
             time_us=self.now_us,
-            pos_ned_m=tuple(s.pos_ned_m[i].tolist()),
-            vel_ned_m_s=tuple(s.vel_ned_m_s[i].tolist()),
+            pos_ned_m=to_local.position(tuple(s.pos_ned_m[i].tolist())),
+            vel_ned_m_s=to_local.vector(tuple(s.vel_ned_m_s[i].tolist())),
             q_body_to_ned=q,
             rate_body_rad_s=tuple(s.rate_body_rad_s[i].tolist()),
             euler_rad=euler_of(q),
             armed=c.armed,
             mode=c.mode,
             landed_state=c.landed_state,
-            prearm_ok=c.prearm_ok,
-            home=self.home,
-            home_ned_m=c.home_ned_m,
+            prearm_ok=c.prearm_ok(self.now_us),
+            origin=self.frame.origin,
+            origin_set_us=self.frame.set_at_us,
+            home_ned_m=None if home is None else to_local.position(home),
         )
+
+    def reset_origin(self, origin: GeoPoint) -> None:
+        """A new EKF origin (SET_GPS_GLOBAL_ORIGIN, or a test): local positions jump, the
+        vehicle stays where it is, GPS_GLOBAL_ORIGIN streams report the change."""
+        self.frame = VehicleFrame.of_origin(self.site, origin, self.now_us)
+        self._wake()
 
     # ---- MAVLink ----------------------------------------------------------------------------
     def streams_of(self, link: UdpLink) -> StreamSchedule:
@@ -203,12 +222,22 @@ class SimVehicle:
             for msg_id in self._streams[id(link)].due(now_us):
                 if snapshot is None:
                     snapshot = self.snapshot()
+                if msg_id == mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN and not self._origin_news(link):
+                    continue
                 fields = WIRE_FIELDS.get(msg_id)
                 if fields is None:
                     self.send(link, BUILDERS[msg_id](snapshot))
                 else:
                     self.send_fields(link, msg_id, fields(snapshot))
             link.flush(now_us)
+
+    def _origin_news(self, link: UdpLink) -> bool:
+        """PX4 streams GPS_GLOBAL_ORIGIN only when the origin changed since it last sent it."""
+        key = (self.frame.origin, self.frame.set_at_us)
+        if self._origin_sent.get(id(link)) == key:
+            return False
+        self._origin_sent[id(link)] = key
+        return True
 
     @property
     def next_emission_us(self) -> int:

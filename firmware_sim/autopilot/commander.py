@@ -28,6 +28,9 @@ from firmware_sim.clock.sim_clock import SimClock
 log = logging.getLogger(__name__)
 
 STREAM_MAX_GAP_US = 500_000  # PX4 wants offboard setpoints at >= 2 Hz before switching
+FAILSAFE_CYCLE_US = 100_000  # the failsafe state machine's update period (PX4 commander ~10 Hz)
+FAILSAFE_LATENCY_US = 40_000  # PX4 SIH: "Failsafe activated" 1.04-1.14 s after the last setpoint
+HEADING_NOTE_US = 1_000_000  # PX4 SIH's transient pre-arm failure, about a second after boot
 
 
 class Result(IntEnum):
@@ -53,12 +56,22 @@ Notify = Callable[[int, str], None]  # (MAV_SEVERITY, text) -> STATUSTEXT
 
 
 class Commander:
-    def __init__(self, params: ParamStore, prearm_ok: bool, notify: Notify, clock: SimClock):
+    """`mode` is what HEARTBEAT shows; `user_mode` is the mode last asked for (PX4's "intended
+    mode"), which a failsafe overrides while it lasts and which returns once it is over."""
+
+    def __init__(
+        self, params: ParamStore, prearm_ok: bool, notify: Notify, clock: SimClock,
+        prearm_delay_s: float = 0.0,
+    ) -> None:  # fmt: skip
         self.params = params
-        self.prearm_ok = prearm_ok
+        self._checks_pass = prearm_ok
+        self._prearm_at_us = round(prearm_delay_s * 1e6)
+        self._prearm_noted = False
         self._notify = notify
         self.armed = False
         self.mode = FlightMode.LOITER
+        self.user_mode = FlightMode.LOITER
+        self.failsafe = False
         self.land_detector = LandDetector()
         self.home_ned_m: tuple[float, float, float] | None = None
         self.nav = navigator.Navigator()
@@ -93,6 +106,10 @@ class Commander:
     def last_setpoint_us(self) -> int:
         return self._last_sp_us
 
+    def prearm_ok(self, now_us: int) -> bool:
+        """PX4's pre-arm checks: passed once the estimator has settled after boot."""
+        return self._checks_pass and now_us >= self._prearm_at_us
+
     def _say(self, severity: int, text: str) -> None:
         self.events.append((self.clock.now_us, text))
         self._notify(severity, text)
@@ -118,8 +135,10 @@ class Commander:
         return Result.ACCEPTED
 
     def _prearm_failure(self, now_us: int) -> str | None:
-        if not self.prearm_ok:
+        if not self._checks_pass:
             return "preflight checks failed"
+        if not self.prearm_ok(now_us):
+            return "heading estimate not stable"
         if self.mode.needs_rc:
             return "manual control lost (no RC)"
         if self.mode == FlightMode.OFFBOARD and not self.stream_ok(now_us):
@@ -137,6 +156,9 @@ class Commander:
         if self.armed:
             self._say(6, f"Disarmed ({why})")
         self.armed = False
+        if self.failsafe:  # over: the intended mode is back (PX4 after an RTL: OFFBOARD, not armable)
+            self.failsafe = False
+            self.mode = self.user_mode
 
     def set_mode(self, mode: FlightMode, now_us: int) -> Result:
         if mode.needs_rc:
@@ -150,6 +172,7 @@ class Commander:
         if mode == FlightMode.TAKEOFF:
             return self.takeoff(None)
         self._enter(mode)
+        self.user_mode, self.failsafe = mode, False
         return Result.ACCEPTED
 
     def takeoff(self, alt_above_home_m: float | None) -> Result:
@@ -159,13 +182,15 @@ class Commander:
         alt = self.params["MIS_TAKEOFF_ALT"] if alt_above_home_m is None else alt_above_home_m
         home_down = (self.home_ned_m or self._view.pos_ned_m)[2]
         self.nav.start_takeoff(self._view, home_down - alt)
-        self.mode = FlightMode.TAKEOFF
+        self.mode = self.user_mode = FlightMode.TAKEOFF
+        self.failsafe = False
         return Result.ACCEPTED
 
     def reposition(self, pos_ned_m: tuple[float, float, float]) -> Result:
         if not self.armed:
             return Result.DENIED
-        self.mode = FlightMode.LOITER
+        self.mode = self.user_mode = FlightMode.LOITER
+        self.failsafe = False
         self.nav.hold_at(pos_ned_m, None if self._view is None else self._view.yaw_rad)
         return Result.ACCEPTED
 
@@ -208,12 +233,27 @@ class Commander:
             self._took_off = True
         elif not was_landed:
             self._landed_since_us = now_us
+        self._note_prearm(now_us)
         self._auto_disarm(now_us)
-        self._check_offboard_loss(now_us)
+        if now_us % FAILSAFE_CYCLE_US < 20_000:  # the control tick that starts a failsafe cycle
+            self._check_offboard_loss(now_us)
         if self.mode == FlightMode.TAKEOFF and self.nav.takeoff_done(view):
             self.mode = FlightMode.LOITER
+            if self.user_mode == FlightMode.TAKEOFF:
+                self.user_mode = FlightMode.LOITER
         request = self._request(now_us, view)
         return request
+
+    def _note_prearm(self, now_us: int) -> None:
+        """PX4 says why it is not ready: SIH's heading estimate for a second or so after boot."""
+        if self._prearm_noted:
+            return
+        if not self._checks_pass:
+            self._prearm_noted = True
+            self._say(4, "Preflight Fail: preflight checks failed")
+        elif self._prearm_at_us > HEADING_NOTE_US and now_us >= HEADING_NOTE_US:
+            self._prearm_noted = True
+            self._say(4, "Preflight Fail: heading estimate not stable")
 
     def record_thrust(self, thrust: float) -> None:
         self._last_thrust = thrust
@@ -229,21 +269,22 @@ class Commander:
             self._disarm("auto" if self._took_off else "no takeoff")
 
     def _check_offboard_loss(self, now_us: int) -> None:
-        if self.mode != FlightMode.OFFBOARD:
+        """Checked once per failsafe cycle: acts at the first cycle COM_OF_LOSS_T plus
+        FAILSAFE_LATENCY_US after the last setpoint (PX4 SIH: 1.04-1.14 s for 1.0 s)."""
+        if self.mode != FlightMode.OFFBOARD or not self.armed:  # disarmed: nothing to make safe
             return
-        if now_us - self._last_sp_us <= self.params["COM_OF_LOSS_T"] * 1e6:
+        if now_us - FAILSAFE_LATENCY_US - self._last_sp_us <= self.params["COM_OF_LOSS_T"] * 1e6:
             return
         action = int(self.params["COM_OBL_RC_ACT"])
-        self._say(4, f"Failsafe: offboard lost, action {action}")
-        target = OFFBOARD_LOSS_ACTION.get(action, FlightMode.POSCTL)
+        self._say(4, "Failsafe activated: no offboard, action " + str(action))
+        self.failsafe = True
+        target = OFFBOARD_LOSS_ACTION.get(action, FlightMode.RTL)
         if target is not None:
             self._enter(target)
         elif action == DISARM_ACTION:
             self._disarm("offboard loss")
-            self._enter(FlightMode.POSCTL)
         else:
             self.terminate()
-            self._enter(FlightMode.POSCTL)
 
     def _request(self, now_us: int, view: VehicleView) -> ControlRequest:
         if not self.armed:

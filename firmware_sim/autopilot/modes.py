@@ -83,11 +83,13 @@ class FlightMode(Enum):
         return self in (FlightMode.MANUAL, FlightMode.STABILIZED, FlightMode.ACRO)
 
 
-# COM_OBL_RC_ACT values -> the mode the failsafe switches to (None: special action).
+# COM_OBL_RC_ACT values -> the mode the failsafe switches to (None: special action). The mock
+# has no RC, and without RC PX4 cannot fly the manual ones: Position goes straight to Return
+# (measured on PX4 SIH), and so, by the same fallback, do Altitude and Stabilized.
 OFFBOARD_LOSS_ACTION: dict[int, FlightMode | None] = {
-    0: FlightMode.POSCTL,
-    1: FlightMode.ALTCTL,
-    2: FlightMode.ALTCTL,  # Stabilized without sticks would drift; PX4 falls back to altitude
+    0: FlightMode.RTL,
+    1: FlightMode.RTL,
+    2: FlightMode.RTL,
     3: FlightMode.RTL,
     4: FlightMode.LAND,
     5: FlightMode.LOITER,

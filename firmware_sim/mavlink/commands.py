@@ -82,7 +82,7 @@ def _altitude_above_home_m(v: SimVehicle, c: Command, alt: float) -> float | Non
     if c.frame in GLOBAL_RELATIVE_FRAMES:
         return alt
     home_down = (v.commander.home_ned_m or (0.0, 0.0, 0.0))[2]
-    return alt - (v.home.alt_m - home_down)  # PX4: NAV_TAKEOFF param7 is AMSL
+    return alt - (v.site.alt_m - home_down)  # PX4: NAV_TAKEOFF param7 is AMSL
 
 
 def _takeoff(v: SimVehicle, link: UdpLink, c: Command) -> Result:
@@ -100,7 +100,7 @@ def _rtl(v: SimVehicle, link: UdpLink, c: Command) -> Result:
 def _reposition(v: SimVehicle, link: UdpLink, c: Command) -> Result:
     here = v.view().pos_ned_m
     lat, lon, alt = c.params[4], c.params[5], c.params[6]
-    north, east, _ = here if math.isnan(lat) else geo.global_to_ned(v.home, lat, lon, 0.0)
+    north, east, _ = here if math.isnan(lat) else geo.global_to_ned(v.site, lat, lon, 0.0)
     above_home = _altitude_above_home_m(v, c, alt)
     home_down = (v.commander.home_ned_m or (0.0, 0.0, 0.0))[2]
     down = here[2] if above_home is None else home_down - above_home
@@ -111,7 +111,7 @@ def _set_home(v: SimVehicle, link: UdpLink, c: Command) -> Result:
     if as_int(c.params[0]) == 1:
         v.commander.set_home(v.view().pos_ned_m)
     else:
-        v.commander.set_home(tuple(geo.global_to_ned(v.home, *c.params[4:7])))  # type: ignore[arg-type]
+        v.commander.set_home(tuple(geo.global_to_ned(v.site, *c.params[4:7])))  # type: ignore[arg-type]
     return Result.ACCEPTED
 
 

@@ -6,6 +6,7 @@ and logged. Nothing a client sends can stop the fleet.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Callable
 from typing import TYPE_CHECKING
@@ -16,6 +17,7 @@ from firmware_sim.autopilot import setpoints
 from firmware_sim.autopilot.params import UnknownParamError, from_wire
 from firmware_sim.mavlink import commands
 from firmware_sim.mavlink.link import UdpLink
+from flightmath.geodesy import GeoPoint
 
 if TYPE_CHECKING:
     from firmware_sim.vehicle import SimVehicle
@@ -56,7 +58,14 @@ def _position_target(v: SimVehicle, link: UdpLink, msg: M.MAVLink_message) -> No
     except setpoints.SetpointRejected as exc:
         v.commander.on_rejected_setpoint(str(exc))
         return
-    v.commander.on_setpoint(sp, v.now_us)
+    pos, vel = v.frame.setpoint_to_world(sp.pos_ned_m, sp.vel_ned_m_s)  # the autopilot flies the world
+    v.commander.on_setpoint(dataclasses.replace(sp, pos_ned_m=pos, vel_ned_m_s=vel), v.now_us)
+
+
+def _set_gps_global_origin(v: SimVehicle, link: UdpLink, msg: M.MAVLink_message) -> None:
+    """PX4's EKF takes a new origin: the vehicle stays put, its local position jumps."""
+    if msg.target_system in (0, v.sysid):
+        v.reset_origin(GeoPoint.from_mavlink(msg.latitude, msg.longitude, msg.altitude))
 
 
 def _timesync(v: SimVehicle, link: UdpLink, msg: M.MAVLink_message) -> None:
@@ -112,6 +121,7 @@ TABLE: dict[str, Handler] = {
     "COMMAND_INT": commands.execute,
     "SET_ATTITUDE_TARGET": _attitude_target,
     "SET_POSITION_TARGET_LOCAL_NED": _position_target,
+    "SET_GPS_GLOBAL_ORIGIN": _set_gps_global_origin,
     "TIMESYNC": _timesync,
     "PARAM_REQUEST_LIST": _param_request_list,
     "PARAM_REQUEST_READ": _param_request_read,

@@ -6,7 +6,7 @@ from typing import NamedTuple
 
 from firmware_sim.autopilot.commander import LandedState
 from firmware_sim.autopilot.modes import FlightMode
-from firmware_sim.config import HomeConfig
+from flightmath.geodesy import GeoPoint
 
 
 class VehicleSnapshot(NamedTuple):
@@ -15,7 +15,7 @@ class VehicleSnapshot(NamedTuple):
 
     sysid: int
     time_us: int
-    pos_ned_m: tuple[float, float, float]
+    pos_ned_m: tuple[float, float, float]  # the vehicle's own EKF frame (around `origin`)
     vel_ned_m_s: tuple[float, float, float]
     q_body_to_ned: tuple[float, float, float, float]
     rate_body_rad_s: tuple[float, float, float]
@@ -24,8 +24,9 @@ class VehicleSnapshot(NamedTuple):
     mode: FlightMode
     landed_state: LandedState
     prearm_ok: bool
-    home: HomeConfig  # the shared origin of the local frame
-    home_ned_m: tuple[float, float, float] | None  # this vehicle's home (where it armed)
+    origin: GeoPoint  # the EKF origin: GPS_GLOBAL_ORIGIN
+    origin_set_us: int  # when it was set (GPS_GLOBAL_ORIGIN.time_usec)
+    home_ned_m: tuple[float, float, float] | None  # home, own frame (set at boot and on arming)
 
     @property
     def time_boot_ms(self) -> int:

@@ -13,9 +13,9 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from firmware_sim import geo
 from firmware_sim.mavlink import codec
 from firmware_sim.mavlink.snapshot import VehicleSnapshot
+from flightmath.geodesy import MapProjection
 
 # Simulated wall-clock epoch (2026-01-01T00:00:00Z) so SYSTEM_TIME is deterministic too.
 SIM_EPOCH_UNIX_US = 1_767_225_600_000_000
@@ -65,8 +65,9 @@ def local_position_ned_fields(s: VehicleSnapshot) -> Fields:
 
 
 def global_position_int_fields(s: VehicleSnapshot) -> Fields:
-    lat, lon, alt = geo.ned_to_global(s.home, s.pos_ned_m)
-    home_down = (s.home_ned_m or (0.0, 0.0, 0.0))[2]
+    p = MapProjection(s.origin).reproject(s.pos_ned_m)
+    lat, lon, alt = p.lat_deg, p.lon_deg, p.alt_m
+    home_down = (s.home_ned_m or s.pos_ned_m)[2]
     heading = math.degrees(s.euler_rad[2]) % 360.0
     vn, ve, vd = (round(v * 100) for v in s.vel_ned_m_s)
     return (s.time_boot_ms, round(lat * 1e7), round(lon * 1e7), round(alt * 1000),
@@ -114,11 +115,11 @@ def extended_sys_state(s: VehicleSnapshot) -> mavlink.MAVLink_message:
 
 def home_position(s: VehicleSnapshot) -> mavlink.MAVLink_message:
     home = s.home_ned_m or s.pos_ned_m
-    lat, lon, alt = geo.ned_to_global(s.home, home)
+    lat_e7, lon_e7, alt_mm = MapProjection(s.origin).reproject(home).to_mavlink()
     return mavlink.MAVLink_home_position_message(
-        latitude=round(lat * 1e7),
-        longitude=round(lon * 1e7),
-        altitude=round(alt * 1000),
+        latitude=lat_e7,
+        longitude=lon_e7,
+        altitude=alt_mm,
         x=home[0],
         y=home[1],
         z=home[2],
@@ -128,6 +129,12 @@ def home_position(s: VehicleSnapshot) -> mavlink.MAVLink_message:
         approach_z=0.0,
         time_usec=s.time_us,
     )
+
+
+def gps_global_origin(s: VehicleSnapshot) -> mavlink.MAVLink_message:
+    """The EKF origin of LOCAL_POSITION_NED; streamed, PX4 sends it only when it changed."""
+    lat_e7, lon_e7, alt_mm = s.origin.to_mavlink()
+    return mavlink.MAVLink_gps_global_origin_message(lat_e7, lon_e7, alt_mm, s.origin_set_us)
 
 
 def odometry(s: VehicleSnapshot) -> mavlink.MAVLink_message:
@@ -203,6 +210,7 @@ BUILDERS: dict[int, Builder] = {
     mavlink.MAVLINK_MSG_ID_SYS_STATUS: sys_status,
     mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: extended_sys_state,
     mavlink.MAVLINK_MSG_ID_HOME_POSITION: home_position,
+    mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: gps_global_origin,
     mavlink.MAVLINK_MSG_ID_ODOMETRY: odometry,
     mavlink.MAVLINK_MSG_ID_SYSTEM_TIME: system_time,
     mavlink.MAVLINK_MSG_ID_BATTERY_STATUS: battery_status,

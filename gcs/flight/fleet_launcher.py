@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from firmware_sim.config import ClockConfig, FleetConfig, NetworkConfig, VehicleConfig
+from firmware_sim.config import ClockConfig, FleetConfig, HomeConfig, NetworkConfig, VehicleConfig
 from firmware_sim.fleet import Fleet
 from gcs.flight.plan import AircraftPlan
 from gcs.mission.model import Mission
@@ -37,8 +37,14 @@ def vehicle_config_toml(mission: Mission, plan: Sequence[AircraftPlan]) -> str:
     """
     vehicles = fleet_vehicles(mission, plan)
     first = vehicles[0]
+    site = fleet_site(mission)
     lines = [
         f"# firmware-sim vehicle config for mission {mission.name!r}: {len(vehicles)} vehicles",
+        "[home]  # the mission's site: spawn points are NED from here",
+        f"lat_deg = {site.lat_deg!r}",
+        f"lon_deg = {site.lon_deg!r}",
+        f"alt_m = {site.alt_m!r}",
+        "",
         "[defaults]",
         f"mass_kg = {first.mass_kg!r}",
         f"drag_n_s_m = {first.drag_n_s_m!r}",
@@ -49,6 +55,14 @@ def vehicle_config_toml(mission: Mission, plan: Sequence[AircraftPlan]) -> str:
         x, y, z = vc.spawn_ned_m
         lines += ["", f"[[vehicles]]  # {p.name}, sysid {p.sysid}", f"spawn_ned_m = [{x!r}, {y!r}, {z!r}]"]
     return "\n".join(lines) + "\n"
+
+
+def fleet_site(mission: Mission) -> HomeConfig:
+    """The mock's world is around the mission's site (spawn points are in that frame); without
+    a site, around PX4 SIH's default location, and the common frame is l0's EKF origin."""
+    if mission.site is None:
+        return HomeConfig()
+    return HomeConfig(mission.site.lat_deg, mission.site.lon_deg, mission.site.alt_m)
 
 
 def mission_fleet(
@@ -70,6 +84,7 @@ def mission_fleet(
     return Fleet(
         FleetConfig(
             vehicles=vehicles,
+            home=fleet_site(mission),
             network=NetworkConfig(
                 api_remote_base_port=api_base_port,
                 api_local_base_port=fleet_base_port,

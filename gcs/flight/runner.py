@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from flightmath.geodesy import GeoPoint
 from gcs.agents.controllers import build_agents
 from gcs.bus.zenoh_bus import BusConfig
 from gcs.clock import SimClock, WallClock
@@ -26,6 +27,7 @@ from gcs.mavlink.transport import UdpLink
 from gcs.mission.model import LeaderLaw, Mission
 from gcs.vehicle.config import VehicleConfig
 from gcs.vehicle.driver import LockstepDriver, RealtimeDriver, VehicleLink
+from gcs.vehicle.frames import SiteReference, VehicleFrame
 from gcs.vehicle.state_machine import Vehicle
 
 log = logging.getLogger(__name__)
@@ -86,6 +88,7 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
         if len(urls) != len(plan):
             raise ValueError(f"--connect gave {len(urls)} links for {len(plan)} aircraft")
         links: list[VehicleLink] = []
+        site = mission_site(mission)
         for p, url in zip(plan, urls, strict=True):
             udp = await UdpLink.open(url)
             stack.callback(udp.close)
@@ -98,7 +101,8 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
                 extra_streams_hz=UNUSED_STREAMS_OFF,
             )  # fmt: skip
             encoder = Encoder(opts.gcs_sysid, opts.gcs_compid)
-            links.append(VehicleLink(Vehicle(config, clock, encoder), channel))
+            vehicle = Vehicle(config, clock, encoder, VehicleFrame(p.name, site))
+            links.append(VehicleLink(vehicle, channel))
         vehicles = {lk.vehicle.name: lk.vehicle for lk in links}
         driver = (
             LockstepDriver(links, clock)  # type: ignore[arg-type]
@@ -117,6 +121,14 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
         result = await flight.run()
         result.messages = {lk.vehicle.name: _message_counts(lk) for lk in links}
         return result
+
+
+def mission_site(mission: Mission) -> SiteReference:
+    """The common frame's reference: the mission's [site], else the first aircraft's origin."""
+    if mission.site is None:
+        return SiteReference(adopt_from=mission.agent_names[0])
+    s = mission.site
+    return SiteReference(site=GeoPoint(s.lat_deg, s.lon_deg, s.alt_m))
 
 
 def _tap(recorder: Any, name: str):  # type: ignore[no-untyped-def]

@@ -167,6 +167,11 @@ def land_params() -> tuple[int, tuple[float, ...]]:
     return ids.MAV_CMD_NAV_LAND, (0.0, 0.0, 0.0, _NAN, _NAN, _NAN, _NAN)
 
 
+def request_message_params(message_id: int) -> tuple[int, tuple[float, ...]]:
+    """MAV_CMD_REQUEST_MESSAGE: send `message_id` once."""
+    return ids.MAV_CMD_REQUEST_MESSAGE, (float(message_id),)
+
+
 def message_interval_params(message_id: int, rate_hz: float) -> tuple[int, tuple[float, ...]]:
     """SET_MESSAGE_INTERVAL: param2 in microseconds; rate <= 0 stops the stream (-1)."""
     interval_us = 1e6 / rate_hz if rate_hz > 0 else -1.0

@@ -18,6 +18,7 @@ from gcs.mission.model import (
     Mission,
     Objectives,
     Reference,
+    Site,
     VehicleParams,
 )
 from gcs.mission.toml_table import MissionConfigError, Table
@@ -75,6 +76,7 @@ def _mission(root: Table, path: Path) -> Mission:
         clusters=tuple(_finished(_cluster, t) for t in root.tables("clusters")),
         disturbance=_finished(_disturbance, root.table("disturbance")),
         objectives=_finished(_objectives, root.table("objectives")),
+        site=_finished(_site, root.table("site")) if root.has("site") else None,
     )
     top.finish()
     leaders.finish()
@@ -188,6 +190,15 @@ def _disturbance(t: Table) -> Disturbance:
         omega_rad_s=t.vec3("omega_rad_s", [0.0, 0.0, 0.0]),
         phase_rad=t.vec3("phase_rad", [0.0, 0.0, 0.0]),
     )
+
+
+def _site(t: Table) -> Site:
+    lat, lon = t.number("lat_deg"), t.number("lon_deg")
+    if not -90.0 < lat < 90.0:
+        raise t.error("lat_deg", "a latitude in (-90, 90) degrees", lat)
+    if not -180.0 <= lon <= 180.0:
+        raise t.error("lon_deg", "a longitude in [-180, 180] degrees", lon)
+    return Site(lat_deg=lat, lon_deg=lon, alt_m=t.number("alt_m"))
 
 
 def _objectives(t: Table) -> Objectives:

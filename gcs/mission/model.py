@@ -127,6 +127,15 @@ class Objectives:
 
 
 @dataclass(frozen=True)
+class Site:
+    """The common frame's reference point on the ground (WGS84 degrees, metres AMSL)."""
+
+    lat_deg: float
+    lon_deg: float
+    alt_m: float
+
+
+@dataclass(frozen=True)
 class Mission:
     name: str
     source: str
@@ -146,6 +155,7 @@ class Mission:
     clusters: tuple[Cluster, ...]
     disturbance: Disturbance
     objectives: Objectives
+    site: Site | None = None  # None: the EKF origin of the first aircraft (gcs.vehicle.frames)
 
     @property
     def followers(self) -> tuple[FollowerSpec, ...]:

@@ -72,8 +72,14 @@ VEHICLE_TELEMETRY = _obj(
         "ang_vel_frd_rad_s": _opt(VEC3), "px4_main_mode": {"type": "integer"},
         "px4_sub_mode": {"type": "integer"}, "landed_state": {"type": "integer"},
         "system_status": {"type": "integer"}, "heartbeats": {"type": "integer"},
+        "origin_lat_lon_alt": _opt(VEC3), "home_ned_m": _opt(VEC3),
+        "prearm_ok": {"type": ["boolean", "null"]}, "preflight_text": {"type": "string"},
     },
 )  # fmt: skip
+VEHICLE_TELEMETRY["description"] = (
+    "What the state machine knew of one vehicle this period; positions in the mission's common "
+    "NED frame (the vehicle's own LOCAL_POSITION_NED placed through its EKF origin)."
+)
 EVENT = _obj(
     {"t_s": NUM, "kind": {"type": "string"}, "vehicle": {"type": ["string", "null"]}},
     {"detail": {"type": "string"}, "data": {"type": "object"}},

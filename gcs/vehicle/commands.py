@@ -12,6 +12,15 @@ def command_name(command: int) -> str:
     return f"{ids.COMMAND_NAMES.get(command, 'MAV_CMD')} ({command})"
 
 
+_MAIN = {1: "MANUAL", 2: "ALTCTL", 3: "POSCTL", 4: "AUTO", 5: "ACRO", 6: "OFFBOARD", 7: "STABILIZED"}
+_AUTO = {2: "TAKEOFF", 3: "LOITER", 4: "MISSION", 5: "RTL", 6: "LAND"}
+
+
+def px4_mode_name(main_mode: int, sub_mode: int) -> str:
+    name = _MAIN.get(main_mode, f"mode {main_mode}")
+    return f"{name}_{_AUTO.get(sub_mode, sub_mode)}" if main_mode == 4 else name
+
+
 class VehicleError(Exception):
     """Base of the errors a vehicle's state machine ends in; each names the vehicle."""
 
@@ -38,6 +47,17 @@ class VehicleLost(VehicleError):
     def __init__(self, vehicle: str, silent_s: float) -> None:
         super().__init__(vehicle, f"lost: no heartbeat for {silent_s:.1f} s")
         self.silent_s = silent_s
+
+
+class AutopilotTookOver(VehicleLost):
+    """Out of OFFBOARD while we fly it: a failsafe (PX4 without RC: offboard loss -> AUTO_RTL)
+    or a pilot has the vehicle. Lost to the formation, left to its autopilot."""
+
+    def __init__(self, vehicle: str, main_mode: int, sub_mode: int) -> None:
+        mode = px4_mode_name(main_mode, sub_mode)
+        VehicleError.__init__(self, vehicle, f"lost: the autopilot took over ({mode})")
+        self.silent_s = 0.0
+        self.main_mode, self.sub_mode = main_mode, sub_mode
 
 
 class PhaseTimeout(VehicleError):

@@ -12,8 +12,8 @@ from gcs.vehicle.telemetry import Vec3
 
 class Phase(enum.Enum):
     DISCOVER = "discover"  # waiting for the autopilot's first HEARTBEAT
-    CONFIGURE = "configure"  # SET_MESSAGE_INTERVAL, then first position and attitude
-    ARM = "arm"
+    CONFIGURE = "configure"  # SET_MESSAGE_INTERVAL, then EKF origin, position and attitude
+    ARM = "arm"  # pre-arm checks passed, then armed
     TAKEOFF = "takeoff"  # NAV_TAKEOFF to the start point's height
     GOTO_START = "goto_start"  # pre-stream position setpoints, OFFBOARD, fly to start
     READY = "ready"  # holding the start point in OFFBOARD
@@ -31,7 +31,7 @@ class Phase(enum.Enum):
 @dataclass(frozen=True)
 class VehicleConfig:
     name: str
-    start_ned_m: Vec3  # in the shared local NED frame; the takeoff height is -start_ned_m[2]
+    start_ned_m: Vec3  # in the mission's common NED frame (`gcs.vehicle.frames`)
     sysid: int | None = None  # None: adopt the first autopilot heard on this link
     start_yaw_ned_rad: float = 0.0
     control_rate_hz: float = 50.0  # LOCAL_POSITION_NED and ATTITUDE_QUATERNION rate
@@ -41,10 +41,8 @@ class VehicleConfig:
     heartbeat_timeout_s: float = 3.0  # silent this long after discovery: LOST
     discover_timeout_s: float | None = 30.0  # never heard from this long: LOST (None: wait)
     gcs_heartbeat_period_s: float = 1.0
-    # NAV_TAKEOFF param7 is AMSL (PX4): home altitude + start height. CONFIGURE waits for
-    # home from HOME_POSITION or GLOBAL_POSITION_INT unless this fallback is given.
-    home_alt_amsl_m: float | None = None
-    configure_timeout_s: float = 20.0  # for first position, attitude and home altitude
+    configure_timeout_s: float = 20.0  # for the EKF origin, first position and attitude
+    prearm_timeout_s: float = 30.0  # PX4 passes pre-arm 4-6 s after boot
     takeoff_tolerance_m: float = 0.5  # close enough in height to go on to the start point
     takeoff_timeout_s: float = 30.0
     prestream_s: float = 0.5  # PX4 wants a setpoint stream before it accepts OFFBOARD
@@ -53,4 +51,4 @@ class VehicleConfig:
     goto_start_timeout_s: float = 60.0
     disarm_grace_s: float = 3.0  # landed but still armed this long: disarm ourselves
     landing_timeout_s: float = 60.0
-    landed_height_m: float = 0.15  # landed test when the autopilot reports no landed state
+    landed_height_m: float = 0.15  # above home: landed, when the autopilot reports no landed state

@@ -22,6 +22,7 @@ from gcs.mavlink.channel import FrameTap, MavlinkChannel
 from gcs.mavlink.codec import Encoder, Frame
 from gcs.mavlink.transport import UdpLink
 from gcs.vehicle.config import VehicleConfig
+from gcs.vehicle.frames import VehicleFrame
 from gcs.vehicle.state_machine import Vehicle
 
 log = logging.getLogger(__name__)
@@ -56,11 +57,12 @@ class VehicleLink:
         clock: Clock,
         tap: FrameTap | None = None,
         encoder: Encoder | None = None,
+        frame: VehicleFrame | None = None,
     ) -> VehicleLink:
         """A vehicle on its own UDP link (see `gcs.mavlink.transport` for the URL forms)."""
         link = await UdpLink.open(url)
         channel = MavlinkChannel(link, clock, tap=tap, vehicle_sysid=config.sysid or 0)
-        return cls(Vehicle(config, clock, encoder), channel)
+        return cls(Vehicle(config, clock, encoder, frame), channel)
 
     def close(self) -> None:
         self.channel.close()

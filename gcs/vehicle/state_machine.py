@@ -22,9 +22,12 @@ from gcs.mavlink.codec import (
     land_params,
     message_interval_params,
     px4_set_mode_params,
+    request_message_params,
     takeoff_params,
 )
 from gcs.vehicle.commands import (
+    AutopilotTookOver,
+    CommandRefused,
     CommandStep,
     PendingCommand,
     PhaseTimeout,
@@ -32,18 +35,31 @@ from gcs.vehicle.commands import (
     VehicleLost,
 )
 from gcs.vehicle.config import Phase, VehicleConfig
-from gcs.vehicle.telemetry import Quat, TelemetryTracker, VehicleTelemetry
+from gcs.vehicle.frames import SiteReference, VehicleFrame
+from gcs.vehicle.telemetry import Quat, TelemetryTracker, Vec3, VehicleTelemetry
 
 log = logging.getLogger(__name__)
 
 
+ORIGIN_REQUEST_PERIOD_S = 1.0
+# Refusals that pre-arm checks still settling give; ARM retries them until its timeout.
+_RETRYABLE = (ids.MAV_RESULT_TEMPORARILY_REJECTED, ids.MAV_RESULT_DENIED, ids.MAV_RESULT_FAILED)
+
+
 class Vehicle:
-    def __init__(self, config: VehicleConfig, clock: Clock, encoder: Encoder | None = None):
+    """`frame` places this vehicle's own local frame in the mission's (`gcs.vehicle.frames`);
+    without one, its own EKF origin is the site."""
+
+    def __init__(
+        self, config: VehicleConfig, clock: Clock, encoder: Encoder | None = None,
+        frame: VehicleFrame | None = None,
+    ) -> None:  # fmt: skip
         self.config = config
         self._clock = clock
         self._enc = encoder or Encoder()
         self.sysid: int | None = config.sysid
-        self._tracker = TelemetryTracker(config.sysid or 0)
+        frame = frame or VehicleFrame(config.name, SiteReference(adopt_from=config.name))
+        self._tracker = TelemetryTracker(config.sysid or 0, frame)
         self.phase = Phase.DISCOVER
         self.error: VehicleError | None = None
         self._phase_since_s = clock.now_s()
@@ -52,6 +68,9 @@ class Vehicle:
         self._last_gcs_heartbeat_s = float("-inf")
         self._stream_since_s: float | None = None  # GOTO_START: first setpoint sent
         self._offboard_requested = False
+        self._arm_retry_at_s: float | None = None  # ARM: a refused arm is sent again then
+        self._arm_sent = False  # ARM: the arm command is out (or was accepted)
+        self._origin_asked_s = float("-inf")  # CONFIGURE: last REQUEST_MESSAGE for the origin
         self._landed_armed_since_s: float | None = None
         self._disarm_sent = False
         self._attitude_sp: tuple[Quat, float] | None = None
@@ -67,6 +86,10 @@ class Vehicle:
     @property
     def telemetry(self) -> VehicleTelemetry:
         return self._tracker.telemetry
+
+    @property
+    def frame(self) -> VehicleFrame:
+        return self._tracker.frame
 
     @property
     def active(self) -> bool:
@@ -177,15 +200,17 @@ class Vehicle:
                 # us early; only the fleet's period-end requests should.
                 streams[ids.MSG_ID_TIMESYNC] = 0.0
             streams |= {ids.MSG_ID_LOCAL_POSITION_NED: rate, ids.MSG_ID_ATTITUDE_QUATERNION: rate}
+            # PX4 streams its origin only when it changes: at 1 Hz we learn of a reset in 1 s.
+            streams[ids.MSG_ID_GPS_GLOBAL_ORIGIN] = 1.0
             streams.update(self.config.extra_streams_hz)
             self._queue.extend(message_interval_params(m, hz) for m, hz in streams.items())
         elif phase is Phase.ARM:
-            self._queue.append(arm_params(True))
+            self._arm_retry_at_s, self._arm_sent = None, False
+            if not self.telemetry.armed and self.telemetry.px4_main_mode == ids.PX4_MAIN_MODE_OFFBOARD:
+                # PX4 left in OFFBOARD by a failsafe landing refuses to arm until the mode changes.
+                self._queue.append(px4_set_mode_params(ids.PX4_MAIN_MODE_AUTO, ids.PX4_AUTO_SUB_MODE_LOITER))
         elif phase is Phase.TAKEOFF:
-            home = self._home_alt_amsl_m()
-            assert home is not None, "CONFIGURE waits for it"
-            alt = home - self.config.start_ned_m[2]
-            self._queue.append(takeoff_params(alt, self.config.start_yaw_ned_rad))
+            self._queue.append(takeoff_params(self._start_amsl_m(), self.config.start_yaw_ned_rad))
         elif phase is Phase.LANDING:
             self._queue.append(land_params())
             self._landed_armed_since_s = None
@@ -202,13 +227,17 @@ class Vehicle:
             self.phase = Phase.FAILED
 
     def _check_alive(self, now_s: float) -> None:
-        last = self.telemetry.last_heartbeat_s
+        tel = self.telemetry
+        last = tel.last_heartbeat_s
         if last is None:
             limit = self.config.discover_timeout_s
             if limit is not None and now_s - self._phase_since_s > limit:
                 raise VehicleLost(self.name, now_s - self._phase_since_s)
         elif now_s - last > self.config.heartbeat_timeout_s:
             raise VehicleLost(self.name, now_s - last)
+        if self.phase in (Phase.READY, Phase.MISSION) and tel.px4_main_mode != ids.PX4_MAIN_MODE_OFFBOARD:
+            # A failsafe (PX4: offboard loss -> AUTO_RTL) or a pilot has the vehicle now.
+            raise AutopilotTookOver(self.name, tel.px4_main_mode, tel.px4_sub_mode)
 
     def _commands(self, now_s: float) -> tuple[bool, list[bytes]]:
         """Run the phase's command queue one at a time; True once all were accepted."""
@@ -235,12 +264,25 @@ class Vehicle:
         if now_s - self._phase_since_s > limit_s:
             raise PhaseTimeout(self.name, self.phase.name, limit_s, waiting_for)
 
+    def _start_local(self) -> Vec3:
+        """The start point in the vehicle's own frame, the one its setpoints are in."""
+        to_local = self.frame.to_local
+        assert to_local is not None, "CONFIGURE waits for the frame"
+        return to_local.position(self.config.start_ned_m)
+
+    def _start_amsl_m(self) -> float:
+        """NAV_TAKEOFF's altitude: PX4 reads it as AMSL, and local down is origin altitude
+        minus altitude, so every vehicle climbs to the start point's height, whatever its home."""
+        origin = self.frame.origin
+        assert origin is not None, "CONFIGURE waits for the frame"
+        return origin.alt_m - self._start_local()[2]
+
     def _hold_start(self, now_s: float) -> bytes:
         assert self.sysid is not None
         return self._enc.set_position_target_local_ned(
             int(now_s * 1000),
             self.sysid,
-            self.config.start_ned_m,
+            self._start_local(),
             (0.0, 0.0, 0.0),
             self.config.start_yaw_ned_rad,
         )
@@ -255,33 +297,61 @@ class Vehicle:
     def _configure(self, now_s: float) -> list[bytes]:
         done, out = self._commands(now_s)
         tel = self.telemetry
-        known = tel.pos_ned_m is not None and tel.q_wxyz is not None
-        if done and known and self._home_alt_amsl_m() is not None:
+        known = tel.pos_ned_m is not None and tel.q_wxyz is not None  # position: needs the frame
+        if done and known:
             self._enter(Phase.ARM)
-            out += self._commands(now_s)[1]
+            return out + self._arm(now_s)
+        if tel.origin_lat_lon_alt is None:
+            waiting = "GPS_GLOBAL_ORIGIN (the vehicle's EKF origin)"
+            if done and now_s - self._origin_asked_s >= ORIGIN_REQUEST_PERIOD_S:
+                # PX4 streams it once, when its EKF gets an origin: a lost frame is asked for
+                # again; the ACK is not waited for (FAILED while the EKF has no origin yet).
+                self._origin_asked_s = now_s
+                assert self.sysid is not None
+                command, params = request_message_params(ids.MSG_ID_GPS_GLOBAL_ORIGIN)
+                out.append(self._enc.command_long(self.sysid, command, params))
+        elif not self.frame.known:
+            waiting = f"the mission site ({self.frame.reference.source})"
         else:
-            self._timed_out(now_s, self.config.configure_timeout_s, "position, attitude and home altitude")
+            waiting = "position and attitude"
+        self._timed_out(now_s, self.config.configure_timeout_s, waiting)
         return out
 
-    def _home_alt_amsl_m(self) -> float | None:
-        home = self.telemetry.home_alt_amsl_m
-        return self.config.home_alt_amsl_m if home is None else home
-
     def _arm(self, now_s: float) -> list[bytes]:
-        done, out = self._commands(now_s)
-        if done:
+        """Pre-arm first (PX4 passes 4-6 s after boot), then arm; a refusal while the checks
+        settle is retried until `prearm_timeout_s`, and the timeout names the failing check."""
+        try:
+            done, out = self._commands(now_s)
+        except CommandRefused as err:
+            if err.command != ids.MAV_CMD_COMPONENT_ARM_DISARM or err.result not in _RETRYABLE:
+                raise
+            log.info("vehicle %s: %s; trying again", self.name, err)
+            self._pending, self._arm_sent = None, False
+            self._arm_retry_at_s = now_s + self.config.command.timeout_s
+            done, out = True, []
+        if done and self._arm_sent:
             self._enter(Phase.TAKEOFF)
+            return out + self._commands(now_s)[1]
+        tel = self.telemetry
+        retry_due = self._arm_retry_at_s is None or now_s >= self._arm_retry_at_s
+        if done and tel.prearm_ok is not False and retry_due:
+            self._arm_sent = True
+            self._queue.append(arm_params(True))
             out += self._commands(now_s)[1]
+        last = tel.preflight_text or ("pre-arm checks not passed" if tel.prearm_ok is False else "")
+        waiting = "arming" + (f" (last: {last!r})" if last else "")
+        self._timed_out(now_s, self.config.prearm_timeout_s, waiting)
         return out
 
     def _takeoff(self, now_s: float) -> list[bytes]:
         done, out = self._commands(now_s)
-        height = self.telemetry.height_m
-        target = -self.config.start_ned_m[2]
-        if done and height is not None and height >= target - self.config.takeoff_tolerance_m:
+        pos = self.telemetry.pos_ned_m
+        target_down = self.config.start_ned_m[2]
+        if done and pos is not None and pos[2] <= target_down + self.config.takeoff_tolerance_m:
             self._enter(Phase.GOTO_START)
             return out + self._goto_start(now_s)
-        self._timed_out(now_s, self.config.takeoff_timeout_s, f"height {target:g} m")
+        waiting = f"the start height ({-target_down:g} m above the site)"
+        self._timed_out(now_s, self.config.takeoff_timeout_s, waiting)
         return out
 
     def _goto_start(self, now_s: float) -> list[bytes]:
@@ -294,7 +364,8 @@ class Vehicle:
             self._queue.append(px4_set_mode_params(ids.PX4_MAIN_MODE_OFFBOARD))
         done, cmds = self._commands(now_s)
         out += cmds
-        if done and self._offboard_requested and self._at_start():
+        offboard = self.telemetry.px4_main_mode == ids.PX4_MAIN_MODE_OFFBOARD
+        if done and self._offboard_requested and offboard and self._at_start():
             self._enter(Phase.READY)
         else:
             self._timed_out(now_s, self.config.goto_start_timeout_s, "the start point")
@@ -340,7 +411,7 @@ class Vehicle:
         tel = self.telemetry
         if tel.landed_state != ids.MAV_LANDED_STATE_UNDEFINED:
             return tel.landed_state == ids.MAV_LANDED_STATE_ON_GROUND
-        height, speed = tel.height_m, tel.speed_m_s
+        height, speed = tel.height_above_home_m, tel.speed_m_s
         return (
             height is not None and speed is not None and height < self.config.landed_height_m and speed < 0.2
         )

@@ -1,9 +1,11 @@
 """What the ground station knows of one vehicle, converted once from MAVLink into typed values.
 
-Frames: positions and velocities in the local NED frame all vehicles share (PX4's
-LOCAL_POSITION_NED); attitude q rotates NED into body FRD. Times: `*_time_s` are the
-vehicle's own stamps (time_boot_ms / 1000, i.e. simulated time in lockstep);
-`last_heartbeat_s` is ground-station Clock time, because HEARTBEAT carries no stamp.
+Frames: positions and velocities in the mission's common NED frame (`gcs.vehicle.frames`): a
+vehicle's own LOCAL_POSITION_NED enters it through its GPS_GLOBAL_ORIGIN, and until both its
+origin and the site are known its position is None. Attitude q rotates NED into body FRD (the
+frames' rotation, ~1e-5 rad across a field, is not applied). Times: `*_time_s` are the
+vehicle's own stamps (time_boot_ms / 1000: each vehicle's own boot clock, so stamps of two
+vehicles are not comparable); `last_heartbeat_s` is ground-station Clock time.
 """
 
 from __future__ import annotations
@@ -14,7 +16,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from flightmath.geodesy import GeoPoint
 from gcs.mavlink import ids
+from gcs.vehicle.frames import SiteReference, VehicleFrame
 
 log = logging.getLogger(__name__)
 
@@ -36,15 +40,19 @@ class VehicleTelemetry:
     px4_main_mode: int = 0
     px4_sub_mode: int = 0
     landed_state: int = ids.MAV_LANDED_STATE_UNDEFINED
-    home_alt_amsl_m: float | None = None  # for NAV_TAKEOFF, whose altitude PX4 reads as AMSL
+    origin_lat_lon_alt: Vec3 | None = None  # GPS_GLOBAL_ORIGIN: degrees, degrees, m AMSL
+    home_ned_m: Vec3 | None = None  # HOME_POSITION, in the common frame
+    prearm_ok: bool | None = None  # SYS_STATUS health of MAV_SYS_STATUS_PREARM_CHECK
+    preflight_text: str = ""  # the autopilot's last "Preflight Fail" / "Arming denied" text
     system_status: int = 0
     last_heartbeat_s: float | None = None
     heartbeats: int = 0
 
     @property
-    def height_m(self) -> float | None:
-        """Height above the local origin (−down), the altitude the state machine flies to."""
-        return None if self.pos_ned_m is None else -self.pos_ned_m[2]
+    def height_above_home_m(self) -> float | None:
+        if self.pos_ned_m is None or self.home_ned_m is None:
+            return None
+        return self.home_ned_m[2] - self.pos_ned_m[2]
 
     @property
     def speed_m_s(self) -> float | None:
@@ -53,7 +61,7 @@ class VehicleTelemetry:
         return sum(v * v for v in self.vel_ned_m_s) ** 0.5
 
 
-Handler = Callable[[VehicleTelemetry, Any, float], VehicleTelemetry]
+Handler = Callable[[VehicleTelemetry, Any, "TelemetryTracker"], VehicleTelemetry]
 _FIELDS = frozenset(f.name for f in dataclasses.fields(VehicleTelemetry))
 
 
@@ -70,7 +78,7 @@ def _with(tel: VehicleTelemetry, **changes: Any) -> VehicleTelemetry:
     return new
 
 
-def _heartbeat(tel: VehicleTelemetry, msg: Any, now_s: float) -> VehicleTelemetry:
+def _heartbeat(tel: VehicleTelemetry, msg: Any, tr: TelemetryTracker) -> VehicleTelemetry:
     main, sub = ids.px4_modes(msg.custom_mode)
     return _with(
         tel,
@@ -78,7 +86,7 @@ def _heartbeat(tel: VehicleTelemetry, msg: Any, now_s: float) -> VehicleTelemetr
         px4_main_mode=main,
         px4_sub_mode=sub,
         system_status=msg.system_status,
-        last_heartbeat_s=now_s,
+        last_heartbeat_s=tr.now_s,
         heartbeats=tel.heartbeats + 1,
     )
 
@@ -87,18 +95,32 @@ def _stamp(tel: VehicleTelemetry, t_s: float) -> float:
     return t_s if tel.time_s is None else max(tel.time_s, t_s)
 
 
-def _local_position(tel: VehicleTelemetry, msg: Any, _now_s: float) -> VehicleTelemetry:
+def _local_position(tel: VehicleTelemetry, msg: Any, tr: TelemetryTracker) -> VehicleTelemetry:
     t_s = msg.time_boot_ms / 1000.0
+    to_common = tr.frame.to_common
+    if to_common is None and tr.frame.refresh():
+        to_common = tr.frame.to_common
+        tel = _with(tel, home_ned_m=tr.home_in_common())
+    if to_common is None:  # no origin yet: nowhere in the mission frame
+        return _with(tel, time_s=_stamp(tel, t_s), pos_time_s=t_s)
     return _with(
         tel,
         time_s=_stamp(tel, t_s),
-        pos_ned_m=(msg.x, msg.y, msg.z),
-        vel_ned_m_s=(msg.vx, msg.vy, msg.vz),
+        pos_ned_m=to_common.position((msg.x, msg.y, msg.z)),
+        vel_ned_m_s=to_common.vector((msg.vx, msg.vy, msg.vz)),
         pos_time_s=t_s,
     )
 
 
-def _attitude_quaternion(tel: VehicleTelemetry, msg: Any, _now_s: float) -> VehicleTelemetry:
+def _gps_global_origin(tel: VehicleTelemetry, msg: Any, tr: TelemetryTracker) -> VehicleTelemetry:
+    origin = GeoPoint.from_mavlink(msg.latitude, msg.longitude, msg.altitude)
+    tr.frame.on_origin(origin)
+    return _with(
+        tel, origin_lat_lon_alt=(origin.lat_deg, origin.lon_deg, origin.alt_m), home_ned_m=tr.home_in_common()
+    )
+
+
+def _attitude_quaternion(tel: VehicleTelemetry, msg: Any, _tr: TelemetryTracker) -> VehicleTelemetry:
     t_s = msg.time_boot_ms / 1000.0
     return _with(
         tel,
@@ -109,25 +131,35 @@ def _attitude_quaternion(tel: VehicleTelemetry, msg: Any, _now_s: float) -> Vehi
     )
 
 
-def _extended_sys_state(tel: VehicleTelemetry, msg: Any, _now_s: float) -> VehicleTelemetry:
+def _extended_sys_state(tel: VehicleTelemetry, msg: Any, _tr: TelemetryTracker) -> VehicleTelemetry:
     return _with(tel, landed_state=msg.landed_state)
 
 
-def _global_position(tel: VehicleTelemetry, msg: Any, _now_s: float) -> VehicleTelemetry:
-    # alt is AMSL and relative_alt is above home, both in mm: their difference is home.
-    return _with(tel, home_alt_amsl_m=(msg.alt - msg.relative_alt) / 1000.0)
+def _home_position(tel: VehicleTelemetry, msg: Any, tr: TelemetryTracker) -> VehicleTelemetry:
+    tr.home_local_ned_m = (msg.x, msg.y, msg.z)  # PX4 states home in its own local frame too
+    return _with(tel, home_ned_m=tr.home_in_common())
 
 
-def _home_position(tel: VehicleTelemetry, msg: Any, _now_s: float) -> VehicleTelemetry:
-    return _with(tel, home_alt_amsl_m=msg.altitude / 1000.0)
+def _sys_status(tel: VehicleTelemetry, msg: Any, _tr: TelemetryTracker) -> VehicleTelemetry:
+    prearm = ids.MAV_SYS_STATUS_PREARM_CHECK
+    if not msg.onboard_control_sensors_present & prearm:
+        return tel if tel.prearm_ok is None else _with(tel, prearm_ok=None)
+    ok = bool(msg.onboard_control_sensors_health & prearm)
+    return tel if ok == tel.prearm_ok else _with(tel, prearm_ok=ok)
 
 
-def _statustext(tel: VehicleTelemetry, msg: Any, _now_s: float) -> VehicleTelemetry:
-    log.info("vehicle %d says: %s", tel.sysid, msg.text)
+PREFLIGHT_PREFIXES = ("Preflight Fail", "Arming denied", "Preflight")
+
+
+def _statustext(tel: VehicleTelemetry, msg: Any, _tr: TelemetryTracker) -> VehicleTelemetry:
+    text = msg.text.rstrip("\x00")
+    log.info("vehicle %d says: %s", tel.sysid, text)
+    if text.startswith(PREFLIGHT_PREFIXES):
+        return _with(tel, preflight_text=text)
     return tel
 
 
-def _ignore(tel: VehicleTelemetry, _msg: Any, _now_s: float) -> VehicleTelemetry:
+def _ignore(tel: VehicleTelemetry, _msg: Any, _tr: TelemetryTracker) -> VehicleTelemetry:
     return tel
 
 
@@ -136,8 +168,9 @@ HANDLERS: dict[str, Handler] = {
     "LOCAL_POSITION_NED": _local_position,
     "ATTITUDE_QUATERNION": _attitude_quaternion,
     "EXTENDED_SYS_STATE": _extended_sys_state,
-    "GLOBAL_POSITION_INT": _global_position,
+    "GPS_GLOBAL_ORIGIN": _gps_global_origin,
     "HOME_POSITION": _home_position,
+    "SYS_STATUS": _sys_status,
     "STATUSTEXT": _statustext,
     # The state machine reads these itself.
     "COMMAND_ACK": _ignore,
@@ -146,8 +179,9 @@ HANDLERS: dict[str, Handler] = {
     **{
         name: _ignore
         for name in (
-            "ATTITUDE", "ATTITUDE_TARGET", "POSITION_TARGET_LOCAL_NED", "SYS_STATUS",
-            "ODOMETRY", "GPS_RAW_INT", "VFR_HUD",
+            "ATTITUDE", "ATTITUDE_TARGET", "POSITION_TARGET_LOCAL_NED", "GLOBAL_POSITION_INT",
+            "ODOMETRY", "GPS_RAW_INT", "VFR_HUD", "DISTANCE_SENSOR", "SCALED_PRESSURE",
+            "OPEN_DRONE_ID_LOCATION", "OPEN_DRONE_ID_SYSTEM", "CURRENT_MODE", "MESSAGE_INTERVAL",
             "ALTITUDE", "BATTERY_STATUS", "ESTIMATOR_STATUS", "EXTENDED_SYS_STATE_EXT",
             "AUTOPILOT_VERSION", "PARAM_VALUE", "SYSTEM_TIME", "PING", "VIBRATION",
             "HIGHRES_IMU", "SCALED_IMU", "SERVO_OUTPUT_RAW", "UTM_GLOBAL_POSITION",
@@ -159,10 +193,17 @@ HANDLERS: dict[str, Handler] = {
 
 
 class TelemetryTracker:
-    """Applies inbound messages through `HANDLERS`; counts, and logs once, unknown types."""
+    """Applies inbound messages through `HANDLERS`; counts, and logs once, unknown types.
 
-    def __init__(self, sysid: int = 0) -> None:
+    `frame` places the vehicle's own local frame in the mission's; a vehicle alone (tests, a
+    single aircraft) makes its own origin the site.
+    """
+
+    def __init__(self, sysid: int = 0, frame: VehicleFrame | None = None) -> None:
         self.telemetry = VehicleTelemetry(sysid=sysid)
+        self.frame = frame or VehicleFrame("", SiteReference(adopt_from=""))
+        self.home_local_ned_m: Vec3 | None = None
+        self.now_s = 0.0
         self.unhandled: dict[str, int] = {}
 
     def apply(self, msg_type: str, msg: Any, now_s: float) -> VehicleTelemetry:
@@ -172,8 +213,15 @@ class TelemetryTracker:
                 log.debug("vehicle %d: ignoring unhandled %s", self.telemetry.sysid, msg_type)
             self.unhandled[msg_type] = self.unhandled.get(msg_type, 0) + 1
             return self.telemetry
-        self.telemetry = handler(self.telemetry, msg, now_s)
+        self.now_s = now_s
+        self.telemetry = handler(self.telemetry, msg, self)
         return self.telemetry
+
+    def home_in_common(self) -> Vec3 | None:
+        to_common = self.frame.to_common
+        if to_common is None or self.home_local_ned_m is None:
+            return None
+        return to_common.position(self.home_local_ned_m)
 
     def set_sysid(self, sysid: int) -> None:
         self.telemetry = dataclasses.replace(self.telemetry, sysid=sysid)

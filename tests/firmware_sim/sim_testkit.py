@@ -55,7 +55,9 @@ def free_network(n_vehicles: int) -> NetworkConfig:
 
 
 def fleet_config(n_vehicles: int, clock: ClockConfig | None = None, **vehicle: object) -> FleetConfig:
-    """n default vehicles (2 m apart) on free ports; `vehicle` overrides VehicleConfig fields."""
+    """n default vehicles (2 m apart) on free ports; `vehicle` overrides VehicleConfig fields.
+    Pre-arm passes at boot unless asked (PX4's 5 s wait has a test of its own)."""
+    vehicle.setdefault("prearm_delay_s", 0.0)
     vehicles = tuple(
         VehicleConfig(spawn_ned_m=default_spawn_ned_m(i), **vehicle)  # type: ignore[arg-type]
         for i in range(n_vehicles)

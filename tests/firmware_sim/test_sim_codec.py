@@ -13,9 +13,9 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from firmware_sim.autopilot.commander import LandedState
 from firmware_sim.autopilot.modes import FlightMode
-from firmware_sim.config import HomeConfig
 from firmware_sim.mavlink import codec, telemetry
 from firmware_sim.mavlink.snapshot import VehicleSnapshot
+from flightmath.geodesy import GeoPoint
 
 M = mavlink
 
@@ -92,8 +92,8 @@ def _snapshot(**kw: object) -> VehicleSnapshot:
         sysid=1, time_us=12_345_678, pos_ned_m=(111.195, 0.0, -10.0), vel_ned_m_s=(1.0, -2.0, 0.5),
         q_body_to_ned=(1.0, 0.0, 0.0, 0.0), rate_body_rad_s=(0.0, 0.0, 0.0),
         euler_rad=(0.0, 0.0, np.pi / 2), armed=True, mode=FlightMode.OFFBOARD,
-        landed_state=LandedState.IN_AIR, prearm_ok=True, home=HomeConfig(47.0, 8.0, 500.0),
-        home_ned_m=(0.0, 0.0, 0.0),
+        landed_state=LandedState.IN_AIR, prearm_ok=True, origin=GeoPoint(47.0, 8.0, 500.0),
+        origin_set_us=768_000, home_ned_m=(0.0, 0.0, 0.0),
     )
     base.update(kw)
     return VehicleSnapshot(**base)  # type: ignore[arg-type]
@@ -114,6 +114,13 @@ def test_telemetry_builders_encode_px4_conventions() -> None:
     assert not status.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK
     assert telemetry.BUILDERS[M.MAVLINK_MSG_ID_TIMESYNC](s).ts1 == 12_345_678_000
     assert telemetry.system_time(s).time_unix_usec == telemetry.SIM_EPOCH_UNIX_US + 12_345_678
+    origin = telemetry.BUILDERS[M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN](s)
+    assert (origin.latitude, origin.longitude, origin.altitude, origin.time_usec) == (
+        470_000_000, 80_000_000, 500_000, 768_000
+    )
+    home = telemetry.home_position(_snapshot(home_ned_m=(-111.195, 0.0, 0.25)))
+    assert (home.latitude, home.longitude, home.altitude) == (469_990_000, 80_000_000, 499_750)
+    assert (home.x, home.y, home.z) == pytest.approx((-111.195, 0.0, 0.25))
 
 
 @given(st.floats(-3.1, 3.1), st.floats(-1.5, 1.5), st.floats(-3.1, 3.1))

@@ -160,17 +160,18 @@ def test_offboard_position_setpoints_and_loss_failsafe(sim) -> None:
         client.wait_mode(OFFBOARD)
         fleet.wait_sim(8.0)
         truth = fleet.fleet.truth(0)
-        assert truth.pos_ned_m == pytest.approx((2.0, -1.0, -3.0), abs=0.2)
-    client.wait_mode(POSCTL, timeout_s=5)  # COM_OBL_RC_ACT 0: Position
+        target = fleet.fleet.vehicles[0].frame.to_world.position((2.0, -1.0, -3.0))  # its EKF frame
+        assert truth.pos_ned_m == pytest.approx(target, abs=0.2)
+    client.wait_mode(RTL, timeout_s=5)  # COM_OBL_RC_ACT 0, Position, without RC: Return (PX4 SIH)
     commander = fleet.fleet.vehicles[0].commander
-    failsafe_us = next(t for t, text in commander.events if text.startswith("Failsafe"))
-    assert 1.0 <= (failsafe_us - commander.last_setpoint_us) / 1e6 <= 1.0 + 0.05
+    failsafe_us = next(t for t, text in commander.events if text.startswith("Failsafe activated"))
+    assert 1.04 <= (failsafe_us - commander.last_setpoint_us) / 1e6 <= 1.14  # PX4 SIH: 1.04-1.14 s
 
 
 @pytest.mark.parametrize(
     ("action", "mode", "armed"),
-    [(1, px4_mode(2), True), (3, RTL, True), (4, LAND, True), (5, LOITER, True),
-     (6, POSCTL, False), (7, POSCTL, False)],
+    [(1, RTL, True), (3, RTL, True), (4, LAND, True), (5, LOITER, True),
+     (6, OFFBOARD, False), (7, OFFBOARD, False)],
 )
 def test_offboard_loss_action_follows_com_obl_rc_act(sim, action: int, mode: int,
                                                        armed: bool) -> None:
@@ -243,12 +244,48 @@ def test_home_termination_and_capability_commands(sim) -> None:
     assert ack.result == ACCEPTED
     assert client.command(M.MAV_CMD_GET_HOME_POSITION) == ACCEPTED
     position = client.wait("HOME_POSITION")
-    assert (position.x, position.y, position.z) == pytest.approx((11.12, 0.0, 0.0), abs=0.01)
+    to_local = fleet.fleet.vehicles[0].frame.to_local  # HOME_POSITION x, y, z: its own EKF frame
+    expected = to_local.position((11.12, 0.0, 0.0))
+    assert (position.x, position.y, position.z) == pytest.approx(expected, abs=0.01)
     assert client.command(M.MAV_CMD_DO_SET_HOME, 1) == ACCEPTED  # back to where it stands
     client.command(M.MAV_CMD_GET_HOME_POSITION)
-    assert client.wait("HOME_POSITION").x == pytest.approx(0.0, abs=1e-6)
+    here = client.wait("LOCAL_POSITION_NED")
+    assert client.wait("HOME_POSITION").x == pytest.approx(here.x, abs=1e-6)
     _take_off(fleet, client)
     assert client.command(M.MAV_CMD_DO_FLIGHTTERMINATION, 1) == ACCEPTED
     client.wait_armed(False)
     fleet.wait_sim(2.0)
     assert fleet.fleet.truth(0).pos_ned_m[2] == 0.0  # motors off: it fell
+
+
+@pytest.mark.parametrize("sim", [{"prearm_delay_s": 5.0}], indirect=True)
+def test_pre_arm_passes_seconds_after_boot_as_on_px4(sim) -> None:
+    """PX4 SIH: "Preflight Fail: heading estimate not stable" first, pre-arm OK 4-6 s in."""
+    fleet, client = sim
+    text = client.wait("STATUSTEXT", lambda m: m.text.startswith("Preflight Fail"), timeout_s=5)
+    assert "heading estimate not stable" in text.text
+    status = client.wait("SYS_STATUS")
+    assert not status.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK
+    assert fleet.sim_time_s() < 5.0
+    assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == DENIED
+    fleet.call(fleet.fleet.wait_sim_time(5.0))
+    client.wait("SYS_STATUS", lambda m: m.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK)
+    assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == ACCEPTED
+
+
+def test_after_a_failsafe_landing_it_shows_offboard_and_arms_only_after_a_mode_change(sim) -> None:
+    """PX4 SIH: offboard loss -> AUTO_RTL, lands, auto-disarms, then reports its intended mode
+    (OFFBOARD) again, and refuses to arm until another mode is set."""
+    fleet, client = sim
+    client.set_param("RTL_RETURN_ALT", 3.0)
+    _take_off(fleet, client, 2.0)
+    with Streamer(lambda: client.send_position_target(0.0, 0.0, -2.0)):
+        fleet.wait_sim(0.5)
+        assert client.set_mode(6) == ACCEPTED
+        client.wait_mode(OFFBOARD)
+    client.wait_mode(RTL, timeout_s=5)
+    client.wait_armed(False, timeout_s=30)
+    client.wait_mode(OFFBOARD)
+    assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == DENIED
+    assert client.set_mode(4, 3) == ACCEPTED  # AUTO_LOITER
+    assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == ACCEPTED

@@ -1,9 +1,10 @@
-"""The Fleet as a library: spawn points in the common frame, killing a vehicle, impairments."""
+"""The Fleet as a library: each vehicle's own EKF frame, killing a vehicle, impairments."""
 
 from __future__ import annotations
 
 import asyncio
 import dataclasses
+import math
 import socket
 import time
 
@@ -15,6 +16,7 @@ from sim_testkit import FleetThread, fleet_config, free_port_block
 from firmware_sim import geo
 from firmware_sim.config import ClockConfig, FleetConfig, ImpairmentConfig, VehicleConfig
 from firmware_sim.fleet import Fleet
+from flightmath.geodesy import GeoPoint, MapProjection
 
 pytestmark = pytest.mark.timeout(60)
 SPAWNS = ((0.0, 0.0, 0.0), (5.0, -3.0, 0.0), (-4.0, 8.0, 0.0))
@@ -25,23 +27,58 @@ def _spawned(config: FleetConfig) -> FleetConfig:
     return dataclasses.replace(config, vehicles=vehicles)
 
 
-def test_local_position_is_in_the_common_frame_of_the_shared_home() -> None:
+def test_each_vehicle_reports_in_its_own_frame_around_its_ekf_origin() -> None:
+    """As on PX4: LOCAL_POSITION_NED is relative to GPS_GLOBAL_ORIGIN, which sits near (seeded
+    noise), not at, the spawn point; origin + local position is where the vehicle truly is."""
     config = _spawned(fleet_config(3, ClockConfig(speed=4.0)))
     clients = [Client(config.network.api_remote_base_port + i, sysid=i + 1) for i in range(3)]
     try:
         with FleetThread(config):
+            origins = []
             for client, spawn in zip(clients, SPAWNS, strict=True):
+                client.command(mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN)
+                o = client.wait("GPS_GLOBAL_ORIGIN")
+                origin = GeoPoint.from_mavlink(o.latitude, o.longitude, o.altitude)
+                origins.append(origin)
                 local = client.wait("LOCAL_POSITION_NED")
-                assert (local.x, local.y, local.z) == pytest.approx(spawn, abs=1e-6)
+                where = MapProjection(origin).reproject((local.x, local.y, local.z))
+                world = MapProjection(geo.site_of(config.home)).project(where)
+                assert world == pytest.approx(spawn, abs=2e-3)
+                assert 0.01 < math.hypot(local.x, local.y) < 5.0  # not at the origin: GPS noise
                 gpi = client.wait("GLOBAL_POSITION_INT")
                 lat, lon, alt = geo.ned_to_global(config.home, spawn)
-                assert (gpi.lat, gpi.lon, gpi.alt) == (round(lat * 1e7), round(lon * 1e7),
-                                                       round(alt * 1000))
-                home = client.wait("HOME_POSITION")
-                assert (home.x, home.y, home.z) == pytest.approx(spawn, abs=1e-6)
+                assert (gpi.lat, gpi.lon) == pytest.approx((lat * 1e7, lon * 1e7), abs=1)
+                assert gpi.alt == pytest.approx(alt * 1000, abs=1)
+                home = client.wait("HOME_POSITION")  # home is where it stands at boot
+                assert (home.x, home.y, home.z) == pytest.approx((local.x, local.y, local.z), abs=1e-6)
+            assert len(set(origins)) == 3
     finally:
         for client in clients:
             client.close()
+
+
+def test_a_new_gps_global_origin_moves_the_local_frame_and_is_streamed() -> None:
+    config = fleet_config(1, ClockConfig(speed=4.0))
+    client = Client(config.network.api_remote_base_port, sysid=1)
+    try:
+        with FleetThread(config):
+            origin_id = mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN
+            client.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, origin_id, 200_000)
+            first = client.wait("GPS_GLOBAL_ORIGIN")
+            before = client.wait("LOCAL_POSITION_NED")
+            new = MapProjection(GeoPoint.from_mavlink(first.latitude, first.longitude, first.altitude))
+            moved = new.reproject((10.0, -5.0, 1.0))  # 10 m north, 5 m west, 1 m up
+            client.mav.set_gps_global_origin_send(1, *moved.to_mavlink(), 0)
+            second = client.wait("GPS_GLOBAL_ORIGIN", lambda m: m.latitude != first.latitude, timeout_s=3)
+            assert second.time_usec > first.time_usec
+            after = client.wait("LOCAL_POSITION_NED", lambda m: abs(m.x - before.x) > 1)
+            assert (after.x - before.x, after.y - before.y, after.z - before.z) == pytest.approx(
+                (-10.0, 5.0, -1.0), abs=0.01
+            )
+            with pytest.raises(AssertionError, match="no GPS_GLOBAL_ORIGIN"):  # streamed on change only
+                client.wait("GPS_GLOBAL_ORIGIN", timeout_s=1.0)
+    finally:
+        client.close()
 
 
 def _silent_for(sock: socket.socket, seconds: float) -> bool:

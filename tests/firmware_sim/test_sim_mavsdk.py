@@ -83,11 +83,11 @@ def _assert_failsafe_timely(fleet: Fleet) -> None:
     for i, vehicle in enumerate(fleet.vehicles):
         commander = vehicle.commander
         loss_t = commander.params["COM_OF_LOSS_T"]
-        failsafe = [t for t, text in commander.events if text.startswith("Failsafe: offboard")]
+        failsafe = [t for t, text in commander.events if text.startswith("Failsafe activated")]
         assert failsafe, f"vehicle {i + 1} never failed safe"
         delay_s = (failsafe[0] - commander.last_setpoint_us) / 1e6
-        assert loss_t <= delay_s <= loss_t + MAVSDK_STREAM_PERIOD_S * SPEED, delay_s
-        assert fleet.truth(i).mode.name == "POSCTL"  # COM_OBL_RC_ACT = 0: Position
+        assert loss_t + 0.04 <= delay_s <= loss_t + 0.14 + MAVSDK_STREAM_PERIOD_S * SPEED, delay_s
+        assert fleet.truth(i).mode.name == "RTL"  # COM_OBL_RC_ACT = 0 (Position) without RC: Return
 
 
 async def _land_and_disarm(fleet: Fleet, systems: list) -> None:

@@ -104,11 +104,12 @@ def test_events_trace_the_flight_from_discovery_to_landing(decoded):
 
 
 def test_foxglove_scene_draws_the_fleet_and_the_leaders_triangle(decoded):
-    scene = next(o for t, _, _, o in decoded if t == "/formation")
+    # the first scene once every vehicle is placed in the mission frame (EKF origins known)
+    scene = next(o for t, _, _, o in decoded if t == "/formation" and len(o["entities"][0]["spheres"]) == 11)
     entity = scene["entities"][0]
     assert len(entity["spheres"]) == len(MISSION.agent_names)
     assert entity["lines"][0]["type"] == 1 and len(entity["lines"][0]["points"]) == len(MISSION.leaders)
-    tf = next(o for t, _, _, o in decoded if t == "/tf")
+    tf = next(o for t, _, _, o in decoded if t == "/tf" and len(o["transforms"]) == 11)
     assert {x["child_frame_id"] for x in tf["transforms"]} == set(MISSION.agent_names)
 
 

@@ -1,15 +1,20 @@
 """A tiny PX4-like autopilot with perfect tracking, stepped by hand: the state machine's
-counterpart until (and besides) the real firmware_sim fleet. No sockets, no asyncio."""
+counterpart until (and besides) the real firmware_sim fleet. No sockets, no asyncio.
+
+It flies in a world frame around `FAKE_SITE` and, like PX4, reports positions in its own frame
+around its EKF origin (`origin_offset_ned_m` from the world origin)."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
 
+from flightmath.geodesy import FrameTransform, GeoPoint, MapProjection
 from gcs.mavlink._dialect import mav
 from gcs.mavlink.codec import Decoder, Frame
 
 HOME_ALT_M = 488.0
+FAKE_SITE = GeoPoint(47.397742, 8.545594, HOME_ALT_M)
 
 
 @dataclass
@@ -21,7 +26,9 @@ class FakeAutopilot:
     auto_disarm_s: float | None = 1.0
     speed_m_s: float = 3.0
     silent: bool = False  # stops sending everything (a vehicle gone)
-    sends_home: bool = True  # GLOBAL_POSITION_INT, from which the home altitude follows
+    origin_offset_ned_m: tuple[float, float, float] = (0.6, -0.4, 0.2)
+    sends_origin: bool = True  # GPS_GLOBAL_ORIGIN once its stream is configured
+    refuse: dict[int, int] = field(default_factory=dict)  # command -> MAV_RESULT
     t_s: float = 0.0
     armed: bool = False
     main_mode: int = 4
@@ -39,6 +46,11 @@ class FakeAutopilot:
         self.target: list[float] | None = None
         self._last_hb_s = -math.inf
         self._landed_since_s: float | None = None
+        self.origin = MapProjection(FAKE_SITE).reproject(self.origin_offset_ned_m)
+        self.origin = GeoPoint.from_mavlink(*self.origin.to_mavlink())  # a GPS fix's resolution
+        self.to_local = FrameTransform.between(FAKE_SITE, self.origin)
+        self.to_world = self.to_local.inverse()
+        self._origin_due = False
 
     # --- the vehicle talking --------------------------------------------------------------
     def _pack(self, msg) -> bytes:
@@ -58,14 +70,15 @@ class FakeAutopilot:
             base = 1 | (128 if self.armed else 0)
             custom = self.main_mode << 16 | self.sub_mode << 24
             out.append(self._pack(mav.MAVLink_heartbeat_message(2, 12, base, custom, 4, 3)))
+            home = self.to_local.position(self.spawn_ned_m)
+            out.append(self._pack(mav.MAVLink_home_position_message(0, 0, 0, *home, [1, 0, 0, 0], 0, 0, 0)))
+        if self._origin_due and self.sends_origin:
+            self._origin_due = False
+            out.append(self._pack(mav.MAVLink_gps_global_origin_message(*self.origin.to_mavlink(), 0)))
         t_ms = round(self.t_s * 1000)
-        out.append(self._pack(mav.MAVLink_local_position_ned_message(t_ms, *self.pos, *self.vel)))
+        local, vel = self.to_local.position(tuple(self.pos)), self.to_local.vector(tuple(self.vel))
+        out.append(self._pack(mav.MAVLink_local_position_ned_message(t_ms, *local, *vel)))
         out.append(self._pack(mav.MAVLink_attitude_quaternion_message(t_ms, 1, 0, 0, 0, 0, 0, 0)))
-        if self.sends_home:
-            alt_mm, rel_mm = round((HOME_ALT_M - self.pos[2]) * 1000), round(-self.pos[2] * 1000)
-            out.append(
-                self._pack(mav.MAVLink_global_position_int_message(t_ms, 0, 0, alt_mm, rel_mm, 0, 0, 0, 0))
-            )
         out.append(self._pack(mav.MAVLink_extended_sys_state_message(0, self.landed_state)))
         out.append(self._pack(mav.MAVLink_timesync_message(0, round(self.t_s * 1e9))))
         return out
@@ -109,7 +122,7 @@ class FakeAutopilot:
         elif frame.msg_type in ("SET_POSITION_TARGET_LOCAL_NED", "SET_ATTITUDE_TARGET"):
             self.setpoints.append((self.t_s, frame.msg_type))
             if frame.msg_type == "SET_POSITION_TARGET_LOCAL_NED" and self.main_mode == 6:
-                self.target = [msg.x, msg.y, msg.z]
+                self.target = list(self.to_world.position((msg.x, msg.y, msg.z)))
         elif frame.msg_type == "COMMAND_LONG":
             params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
             self.commands.append((self.t_s, msg.command, msg.confirmation, params))
@@ -120,7 +133,10 @@ class FakeAutopilot:
         return []
 
     def _command(self, command: int, p: tuple[float, ...]) -> int:
-        if command == 511:
+        if command in self.refuse:
+            return self.refuse[command]
+        if command in (511, 512):
+            self._origin_due |= int(p[0]) == 49  # PX4 sends its origin when the stream starts
             return 0
         if command == 400:
             if p[0] == 1 and self.refuse_arm:

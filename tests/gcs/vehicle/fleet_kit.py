@@ -14,25 +14,30 @@ from dataclasses import dataclass
 
 # Submodules, not the package: the shared editable install predates firmware_sim/__init__.py,
 # so `firmware_sim` may import as a namespace package without its re-exports.
-from firmware_sim.config import ClockConfig, FleetConfig, NetworkConfig
+from firmware_sim.config import ClockConfig, FleetConfig, HomeConfig, NetworkConfig
 from firmware_sim.config import VehicleConfig as SimVehicleConfig
 from firmware_sim.fleet import Fleet
+from firmware_sim.geo import site_of
 from gcs.clock import Clock, SimClock, WallClock
 from gcs.mavlink.channel import FrameTap
 from gcs.vehicle.config import Phase, VehicleConfig
 from gcs.vehicle.driver import LockstepDriver, RealtimeDriver, VehicleLink
+from gcs.vehicle.frames import SiteReference, VehicleFrame
 from gcs.vehicle.state_machine import Vehicle
 
 
 async def _open_block(
     configs: list[VehicleConfig], clock: Clock, tap: FrameTap | None, rng: random.Random
 ) -> tuple[int, list[VehicleLink]]:
-    """Vehicle links listening (udpin) on consecutive free ports, as PX4 SITL's 14540+i."""
+    """Vehicle links listening (udpin) on consecutive free ports, as PX4 SITL's 14540+i; the
+    mission frame is the fleet's world frame (its site), so truth and telemetry compare."""
+    site = SiteReference(site=site_of(HomeConfig()))
     for _ in range(100):
         base, links = rng.randrange(20000, 60000 - len(configs)), []
         try:
             for i, cfg in enumerate(configs):
-                links.append(await VehicleLink.open(f"udpin://127.0.0.1:{base + i}", cfg, clock, tap))
+                url, frame = f"udpin://127.0.0.1:{base + i}", VehicleFrame(cfg.name, site)
+                links.append(await VehicleLink.open(url, cfg, clock, tap, frame=frame))
             return base, links
         except OSError:
             for link in links:

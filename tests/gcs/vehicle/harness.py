@@ -7,13 +7,14 @@ import asyncio
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from fake_autopilot import FakeAutopilot
+from fake_autopilot import FAKE_SITE, FakeAutopilot
 
 from gcs.clock import SimClock
 from gcs.mavlink.channel import MavlinkChannel
 from gcs.mavlink.fake_link import FakeLink
 from gcs.vehicle.config import Phase, VehicleConfig
 from gcs.vehicle.driver import LockstepDriver, VehicleLink
+from gcs.vehicle.frames import SiteReference, VehicleFrame
 from gcs.vehicle.state_machine import Vehicle
 
 DT_S = 0.02
@@ -31,15 +32,22 @@ class Flight:
 
     @classmethod
     def make(
-        cls, configs: list[VehicleConfig], autopilots: list[FakeAutopilot], loss: float = 0.0, seed: int = 0
+        cls,
+        configs: list[VehicleConfig],
+        autopilots: list[FakeAutopilot],
+        loss: float = 0.0,
+        seed: int = 0,
+        site: SiteReference | None = None,
     ) -> Flight:
+        """`site`: the mission frame's reference; by default the fakes' world origin."""
         clock = SimClock()
+        site = site or SiteReference(site=FAKE_SITE)
         flight = cls(clock, [], autopilots, [], [])
         for i, (config, ap) in enumerate(zip(configs, autopilots, strict=True)):
             gcs_end, ap_end = FakeLink.pair(loss=loss, seed=seed + i)
             log: list[bytes] = []
             ap_end.set_receiver(lambda data, ap=ap, end=ap_end, log=log: _vehicle_rx(ap, end, log, data))
-            vehicle = Vehicle(config, clock)
+            vehicle = Vehicle(config, clock, frame=VehicleFrame(config.name, site))
             flight.vehicles.append(vehicle)
             flight.links.append(VehicleLink(vehicle, MavlinkChannel(gcs_end, clock)))
             flight.ends.append(ap_end)

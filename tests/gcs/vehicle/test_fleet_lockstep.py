@@ -8,7 +8,7 @@ import pytest
 from fleet_kit import all_in, fleet_flight
 
 from firmware_sim.config import VehicleConfig as SimVehicleConfig
-from gcs.vehicle.commands import CommandRefused, VehicleLost
+from gcs.vehicle.commands import PhaseTimeout, VehicleLost
 from gcs.vehicle.config import Phase, VehicleConfig
 
 pytestmark = pytest.mark.timeout(60)
@@ -22,9 +22,9 @@ def sim_vehicle(i: int, **kw) -> SimVehicleConfig:
     return SimVehicleConfig(spawn_ned_m=(0.0, 2.0 * i, 0.0), **kw)
 
 
-def gcs_vehicle(i: int, lockstep: bool = True) -> VehicleConfig:
+def gcs_vehicle(i: int, lockstep: bool = True, **kw) -> VehicleConfig:
     start = (2.0, 2.0 * i + 1.0, -2.5 - 0.5 * i)
-    return VehicleConfig(name=f"v{i}", sysid=i + 1, start_ned_m=start, lockstep=lockstep)
+    return VehicleConfig(name=f"v{i}", sysid=i + 1, start_ned_m=start, lockstep=lockstep, **kw)
 
 
 def test_three_vehicles_fly_to_start_hold_and_land_disarmed():
@@ -72,16 +72,17 @@ def test_three_vehicles_fly_to_start_hold_and_land_disarmed():
     asyncio.run(main())
 
 
-def test_arm_refusal_fails_that_vehicle_only():
+def test_failing_pre_arm_checks_fail_that_vehicle_only_naming_the_check():
     async def main():
         sims = [sim_vehicle(0, prearm_ok=False), sim_vehicle(1)]
-        async with fleet_flight(sims, [gcs_vehicle(0), gcs_vehicle(1)]) as f:
+        async with fleet_flight(sims, [gcs_vehicle(0, prearm_timeout_s=8.0), gcs_vehicle(1)]) as f:
             bad, good = f.vehicles
             await f.run_until(lambda t: good.phase is Phase.READY, max_sim_s=30)
             assert bad.phase is Phase.FAILED
-            assert isinstance(bad.error, CommandRefused) and bad.error.command == 400
+            assert isinstance(bad.error, PhaseTimeout) and bad.error.phase == "ARM"
             assert str(bad.error) == (
-                "vehicle v0: MAV_CMD_COMPONENT_ARM_DISARM (400) refused: MAV_RESULT_DENIED"
+                "vehicle v0: ARM timed out after 8 s waiting for arming"
+                " (last: 'Preflight Fail: preflight checks failed')"
             )
             good.request_land()
             bad.request_land()  # never armed: nothing to land

@@ -3,11 +3,13 @@
 import math
 
 import pytest
-from fake_autopilot import FakeAutopilot
+from fake_autopilot import FAKE_SITE, FakeAutopilot
 from harness import Flight, config, fly_to_ready
 
+from flightmath.geodesy import FrameTransform
 from gcs.vehicle.commands import CommandRefused, CommandTimeout, PhaseTimeout, VehicleLost
 from gcs.vehicle.config import Phase
+from gcs.vehicle.frames import SiteReference
 
 pytestmark = pytest.mark.timeout(30)
 
@@ -22,13 +24,13 @@ def test_full_flow_discover_to_done_in_order():
     vehicle = flight.vehicles[0]
     fly_to_ready(flight)
     assert flight.phases[0] == FLOW
-    # in order: TIMESYNC stream off (lockstep), three stream rates, arm, takeoff to
-    # 488 m AMSL + 3 m, offboard
-    assert [c[1] for c in ap.commands] == [511, 511, 511, 511, 400, 22, 176]
-    assert [c[3][:2] for c in ap.commands[:4]] == [
-        (111.0, -1.0), (32.0, 20_000.0), (31.0, 20_000.0), (245.0, 200_000.0)
+    # in order: TIMESYNC stream off (lockstep), four stream rates, arm, takeoff to
+    # 488 m AMSL + 3 m (whatever its own origin's altitude), offboard
+    assert [c[1] for c in ap.commands] == [511, 511, 511, 511, 511, 400, 22, 176]
+    assert [c[3][:2] for c in ap.commands[:5]] == [
+        (111.0, -1.0), (32.0, 20_000.0), (31.0, 20_000.0), (49.0, 1e6), (245.0, 200_000.0)
     ]  # fmt: skip
-    assert ap.commands[5][3][6] == pytest.approx(491.0)
+    assert ap.commands[6][3][6] == pytest.approx(491.0)
     assert math.dist(vehicle.telemetry.pos_ned_m, (2.0, 1.0, -3.0)) < 0.3
 
     vehicle.start_mission()
@@ -68,16 +70,35 @@ def test_timesync_answer_is_sent_after_the_periods_setpoints():
     assert order[last_sp + 1] == "TIMESYNC"
 
 
-def test_arm_refusal_is_a_typed_error_naming_vehicle_and_command():
-    aps = [FakeAutopilot(sysid=1, refuse_arm=True), FakeAutopilot(sysid=2)]
+def test_a_refused_command_is_a_typed_error_naming_vehicle_and_command():
+    aps = [FakeAutopilot(sysid=1, refuse={22: 2}), FakeAutopilot(sysid=2)]
     flight = Flight.make([config("leader1", 1), config("f2", 2)], aps)
     flight.run(400, lambda t: flight.vehicles[1].phase is Phase.READY)
     bad, good = flight.vehicles
     assert bad.phase is Phase.FAILED and good.phase is Phase.READY
     assert isinstance(bad.error, CommandRefused)
-    assert "leader1" in str(bad.error) and "ARM_DISARM (400)" in str(bad.error)
+    assert "leader1" in str(bad.error) and "NAV_TAKEOFF (22)" in str(bad.error)
     assert "DENIED" in str(bad.error)
-    assert [c[1] for c in aps[0].commands].count(400) == 1  # a refusal is not retried
+    assert [c[1] for c in aps[0].commands].count(22) == 1  # a refusal is not retried
+
+
+def test_a_refused_arm_is_retried_while_pre_arm_settles_then_times_out_naming_it():
+    """PX4 refuses to arm for 4-6 s after boot; the state machine keeps asking, once a second."""
+    ap = FakeAutopilot(sysid=1, refuse_arm=True)
+    flight = Flight.make([config("leader1", 1, prearm_timeout_s=3.0)], [ap])
+    vehicle = flight.vehicles[0]
+    flight.run(400, lambda t: vehicle.phase is Phase.FAILED)
+    assert isinstance(vehicle.error, PhaseTimeout) and vehicle.error.phase == "ARM"
+    assert "leader1: ARM timed out after 3 s waiting for arming" in str(vehicle.error)
+    arms = [t for t, cmd, *_ in ap.commands if cmd == 400]
+    assert len(arms) == 3 and arms[1] - arms[0] == pytest.approx(1.0, abs=0.05)
+
+    ap = FakeAutopilot(sysid=1, refuse_arm=True)
+    flight = Flight.make([config()], [ap])
+    flight.run(250, lambda t: sum(cmd == 400 for _, cmd, *_ in ap.commands) == 2)
+    ap.refuse_arm = False  # pre-arm passed
+    fly_to_ready(flight)
+    assert flight.phases[0] == FLOW
 
 
 def test_unacknowledged_command_is_retried_then_times_out():
@@ -151,7 +172,7 @@ def test_two_runs_send_identical_bytes():
 
 def test_reaches_ready_over_a_lossy_link_by_retrying():
     ap = FakeAutopilot(sysid=1)
-    flight = Flight.make([config()], [ap], loss=0.1, seed=3)
+    flight = Flight.make([config()], [ap], loss=0.1, seed=4)
     fly_to_ready(flight)
     assert flight.phases[0] == FLOW
     counters = flight.links[0].channel.counters()
@@ -159,17 +180,36 @@ def test_reaches_ready_over_a_lossy_link_by_retrying():
     assert any(conf > 0 for _, _, conf, _ in ap.commands)  # some command needed a retry
 
 
-def test_takeoff_waits_for_the_home_altitude_it_is_relative_to():
-    ap = FakeAutopilot(sysid=1, sends_home=False)
+def test_nothing_arms_before_its_ekf_origin_places_it_in_the_mission_frame():
+    ap = FakeAutopilot(sysid=1, sends_origin=False)
     flight = Flight.make([config(configure_timeout_s=2.0)], [ap])
     flight.run(200, lambda t: flight.vehicles[0].phase is Phase.FAILED)
     assert isinstance(flight.vehicles[0].error, PhaseTimeout)
-    assert "CONFIGURE timed out after 2 s waiting for position, attitude and home altitude" in str(
-        flight.vehicles[0].error
-    )
+    assert "CONFIGURE timed out after 2 s waiting for GPS_GLOBAL_ORIGIN" in str(flight.vehicles[0].error)
     assert 400 not in [c[1] for c in ap.commands]  # never armed
 
-    ap = FakeAutopilot(sysid=1, sends_home=False)
-    flight = Flight.make([config(home_alt_amsl_m=488.0)], [ap])  # told instead
+
+def test_without_a_site_the_first_vehicles_origin_is_the_mission_frame():
+    """Each fake's origin is elsewhere; all fly to the same common start points, in a frame
+    around the EKF origin of "a" (whose own origin is 0.6 m north of the fakes' world)."""
+    aps = [
+        FakeAutopilot(sysid=1),
+        FakeAutopilot(sysid=2, spawn_ned_m=(0, 3, 0), origin_offset_ned_m=(-1.5, 4.0, -0.7)),
+    ]
+    site = SiteReference(adopt_from="a")
+    flight = Flight.make([config("a", 1), config("b", 2)], aps, site=site)
     fly_to_ready(flight)
-    assert next(c[3][6] for c in ap.commands if c[1] == 22) == pytest.approx(491.0)
+    a_origin = aps[0].origin
+    assert site.site == a_origin and site.source == "EKF origin of a"
+    for ap, v in zip(aps, flight.vehicles, strict=True):
+        expected_world = FrameTransform.between(a_origin, FAKE_SITE).position((2.0, 1.0, -3.0))
+        assert math.dist(ap.pos, expected_world) < 0.3
+        assert math.dist(v.telemetry.pos_ned_m, (2.0, 1.0, -3.0)) < 0.3
+
+
+def test_a_vehicle_waits_for_the_site_another_one_gives():
+    aps = [FakeAutopilot(sysid=1, sends_origin=False), FakeAutopilot(sysid=2)]
+    flight = Flight.make([config("a", 1), config("b", 2, configure_timeout_s=2.0)], aps,
+                         site=SiteReference(adopt_from="a"))  # fmt: skip
+    flight.run(200, lambda t: flight.vehicles[1].phase is Phase.FAILED)
+    assert "waiting for the mission site (EKF origin of a)" in str(flight.vehicles[1].error)

@@ -1,10 +1,12 @@
 import pytest
-from fake_autopilot import FakeAutopilot
+from fake_autopilot import FAKE_SITE, FakeAutopilot
 
+from flightmath.geodesy import FrameTransform, GeoPoint, MapProjection
 from gcs.clock import SimClock
 from gcs.mavlink._dialect import mav
 from gcs.mavlink.codec import Decoder
 from gcs.vehicle.config import VehicleConfig
+from gcs.vehicle.frames import SiteReference, VehicleFrame
 from gcs.vehicle.state_machine import Vehicle
 from gcs.vehicle.telemetry import HANDLERS, TelemetryTracker
 
@@ -15,19 +17,58 @@ def frames_from(ap: FakeAutopilot, dt_s=0.02):
 
 def test_telemetry_is_converted_with_vehicle_time_and_clock_heartbeat_time():
     ap = FakeAutopilot(sysid=4, spawn_ned_m=(1.0, -2.0, -0.5))
-    tracker = TelemetryTracker(4)
+    ap.receive(
+        mav.MAVLink_command_long_message(4, 1, 511, 0, 49, 1e6, 0, 0, 0, 0, 0).pack(
+            mav.MAVLink(None, 255, 190)
+        )
+    )
+    tracker = TelemetryTracker(4, VehicleFrame("v", SiteReference(site=FAKE_SITE)))
     for f in frames_from(ap):
         tracker.apply(f.msg_type, f.msg, now_s=123.0)
     tel = tracker.telemetry
-    assert tel.pos_ned_m == (1.0, -2.0, -0.5) and tel.height_m == 0.5
+    # reported in its own frame, 0.6 m south... of its origin; in the mission frame where it is
+    assert tel.pos_ned_m == pytest.approx((1.0, -2.0, -0.5), abs=1e-5)
+    assert tel.origin_lat_lon_alt == pytest.approx((ap.origin.lat_deg, ap.origin.lon_deg, ap.origin.alt_m))
+    assert tel.home_ned_m == pytest.approx((1.0, -2.0, -0.5), abs=1e-5) and tel.height_above_home_m == 0.0
     assert tel.vel_ned_m_s == (0.0, 0.0, 0.0) and tel.speed_m_s == 0.0
     assert tel.q_wxyz == (1.0, 0.0, 0.0, 0.0)
     assert tel.time_s == tel.pos_time_s == tel.att_time_s == pytest.approx(0.02)
     assert tel.last_heartbeat_s == 123.0 and tel.heartbeats == 1
     assert (tel.armed, tel.px4_main_mode, tel.px4_sub_mode) == (False, 4, 3)
     assert tel.landed_state == 2  # spawned 0.5 m up: in air
-    assert tel.home_alt_amsl_m == pytest.approx(488.0)
     assert tracker.unhandled == {}
+
+
+def test_positions_wait_for_the_origin_and_follow_its_resets():
+    ap = FakeAutopilot(sysid=1, spawn_ned_m=(3.0, 4.0, 0.0))
+    tracker = TelemetryTracker(1, VehicleFrame("v", SiteReference(site=FAKE_SITE)))
+    for f in frames_from(ap):
+        tracker.apply(f.msg_type, f.msg, 0.0)
+    assert tracker.telemetry.pos_ned_m is None and tracker.telemetry.pos_time_s is not None
+    ap._origin_due = True
+    for f in frames_from(ap):
+        tracker.apply(f.msg_type, f.msg, 0.0)
+    assert tracker.telemetry.pos_ned_m == pytest.approx((3.0, 4.0, 0.0), abs=1e-5)
+    # the vehicle moves its origin 20 m east: local positions jump, the mission frame does not
+    ap.origin = GeoPoint.from_mavlink(*MapProjection(ap.origin).reproject((0.0, 20.0, 0.0)).to_mavlink())
+    ap.to_local = FrameTransform.between(FAKE_SITE, ap.origin)
+    ap._origin_due = True
+    for f in frames_from(ap):
+        tracker.apply(f.msg_type, f.msg, 0.0)
+    assert tracker.telemetry.pos_ned_m == pytest.approx((3.0, 4.0, 0.0), abs=1e-6)
+
+
+def test_pre_arm_state_and_the_failing_check_are_kept():
+    tracker = TelemetryTracker(1)
+    present = mav.MAV_SYS_STATUS_PREARM_CHECK
+    status = mav.MAVLink_sys_status_message(present, present, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0)
+    text = mav.MAVLink_statustext_message(4, b"Preflight Fail: heading estimate not stable")
+    tracker.apply("SYS_STATUS", status, 0.0)
+    tracker.apply("STATUSTEXT", text, 0.0)
+    tel = tracker.telemetry
+    assert tel.prearm_ok is False and tel.preflight_text == "Preflight Fail: heading estimate not stable"
+    status.onboard_control_sensors_health = present
+    assert tracker.apply("SYS_STATUS", status, 0.0).prearm_ok is True
 
 
 def test_armed_and_offboard_from_heartbeat():
@@ -42,7 +83,7 @@ def test_armed_and_offboard_from_heartbeat():
 def test_known_ignored_types_are_no_ops_and_unknown_ones_are_counted():
     tracker = TelemetryTracker(1)
     before = tracker.telemetry
-    assert tracker.apply("SYS_STATUS", object(), 1.0) is before
+    assert tracker.apply("VFR_HUD", object(), 1.0) is before
     assert tracker.apply("UNKNOWN_9999", object(), 1.0) is before
     tracker.apply("UNKNOWN_9999", object(), 1.0)
     assert tracker.unhandled == {"UNKNOWN_9999": 2}

@@ -1,7 +1,7 @@
 """Benchmark 2: real-time control of N aircraft, ground station and fleet in separate processes.
 
 For each size a mission is generated (`gcs generate-mission`, M clusters of F followers), its
-fleet written as a vehicle-config file (`gcs.flight.fleet_launcher.vehicle_config_toml`) and
+fleet written as a vehicle-config file (`gcs.autopilot.mock.vehicle_config_toml`) and
 started as `firmware-sim run --clock realtime`; the ground station is `bench.scale_gcs`
 (`gcs fly --clock realtime --connect ...` with the timing hook on; recording to MCAP for one
 size, see `run`). Both are child processes of this one on free loopback ports, stopped by PID
@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from bench.common import REPO, Figure, generated_mission
-from gcs.flight.fleet_launcher import vehicle_config_toml
+from gcs.autopilot.mock import vehicle_config_toml
 from gcs.flight.free_ports import free_port_run
 from gcs.flight.plan import flight_plan
 from gcs.mission import load_mission

@@ -107,6 +107,12 @@ def fly_command(
     connect: Annotated[
         list[str] | None, typer.Option(help="A MAVLink URL per aircraft, in fleet order (real PX4).")
     ] = None,
+    autopilot: Annotated[
+        str, typer.Option(help="Vehicles to start: mock (in-process firmware_sim) or px4-sih (PX4 SITL).")
+    ] = "mock",
+    px4_sih_dir: Annotated[
+        Path | None, typer.Option(help="PX4 SIH build (default $PX4_SIH_DIR, then ../shared/px4-sih).")
+    ] = None,
     record: Annotated[
         Path | None, typer.Option(help="MCAP file (default logs/<time>-<mission>-<law>.mcap).")
     ] = None,
@@ -124,13 +130,26 @@ def fly_command(
     verbose: bool = False,
 ) -> None:
     """Fly the formation over MAVLink: against the built-in mock PX4 fleet, or --connect."""
+    from gcs.autopilot import AUTOPILOT_KINDS
     from gcs.bus.zenoh_bus import BusConfig
     from gcs.flight.session import FlySettings, run_fly
 
     _setup_logging(verbose)
-    clock = clock or ("realtime" if connect else "lockstep")
+    clock = clock or ("realtime" if connect or autopilot == "px4-sih" else "lockstep")
     if law not in ("finite-time", "pd") or clock not in ("lockstep", "realtime"):
         console.print("[red]error:[/red] --law is finite-time or pd; --clock is lockstep or realtime")
+        raise typer.Exit(2)
+    if autopilot not in AUTOPILOT_KINDS:
+        kinds = ", ".join(AUTOPILOT_KINDS)
+        console.print(f"[red]error:[/red] --autopilot is one of {kinds}, not {autopilot!r}")
+        raise typer.Exit(2)
+    if autopilot == "px4-sih" and clock == "lockstep":
+        console.print(
+            "[red]error:[/red] PX4 SIH runs on the wall clock: --autopilot px4-sih needs --clock realtime"
+        )
+        raise typer.Exit(2)
+    if connect and autopilot != "mock":
+        console.print("[red]error:[/red] --connect flies vehicles someone else runs: leave out --autopilot")
         raise typer.Exit(2)
     if not (1 <= gcs_sysid <= 255 and 0 <= gcs_compid <= 255):
         console.print("[red]error:[/red] --gcs-sysid is 1..255 and --gcs-compid 0..255")
@@ -142,6 +161,7 @@ def fly_command(
         duration_s=duration, connect=tuple(connect or ()), record=record, summary_json=summary_json,
         api_base_port=base_port, fleet_base_port=fleet_base_port, qgc_link=qgc_link,
         gcs_sysid=gcs_sysid, gcs_compid=gcs_compid, bus=bus, seed=seed,
+        autopilot=autopilot, px4_sih_dir=px4_sih_dir,  # type: ignore[arg-type]
     )  # fmt: skip
     raise typer.Exit(run_fly(console, m, settings))
 

@@ -12,12 +12,13 @@ from typing import Any
 
 from flightmath.geodesy import GeoPoint
 from gcs.agents.controllers import build_agents
+from gcs.autopilot import AutopilotKind, Autopilots, ConnectedVehicles, spawn_world
 from gcs.bus.zenoh_bus import BusConfig
 from gcs.clock import SimClock, WallClock
 from gcs.control.hierarchy import build_hierarchy
 from gcs.flight.formation_step import StateExchange
 from gcs.flight.loop import FlightLoop
-from gcs.flight.plan import flight_plan
+from gcs.flight.plan import AircraftPlan, flight_plan
 from gcs.flight.result import FlightResult, ProgressFn
 from gcs.flight.timing import TickTiming, compose_taps
 from gcs.mavlink import ids
@@ -51,7 +52,10 @@ class FlyOptions:
     law: LeaderLaw = "finite-time"
     lockstep: bool = True
     duration_s: float | None = None
-    connect: tuple[str, ...] = ()  # empty: start the mission's mock fleet in-process
+    connect: tuple[str, ...] = ()  # empty: start the vehicles of `autopilot`
+    autopilot: AutopilotKind = "mock"  # the in-process mock fleet, or PX4 SIH processes
+    px4_sih_dir: Path | None = None  # None: $PX4_SIH_DIR, then ../shared/px4-sih
+    autopilot_log_dir: Path | None = None  # where PX4 SIH instances keep their folders
     api_base_port: int = 14540  # PX4 SITL: vehicle i talks to 14540 + i
     fleet_base_port: int = 14580  # the mock fleet's own ports (PX4 SITL: 14580 + i)
     gcs_link: bool = True  # the mock fleet's QGroundControl link to 14550
@@ -75,18 +79,8 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
     duration = mission.duration_s if opts.duration_s is None else opts.duration_s
     clock: SimClock | WallClock = SimClock() if opts.lockstep else WallClock()
     async with contextlib.AsyncExitStack() as stack:
-        fleet = None
-        if not opts.connect:
-            from gcs.flight.fleet_launcher import mission_fleet
-
-            fleet = mission_fleet(
-                mission, plan, opts.lockstep, opts.api_base_port, opts.fleet_base_port,
-                _qgc_link_possible(opts, len(plan)), opts.seed, opts.refuse_arm,
-            )  # fmt: skip
-            await stack.enter_async_context(fleet)
-        urls = opts.connect or tuple(f"udpin://127.0.0.1:{opts.api_base_port + i}" for i in range(len(plan)))
-        if len(urls) != len(plan):
-            raise ValueError(f"--connect gave {len(urls)} links for {len(plan)} aircraft")
+        fleet = await stack.enter_async_context(autopilots_for(opts, plan))
+        urls = fleet.urls
         links: list[VehicleLink] = []
         site = mission_site(mission)
         for p, url in zip(plan, urls, strict=True):
@@ -121,6 +115,34 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
         result = await flight.run()
         result.messages = {lk.vehicle.name: _message_counts(lk) for lk in links}
         return result
+
+
+def autopilots_for(opts: FlyOptions, plan: tuple[AircraftPlan, ...]) -> Autopilots:
+    """The vehicles of this flight: --connect's, PX4 SIH processes, or the in-process mock."""
+    mission = opts.mission
+    if opts.connect:
+        if len(opts.connect) != len(plan):
+            raise ValueError(f"--connect gave {len(opts.connect)} links for {len(plan)} aircraft")
+        return ConnectedVehicles(opts.connect)
+    qgc = _qgc_link_possible(opts, len(plan))
+    if opts.autopilot == "px4-sih":
+        from gcs.autopilot.px4_sih import Px4SihFleet, find_px4_sih
+
+        if opts.lockstep:
+            raise ValueError("PX4 SIH runs on the wall clock: fly it with --clock realtime")
+        stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+        work = opts.autopilot_log_dir or Path("logs") / f"{stamp}-{mission.name}-px4-sih"
+        return Px4SihFleet(
+            find_px4_sih(opts.px4_sih_dir), plan, spawn_world(mission), mission.vehicle, work,
+            opts.api_base_port, opts.fleet_base_port, qgc,
+        )  # fmt: skip
+    from gcs.autopilot.mock import MockFleet, mission_fleet
+
+    fleet = mission_fleet(
+        mission, plan, opts.lockstep, opts.api_base_port, opts.fleet_base_port, qgc, opts.seed,
+        opts.refuse_arm,
+    )  # fmt: skip
+    return MockFleet(fleet, opts.api_base_port)
 
 
 def mission_site(mission: Mission) -> SiteReference:

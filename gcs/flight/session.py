@@ -15,6 +15,8 @@ from rich.console import Console
 from rich.table import Table
 
 from gcs.analysis.tables import summary_rows
+from gcs.autopilot import AutopilotKind
+from gcs.autopilot.px4_sih import Px4SihError
 from gcs.bus.zenoh_bus import BusConfig
 from gcs.flight.objectives import failed_objectives, flight_summary
 from gcs.flight.runner import FlyOptions, default_log_path, fly
@@ -42,11 +44,18 @@ class FlySettings:
     gcs_compid: int = 190
     bus: BusConfig = field(default_factory=BusConfig)
     seed: int = 0  # the mock fleet's (impairments); recorded so a file reproduces its flight
+    autopilot: AutopilotKind = "mock"
+    px4_sih_dir: Path | None = None
 
-    def options(self, mission: Mission, law: str, recorder: Any, stop: asyncio.Event) -> FlyOptions:
+    def options(
+        self, mission: Mission, law: str, recorder: Any, stop: asyncio.Event, log_path: Path | None = None
+    ) -> FlyOptions:
+        """`log_path`: the recording; PX4 SIH's instance folders are kept beside it."""
+        px4_logs = None if log_path is None else log_path.with_name(f"{log_path.stem}-px4-sih")
         return FlyOptions(
             mission, law=law, lockstep=self.lockstep, duration_s=self.duration_s,  # type: ignore[arg-type]
-            connect=self.connect, api_base_port=self.api_base_port,
+            connect=self.connect, autopilot=self.autopilot, px4_sih_dir=self.px4_sih_dir,
+            autopilot_log_dir=px4_logs, api_base_port=self.api_base_port,
             fleet_base_port=self.fleet_base_port or self.api_base_port + 40, gcs_link=self.qgc_link,
             gcs_sysid=self.gcs_sysid, gcs_compid=self.gcs_compid, bus=self.bus,
             seed=self.seed, recorder=recorder, stop=stop,
@@ -67,6 +76,9 @@ def run_fly(console: Console, mission: Mission, settings: FlySettings) -> int:
     for law in laws:
         try:
             summary = asyncio.run(_one_flight(console, mission, law, settings))
+        except Px4SihError as exc:
+            console.print(f"[red]error:[/red] {exc}")
+            return 2
         except OSError as exc:  # a port already taken, mostly: say which and what to do
             console.print(
                 f"[red]error:[/red] could not open the flight's UDP/zenoh sockets: {exc.strerror or exc}"
@@ -109,13 +121,14 @@ async def _one_flight(console: Console, mission: Mission, law: str, settings: Fl
     metadata = {
         "mission": mission.name, "law": law, "clock": clock, "command_line": " ".join(sys.argv),
         "software_version": _version(), "seed": str(settings.seed),
+        "autopilot": "connect" if settings.connect else settings.autopilot,
     }  # fmt: skip
     recorder = FlightRecorder(path, metadata, {"mission.toml": Path(mission.source).read_text()})
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, stop.set)
-    opts = settings.options(mission, law, recorder, stop)
+    opts = settings.options(mission, law, recorder, stop, path)
     try:
         with console.status(f"{law}: starting") as status:
 

@@ -2,7 +2,7 @@
 
 import asyncio
 
-from gcs.flight.fleet_launcher import mission_fleet
+from gcs.autopilot.mock import mission_fleet
 from gcs.flight.free_ports import free_port_run
 from gcs.flight.plan import flight_plan
 from gcs.flight.runner import FlyOptions, fly

@@ -3,7 +3,7 @@
 from pathlib import Path
 
 from firmware_sim.config_toml import load
-from gcs.flight.fleet_launcher import fleet_vehicles, vehicle_config_toml
+from gcs.autopilot.mock import fleet_vehicles, vehicle_config_toml
 from gcs.flight.plan import flight_plan
 from gcs.mission import load_mission
 from gcs.mission.generate import generate_mission_toml

@@ -1,4 +1,4 @@
-"""Start the mission's mock fleet in-process (the default of `gcs fly` without --connect)."""
+"""The mission's mock fleet, in-process: the default autopilot of `gcs fly`."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 from firmware_sim.config import ClockConfig, FleetConfig, HomeConfig, NetworkConfig, VehicleConfig
 from firmware_sim.fleet import Fleet
+from gcs.autopilot import spawn_world
 from gcs.flight.plan import AircraftPlan
 from gcs.mission.model import Mission
 
@@ -58,11 +59,9 @@ def vehicle_config_toml(mission: Mission, plan: Sequence[AircraftPlan]) -> str:
 
 
 def fleet_site(mission: Mission) -> HomeConfig:
-    """The mock's world is around the mission's site (spawn points are in that frame); without
-    a site, around PX4 SIH's default location, and the common frame is l0's EKF origin."""
-    if mission.site is None:
-        return HomeConfig()
-    return HomeConfig(mission.site.lat_deg, mission.site.lon_deg, mission.site.alt_m)
+    """The mock's world is around `spawn_world`: where the spawn points are given."""
+    world = spawn_world(mission)
+    return HomeConfig(world.lat_deg, world.lon_deg, world.alt_m)
 
 
 def mission_fleet(
@@ -94,3 +93,23 @@ def mission_fleet(
             seed=seed,
         )
     )
+
+
+class MockFleet:
+    """`mission_fleet` behind the autopilot door: aircraft i is on udpin 127.0.0.1:base + i."""
+
+    lockstep_capable = True
+
+    def __init__(self, fleet: Fleet, api_base_port: int) -> None:
+        self.fleet = fleet
+        self.urls = tuple(f"udpin://127.0.0.1:{api_base_port + i}" for i in range(len(fleet.vehicles)))
+
+    async def __aenter__(self) -> MockFleet:
+        await self.fleet.start()
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.fleet.stop()
+
+    def kill(self, index: int) -> None:
+        self.fleet.kill(index)

@@ -1,0 +1,66 @@
+"""Where the vehicles come from: one door, three answers.
+
+- `mock`: the in-process firmware_sim fleet (the default; lockstep or real time);
+- `px4-sih`: one real PX4 SITL process with its SIH simulator per aircraft, started and stopped
+  by PID (`px4_sih.Px4SihFleet`);
+- `--connect`: vehicles someone else runs (`ConnectedVehicles`).
+
+Each is an async context manager with the same shape: entering starts the vehicles, `urls`
+gives one MAVLink link per aircraft in fleet order, `kill(i)` cuts one aircraft's power (tests),
+leaving stops everything it started and keeps its logs. The flight code does not know which
+one it got.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Literal, Protocol
+
+from flightmath.geodesy import GeoPoint
+
+if TYPE_CHECKING:
+    from gcs.mission.model import Mission
+
+AutopilotKind = Literal["mock", "px4-sih"]
+AUTOPILOT_KINDS: tuple[AutopilotKind, ...] = ("mock", "px4-sih")
+
+
+# PX4 SIH's default location (SIH_LOC_LAT0/LON0/H0), where vehicles spawn without a [site].
+SIH_DEFAULT_LOCATION = GeoPoint(47.397742, 8.545594, 489.4)
+
+
+def spawn_world(mission: Mission) -> GeoPoint:
+    """The origin of the frame spawn points are given in: the mission's site, or PX4 SIH's
+    default location (the common frame is then l0's EKF origin, near but not at it)."""
+    s = mission.site
+    return SIH_DEFAULT_LOCATION if s is None else GeoPoint(s.lat_deg, s.lon_deg, s.alt_m)
+
+
+class Autopilots(Protocol):
+    urls: tuple[str, ...]
+    lockstep_capable: bool
+
+    async def __aenter__(self) -> Autopilots: ...
+
+    async def __aexit__(self, *exc: object) -> None: ...
+
+    def kill(self, index: int) -> None:
+        """Simulated power loss of aircraft `index`."""
+        ...
+
+
+class ConnectedVehicles:
+    """Vehicles already running elsewhere: nothing to start or stop."""
+
+    lockstep_capable = True  # a firmware-sim fleet in lockstep can be connected to
+
+    def __init__(self, urls: tuple[str, ...]) -> None:
+        self.urls = urls
+
+    async def __aenter__(self) -> ConnectedVehicles:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        return None
+
+    def kill(self, index: int) -> None:
+        raise RuntimeError("cannot cut the power of a vehicle someone else runs")

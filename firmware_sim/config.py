@@ -43,7 +43,11 @@ class VehicleConfig:
     paper_disturbance: bool = False
     wind_ned_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
     prearm_ok: bool = True
-    prearm_delay_s: float = 5.0  # PX4 SIH passes its pre-arm checks 4-6 s after boot
+    prearm_delay_s: float = 4.0  # PX4 SIH: 4-6 s after boot, 3.3 s after its first HEARTBEAT
+    # Measured on PX4 SIH (docs/px4-conformance.md): attitude commands act this late, thrust
+    # follows its command with this first-order lag (SIH_T_TAU). 0 and 0: the ideal airframe.
+    att_delay_s: float = 0.075
+    motor_tau_s: float = 0.05
     impairment: ImpairmentConfig = field(default_factory=ImpairmentConfig)
     # Parameter overrides applied at boot, as if stored in the autopilot's flash.
     params: tuple[tuple[str, float], ...] = ()

@@ -75,6 +75,8 @@ VEHICLE_KEYS: dict[str, Parser] = {
     "wind_ned_m_s": _vector3,
     "prearm_ok": _boolean,
     "prearm_delay_s": _number,
+    "att_delay_s": _number,
+    "motor_tau_s": _number,
     "origin_offset_ned_m": _vector3,
     "params": _params,
 }

@@ -22,6 +22,7 @@ from firmware_sim.clock import LockstepCoordinator, Pacer, SimClock, WallClock
 from firmware_sim.config import FleetConfig
 from firmware_sim.counters import VehicleCounters, counters_of
 from firmware_sim.physics import FleetState, PhysicalParams, RigidBodyPhysics
+from firmware_sim.physics.actuators import ActuatorDynamics
 from firmware_sim.vehicle import SimVehicle
 
 log = logging.getLogger(__name__)
@@ -95,6 +96,9 @@ class Fleet:
         ]
         first_order = np.array([c.attitude_model == "first_order" for c in config.vehicles])
         self.physics = RigidBodyPhysics(self.state, physical, first_order)
+        delays = np.array([c.att_delay_s for c in config.vehicles])
+        lags = np.array([c.motor_tau_s for c in config.vehicles])
+        self.actuators = ActuatorDynamics(len(config.vehicles), clock.physics_step_us / 1e6, delays, lags)
         self._controller = FleetController(len(self.vehicles))
         self._pacer = Pacer(clock.speed, wall_clock)
         self._waiters: list[tuple[int, asyncio.Future[None]]] = []
@@ -215,7 +219,8 @@ class Fleet:
             while self.sim_time_us < period_end:
                 if steps % control_every == 0:
                     self._control_tick(step_us * control_every / 1e6)
-                self.physics.step(self._controller.commands, self.sim_time_us / 1e6, step_us / 1e6)
+                airframe = self.actuators.step(self._controller.commands)
+                self.physics.step(airframe, self.sim_time_us / 1e6, step_us / 1e6)
                 steps += 1
                 self.sim_time_us += step_us
                 self._emit_due()

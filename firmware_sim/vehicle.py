@@ -189,6 +189,8 @@ class SimVehicle:
             origin=self.frame.origin,
             origin_set_us=self.frame.set_at_us,
             home_ned_m=None if home is None else to_local.position(home),
+            thrust=c.last_thrust,
+            hover_thrust=float(self._physical.hover_thrust[i]),
         )
 
     def reset_origin(self, origin: GeoPoint) -> None:

@@ -127,7 +127,7 @@ class Commander:
             reason = self._prearm_failure(now_us)
             if reason:
                 self._say(3, f"Arming denied: {reason}")
-                return Result.DENIED
+                return Result.TEMPORARILY_REJECTED  # as PX4's commander answers a refused arm
         self.armed, self._armed_at_us, self._took_off = True, now_us, False
         if self._view is not None:
             self.home_ned_m = self._view.pos_ned_m  # PX4 sets home where it arms
@@ -254,6 +254,10 @@ class Commander:
         elif self._prearm_at_us > HEADING_NOTE_US and now_us >= HEADING_NOTE_US:
             self._prearm_noted = True
             self._say(4, "Preflight Fail: heading estimate not stable")
+
+    @property
+    def last_thrust(self) -> float:
+        return self._last_thrust
 
     def record_thrust(self, thrust: float) -> None:
         self._last_thrust = thrust

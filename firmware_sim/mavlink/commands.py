@@ -120,8 +120,12 @@ def _terminate(v: SimVehicle, link: UdpLink, c: Command) -> Result:
 
 
 def _set_message_interval(v: SimVehicle, link: UdpLink, c: Command) -> Result:
-    known = v.streams_of(link).set_interval(as_int(c.params[0]), as_int(c.params[1], 0), v.now_us)
-    return Result.ACCEPTED if known else Result.UNSUPPORTED
+    """PX4 answers FAILED for a message it cannot stream, and for HEARTBEAT at any rate."""
+    msg_id = as_int(c.params[0])
+    if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT:
+        return Result.FAILED
+    known = v.streams_of(link).set_interval(msg_id, as_int(c.params[1], 0), v.now_us)
+    return Result.ACCEPTED if known else Result.FAILED
 
 
 def _get_message_interval(v: SimVehicle, link: UdpLink, c: Command) -> Outcome:

@@ -27,6 +27,8 @@ class VehicleSnapshot(NamedTuple):
     origin: GeoPoint  # the EKF origin: GPS_GLOBAL_ORIGIN
     origin_set_us: int  # when it was set (GPS_GLOBAL_ORIGIN.time_usec)
     home_ned_m: tuple[float, float, float] | None  # home, own frame (set at boot and on arming)
+    thrust: float = 0.0  # the last normalised thrust commanded to the motors
+    hover_thrust: float = 0.5
 
     @property
     def time_boot_ms(self) -> int:

@@ -15,6 +15,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from firmware_sim.mavlink import codec
 from firmware_sim.mavlink.snapshot import VehicleSnapshot
+from firmware_sim.mavlink.telemetry_extra import EXTRA_BUILDERS
 from flightmath.geodesy import MapProjection
 
 # Simulated wall-clock epoch (2026-01-01T00:00:00Z) so SYSTEM_TIME is deterministic too.
@@ -206,7 +207,7 @@ def _wrapped(msg_id: int, fields: Callable[[VehicleSnapshot], Fields]) -> Builde
 
 
 Builder = Callable[[VehicleSnapshot], mavlink.MAVLink_message]
-BUILDERS: dict[int, Builder] = {
+BUILDERS: dict[int, Builder] = EXTRA_BUILDERS | {
     mavlink.MAVLINK_MSG_ID_SYS_STATUS: sys_status,
     mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: extended_sys_state,
     mavlink.MAVLINK_MSG_ID_HOME_POSITION: home_position,

@@ -75,9 +75,12 @@ def airframe_params(vehicle: VehicleParams) -> dict[str, float]:
     }
 
 
-def mavlink_script(api_local: int, api_remote: int, gcs_local: int | None) -> str:
+def mavlink_script(
+    api_local: int, api_remote: int, gcs_local: int | None, truth: tuple[int, int] | None = None
+) -> str:
     """Our `px4-rc.mavlink`: the API (onboard) link on the flight's ports, nothing else PX4's
-    stock script starts (payload, gimbal, SIH display links), the QGC link if asked."""
+    stock script starts (payload, gimbal links), the QGC link if asked, and SIH's ground truth
+    (HIL_STATE_QUATERNION at 50 Hz, its "display" link) from `truth` = (local, remote) if asked."""
     lines = [
         "#!/bin/sh",
         "# Written by gcs/autopilot/px4_sih.py; sourced by PX4's rcS in place of its own.",
@@ -85,6 +88,10 @@ def mavlink_script(api_local: int, api_remote: int, gcs_local: int | None) -> st
     ]
     if gcs_local is not None:
         lines.append(f"mavlink start -x -u {gcs_local} -r 4000000 -f")  # sends to 14550
+    if truth is not None:
+        local, remote = truth
+        lines.append(f"mavlink start -x -u {local} -r 400000 -m custom -o {remote}")
+        lines.append(f"mavlink stream -r 50 -s HIL_STATE_QUATERNION -u {local}")
     return "\n".join(lines) + "\n"
 
 
@@ -171,10 +178,12 @@ class Px4SihFleet:
         self, px4_dir: Path, plan: Sequence[AircraftPlan], world: GeoPoint, vehicle: VehicleParams,
         work_dir: Path, api_base_port: int, fleet_base_port: int, qgc_link: bool,
         gcs_base_port: int = 18570, start_timeout_s: float = 30.0,
+        truth_ports: tuple[int, int] | None = None,
     ) -> None:  # fmt: skip
         self.px4_dir, self.plan, self.world, self.vehicle = px4_dir, tuple(plan), world, vehicle
         self.work_dir, self.api_base_port, self.fleet_base_port = work_dir, api_base_port, fleet_base_port
         self.qgc_link, self.gcs_base_port, self.start_timeout_s = qgc_link, gcs_base_port, start_timeout_s
+        self.truth_ports = truth_ports  # (PX4's base, ours): SIH ground truth of instance i on + i
         self.urls = tuple(f"udpin://127.0.0.1:{api_base_port + i}" for i in range(len(plan)))
         self.instances: list[Instance] = []
         self._claims = InstanceClaims()
@@ -229,7 +238,9 @@ class Px4SihFleet:
             (wd / stale).unlink(missing_ok=True)  # a fresh vehicle every flight
         gcs_local = self.gcs_base_port + index if self.qgc_link else None
         api_local, api_remote = self.fleet_base_port + index, self.api_base_port + index
-        (script_dir / "px4-rc.mavlink").write_text(mavlink_script(api_local, api_remote, gcs_local))
+        ports = self.truth_ports
+        truth = None if ports is None else (ports[0] + index, ports[1] + index)
+        (script_dir / "px4-rc.mavlink").write_text(mavlink_script(api_local, api_remote, gcs_local, truth))
         home = MapProjection(self.world).reproject(p.spawn_ned_m)
         env = {
             **os.environ,

@@ -12,6 +12,7 @@ from flightmath.thrust_attitude import ThrustLimits
 from gcs.agents.controllers import AgentOutput, agent_commands
 from gcs.agents.kinematics import Kinematics, MissionFrame, NeighbourState
 from gcs.control.setpoint import attitude_setpoint
+from gcs.flight.prediction_stage import StatePredictor
 from gcs.vehicle.state_machine import Vehicle
 
 F64 = NDArray[np.float64]
@@ -29,12 +30,18 @@ class StateExchange(Protocol):
 
 @dataclass(frozen=True)
 class TickResult:
-    own: dict[str, Kinematics]
+    own: dict[str, Kinematics]  # what each agent's law acted on (predicted, with the stage on)
     seen: dict[str, dict[str, NeighbourState]]  # what each agent received from its neighbours
     outputs: dict[str, AgentOutput]
     q_wxyz: dict[str, F64]  # the attitude setpoint sent
     thrust: dict[str, float]
     limited: dict[str, bool]
+    measured: dict[str, Kinematics] | None = None  # the vehicles' kinematics; None: same as own
+
+    @property
+    def kinematics(self) -> dict[str, Kinematics]:
+        """Where the aircraft were (the measurement), for the figures of merit."""
+        return self.own if self.measured is None else self.measured
 
 
 def _kinematics(vehicles: dict[str, Vehicle], flying: set[str], frame: MissionFrame) -> dict[str, Kinematics]:
@@ -59,6 +66,7 @@ async def formation_tick(
     limits: ThrustLimits,
     yaw_ned_rad: float,
     last_u: dict[str, F64],
+    predictor: StatePredictor | None = None,
 ) -> TickResult:
     """Publish, gather, compute and hand each flying vehicle its attitude setpoint.
 
@@ -66,7 +74,8 @@ async def formation_tick(
     feedforward); every other agent publishes its kinematics, then waits for its neighbours'
     states of this same tick, so a lockstep flight is deterministic.
     """
-    own = _kinematics(vehicles, flying, frame)
+    measured = _kinematics(vehicles, flying, frame)
+    own = measured if predictor is None else predictor.predict(measured, stamp_s)
     outputs: dict[str, AgentOutput] = {}
     seen: dict[str, dict[str, NeighbourState]] = {}
     for name in own:
@@ -84,6 +93,8 @@ async def formation_tick(
     outputs = {name: outputs[name] for name in own if name in outputs}  # fleet order, as before
     for name, out in outputs.items():
         last_u[name] = out.u_m_s2
+    if predictor is not None:
+        predictor.record(stamp_s, {name: out.u_m_s2 for name, out in outputs.items()})
     thrust, limited, quats = {}, {}, {}
     if outputs:
         names = list(outputs)
@@ -91,4 +102,4 @@ async def formation_tick(
         for i, name in enumerate(names):
             vehicles[name].set_attitude_target(q[i], float(th[i]))
             thrust[name], limited[name], quats[name] = float(th[i]), bool(lim[i]), q[i]
-    return TickResult(own, seen, outputs, quats, thrust, limited)
+    return TickResult(own, seen, outputs, quats, thrust, limited, None if predictor is None else measured)

@@ -18,6 +18,7 @@ from gcs.agents.kinematics import MissionFrame
 from gcs.control.hierarchy import Hierarchy
 from gcs.control.setpoint import thrust_limits
 from gcs.flight.formation_step import StateExchange, TickResult, formation_tick
+from gcs.flight.prediction_stage import StatePredictor
 from gcs.flight.result import FlightResult, ProgressFn
 from gcs.flight.trace_builder import TraceBuilder
 from gcs.mission.model import Mission
@@ -55,6 +56,10 @@ class FlightLoop:
         self.trace = TraceBuilder(mission.exogenous.name, hierarchy)
         self.flog = FlightLog(opts.recorder, mission, hierarchy)
         self.last_u: dict[str, np.ndarray] = {}
+        p = mission.prediction
+        use = p.enabled and opts.prediction and max(p.horizon_paper_s) > 0
+        drag = mission.vehicle.drag_per_mass_1_s
+        self.predictor = StatePredictor(mission.agent_names, p, drag) if use else None
         self.state = _FlightState()
         self._names = list(vehicles)
 
@@ -133,7 +138,7 @@ class FlightLoop:
         flying = {n for n, v in self.vehicles.items() if v.phase is Phase.MISSION}
         tick = await formation_tick(
             tau, t, self.agents, self.vehicles, flying, self.frame, self.exchange, self.limits,
-            self.mission.yaw_ned_rad, self.last_u,
+            self.mission.yaw_ned_rad, self.last_u, self.predictor,
         )  # fmt: skip
         if tau >= self.duration_s or not flying:
             self._land_all()

@@ -51,6 +51,7 @@ class FlyOptions:
     mission: Mission
     law: LeaderLaw = "finite-time"
     lockstep: bool = True
+    prediction: bool = True  # False: the mission's prediction stage off (measure its benefit)
     duration_s: float | None = None
     connect: tuple[str, ...] = ()  # empty: start the vehicles of `autopilot`
     autopilot: AutopilotKind = "mock"  # the in-process mock fleet, or PX4 SIH processes

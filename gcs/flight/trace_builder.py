@@ -25,16 +25,17 @@ class TraceBuilder:
 
     def add(self, t_s: float, tick: TickResult) -> None:
         names = (self._l0, *self._leaders, *self._followers)
-        if not any(n in tick.own and n in tick.outputs for n in names):
+        where = tick.kinematics  # measured, not predicted: where the aircraft were
+        if not any(n in where and n in tick.outputs for n in names):
             return
-        if not all(n in tick.own and n in tick.outputs for n in names):
+        if not all(n in where and n in tick.outputs for n in names):
             self.incomplete += 1
 
         def pos(n: str) -> np.ndarray:
-            return tick.own[n].pos_m if n in tick.own and n in tick.outputs else _NAN3
+            return where[n].pos_m if n in where and n in tick.outputs else _NAN3
 
         def vel(n: str) -> np.ndarray:
-            return tick.own[n].vel_m_s if n in tick.own and n in tick.outputs else _NAN3
+            return where[n].vel_m_s if n in where and n in tick.outputs else _NAN3
 
         def u(n: str) -> np.ndarray:
             return tick.outputs[n].u_m_s2 if n in tick.outputs else _NAN3

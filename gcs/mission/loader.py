@@ -17,6 +17,7 @@ from gcs.mission.model import (
     LeaderSpec,
     Mission,
     Objectives,
+    Prediction,
     Reference,
     Site,
     VehicleParams,
@@ -77,6 +78,7 @@ def _mission(root: Table, path: Path) -> Mission:
         disturbance=_finished(_disturbance, root.table("disturbance")),
         objectives=_finished(_objectives, root.table("objectives")),
         site=_finished(_site, root.table("site")) if root.has("site") else None,
+        prediction=_finished(_prediction, root.table("prediction", {})),
     )
     top.finish()
     leaders.finish()
@@ -190,6 +192,19 @@ def _disturbance(t: Table) -> Disturbance:
         omega_rad_s=t.vec3("omega_rad_s", [0.0, 0.0, 0.0]),
         phase_rad=t.vec3("phase_rad", [0.0, 0.0, 0.0]),
     )
+
+
+def _prediction(t: Table) -> Prediction:
+    default = Prediction()
+    p = Prediction(
+        enabled=t.boolean("enabled", default.enabled),
+        horizontal_s=t.number("horizontal_s", default.horizontal_s),
+        vertical_s=t.number("vertical_s", default.vertical_s),
+    )
+    for key in ("horizontal_s", "vertical_s"):
+        if not 0.0 <= getattr(p, key) <= 1.0:
+            raise t.error(key, "a delay of 0 to 1 s", getattr(p, key))
+    return p
 
 
 def _site(t: Table) -> Site:

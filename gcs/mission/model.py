@@ -127,6 +127,20 @@ class Objectives:
 
 
 @dataclass(frozen=True)
+class Prediction:
+    """The actuation delay the agents predict over (gcs.control.prediction), per axis kind."""
+
+    enabled: bool = True
+    horizontal_s: float = 0.12
+    vertical_s: float = 0.05
+
+    @property
+    def horizon_paper_s(self) -> tuple[float, float, float]:
+        """Per paper-frame axis: x east, y north horizontal, z up vertical."""
+        return (self.horizontal_s, self.horizontal_s, self.vertical_s)
+
+
+@dataclass(frozen=True)
 class Site:
     """The common frame's reference point on the ground (WGS84 degrees, metres AMSL)."""
 
@@ -156,6 +170,7 @@ class Mission:
     disturbance: Disturbance
     objectives: Objectives
     site: Site | None = None  # None: the EKF origin of the first aircraft (gcs.vehicle.frames)
+    prediction: Prediction = Prediction()
 
     @property
     def followers(self) -> tuple[FollowerSpec, ...]:

@@ -53,6 +53,10 @@ def pack_tick(tick: Any) -> PackedTick:
     agents = []
     for name, out in tick.outputs.items():
         own = tick.own[name]
+        predicted = tick.measured is not None
+        if predicted:  # the vehicle's measurement first, then what the law acted on
+            measured = tick.measured[name]
+            arrays += (measured.pos_m, measured.vel_m_s)
         arrays += (own.pos_m, own.vel_m_s, out.u_m_s2)
         layout, scalars = [], []
         for key, value in out.internals.items():
@@ -70,8 +74,9 @@ def pack_tick(tick: Any) -> PackedTick:
         if q is not None:
             arrays.append(q)
         agents.append(
-            (name, layout, scalars, received, q is not None, tick.thrust.get(name), tick.limited.get(name))
-        )
+            (name, predicted, layout, scalars, received, q is not None, tick.thrust.get(name),
+             tick.limited.get(name))
+        )  # fmt: skip
     flat = np.concatenate(arrays, dtype=np.float64) if arrays else np.empty(0)
     return agents, flat.tobytes()
 
@@ -88,7 +93,9 @@ def tick_messages(t_s: float, tau_s: float, packed: PackedTick) -> Iterator[Json
         return values[at - n : at]
 
     batch_size = len(agents)  # the rows of this tick's attitude_setpoint call, in order
-    for index, (name, layout, scalars, received, has_setpoint, thrust, limited) in enumerate(agents):
+    for index, agent in enumerate(agents):
+        name, predicted, layout, scalars, received, has_setpoint, thrust, limited = agent
+        measured = (take(3), take(3)) if predicted else None
         pos, vel, u = take(3), take(3), take(3)
         internals: dict[str, Any] = {}
         others = iter(scalars)
@@ -99,13 +106,14 @@ def tick_messages(t_s: float, tau_s: float, packed: PackedTick) -> Iterator[Json
                 internals[key] = take(shape[0])
             else:
                 internals[key] = np.reshape(take(int(np.prod(shape))), shape).tolist()
-        yield (
-            f"/agent/{name}/control", "gcs.AgentControl", schemas.AGENT_CONTROL, t_s,
-            {
-                "t_s": t_s, "tau_s": tau_s, "pos_m": pos, "vel_m_s": vel, "u_m_s2": u,
-                "saturated": bool(internals.get("saturated", False)), "internals": internals,
-            },
-        )  # fmt: skip
+        control = {
+            "t_s": t_s, "tau_s": tau_s, "pos_m": pos, "vel_m_s": vel, "u_m_s2": u,
+            "saturated": bool(internals.get("saturated", False)), "internals": internals,
+        }  # fmt: skip
+        if measured is not None:  # pos_m, vel_m_s: the vehicle's; predicted_*: the law's input
+            control |= {"pos_m": measured[0], "vel_m_s": measured[1], "predicted_pos_m": pos,
+                        "predicted_vel_m_s": vel}  # fmt: skip
+        yield f"/agent/{name}/control", "gcs.AgentControl", schemas.AGENT_CONTROL, t_s, control
         inbox = {
             sender: {"pos_m": take(3), "vel_m_s": take(3), "u_m_s2": take(3), "stamp_s": s, "stale": stale}
             for sender, s, stale in received

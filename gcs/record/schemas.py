@@ -38,6 +38,7 @@ AGENT_CONTROL = _obj(
     {"t_s": NUM, "tau_s": NUM, "pos_m": VEC3, "vel_m_s": VEC3, "u_m_s2": VEC3},
     {
         "saturated": {"type": "boolean"},
+        "predicted_pos_m": VEC3, "predicted_vel_m_s": VEC3,  # with the prediction stage: the law's input
         "internals": _obj(
             {},
             {
@@ -50,8 +51,9 @@ AGENT_CONTROL = _obj(
     },
 )  # fmt: skip
 AGENT_CONTROL["description"] = (
-    "One agent's control tick, paper frame: its own kinematics (input), its (3.1) input u "
-    "(output, saturated for followers) and the law's internals."
+    "One agent's control tick, paper frame: its own kinematics as measured (and, with the "
+    "prediction stage, as predicted: the law's input), its (3.1) input u (output, saturated for "
+    "followers) and the law's internals."
 )
 BUS_INBOX = _obj({"t_s": NUM, "received": {"type": "object", "additionalProperties": NEIGHBOUR_STATE}})
 BUS_INBOX["description"] = "The neighbour states an agent received over the bus for this tick."

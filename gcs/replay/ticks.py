@@ -27,13 +27,14 @@ class AgentTick:
     """One agent's recorded tick: its inputs (own, seen) and what it commanded."""
 
     name: str
-    own: Kinematics
+    own: Kinematics  # what the law acted on
     seen: dict[str, NeighbourState]
     u_m_s2: F64
     internals: dict[str, Any]
     q_wxyz: F64
     thrust: float
     limited: bool
+    measured: Kinematics | None = None  # the vehicle's, when the law acted on a prediction
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,7 @@ class RecordedTick:
     agents: tuple[AgentTick, ...]  # in the row order of the tick's attitude mapping
 
     def as_tick_result(self) -> TickResult:
+        predicted = all(a.measured is not None for a in self.agents)
         return TickResult(
             own={a.name: a.own for a in self.agents},
             seen={a.name: a.seen for a in self.agents},
@@ -50,6 +52,7 @@ class RecordedTick:
             q_wxyz={a.name: a.q_wxyz for a in self.agents},
             thrust={a.name: a.thrust for a in self.agents},
             limited={a.name: a.limited for a in self.agents},
+            measured={a.name: a.measured for a in self.agents} if predicted else None,  # type: ignore[misc]
         )
 
 
@@ -63,9 +66,14 @@ def _agent(name: str, parts: dict[str, dict[str, Any]]) -> tuple[int, int, Agent
         n: NeighbourState(_vec(v["pos_m"]), _vec(v["vel_m_s"]), _vec(v["u_m_s2"]), v["stamp_s"], v["stale"])
         for n, v in b["received"].items()
     }
+    measured = Kinematics(_vec(c["pos_m"]), _vec(c["vel_m_s"]))
+    if "predicted_pos_m" in c:
+        own, measured_kin = Kinematics(_vec(c["predicted_pos_m"]), _vec(c["predicted_vel_m_s"])), measured
+    else:
+        own, measured_kin = measured, None
     tick = AgentTick(
-        name, Kinematics(_vec(c["pos_m"]), _vec(c["vel_m_s"])), seen, _vec(c["u_m_s2"]),
-        c.get("internals", {}), _vec(s["q_wxyz"]), s["thrust"], s["limited"],
+        name, own, seen, _vec(c["u_m_s2"]), c.get("internals", {}), _vec(s["q_wxyz"]), s["thrust"],
+        s["limited"], measured_kin,
     )  # fmt: skip
     return s["batch_index"], s["batch_size"], tick
 

@@ -15,6 +15,7 @@ from firmware_sim.config import ClockConfig
 M = mavlink
 SPEED = 4.0
 ACCEPTED, DENIED, UNSUPPORTED = M.MAV_RESULT_ACCEPTED, M.MAV_RESULT_DENIED, M.MAV_RESULT_UNSUPPORTED
+REJECTED = M.MAV_RESULT_TEMPORARILY_REJECTED  # PX4's answer to an arm its checks refuse
 pytestmark = pytest.mark.timeout(60)
 
 
@@ -85,7 +86,7 @@ def test_prearm_failure_denies_arming_unless_forced(sim) -> None:
     _, client = sim
     sys_status = client.wait("SYS_STATUS")
     assert not sys_status.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK
-    assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == DENIED
+    assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == REJECTED
     assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, 21196) == ACCEPTED
     client.wait_armed(True)
 
@@ -267,7 +268,7 @@ def test_pre_arm_passes_seconds_after_boot_as_on_px4(sim) -> None:
     status = client.wait("SYS_STATUS")
     assert not status.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK
     assert fleet.sim_time_s() < 5.0
-    assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == DENIED
+    assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == REJECTED
     fleet.call(fleet.fleet.wait_sim_time(5.0))
     client.wait("SYS_STATUS", lambda m: m.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK)
     assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == ACCEPTED
@@ -286,6 +287,6 @@ def test_after_a_failsafe_landing_it_shows_offboard_and_arms_only_after_a_mode_c
     client.wait_mode(RTL, timeout_s=5)
     client.wait_armed(False, timeout_s=30)
     client.wait_mode(OFFBOARD)
-    assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == DENIED
+    assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == REJECTED
     assert client.set_mode(4, 3) == ACCEPTED  # AUTO_LOITER
     assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == ACCEPTED

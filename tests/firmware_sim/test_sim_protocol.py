@@ -89,7 +89,10 @@ def test_default_stream_rates_and_set_message_interval(sim) -> None:
     client.drain()
     with pytest.raises(AssertionError):
         client.wait("ATTITUDE", timeout_s=0.5)
-    assert client.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, 9999, 1000) == 3  # UNSUPPORTED
+    assert client.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, 9999, 1000) == M.MAV_RESULT_FAILED  # as PX4 SIH
+    # PX4 SIH refuses any HEARTBEAT rate, even its own 1 Hz
+    for interval_us in (100_000, 1_000_000, 0):
+        assert client.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, 0, interval_us) == M.MAV_RESULT_FAILED
 
 
 def test_request_message_and_unknown_commands(sim) -> None:

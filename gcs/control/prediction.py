@@ -1,0 +1,64 @@
+"""Predictor feedback for the actuation delay: the state when a command sent now takes effect.
+
+A real multicopter does not realise the commanded acceleration at once: the attitude loop, the
+mavlink-to-mixer pipeline and the motors put ~0.25 s between a SET_ATTITUDE_TARGET and the
+horizontal acceleration it asks for on PX4 SIH (vertical: ~0.07 s, thrust only). Modelled as an
+input delay D per axis on the vehicle model (3.2), ẍ(t) = −c ẋ(t) + u(t − D), c = K/m, the
+state D ahead follows exactly from the state now and the commands of the last D seconds, which
+are already on their way (the classic predictor of Artstein, IEEE TAC 1982; Smith's for
+stable plants). The law then acts on the predicted state, so on the model it sees no delay.
+
+With commands held piecewise constant, the prediction is linear in them:
+    v̂ = e^{−cD} v + Σ_j g_j u_j,    p̂ = p + (1 − e^{−cD})/c v + Σ_j f_j u_j,
+where g_j, f_j integrate the drag's decay over the part of the window [now, now + D) during
+which command j acts (`window_weights`). Pure and vectorised over agents and axes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+F64 = NDArray[np.float64]
+
+
+def _decay_integrals(alpha: F64, beta: F64, c: float) -> tuple[F64, F64]:
+    """∫ e^{−c r} dr and ∫ (1 − e^{−c r})/c dr over r in [alpha, beta] (time to the window's end)."""
+    if c < 1e-9:
+        return beta - alpha, (beta**2 - alpha**2) / 2.0
+    g = (np.exp(-c * alpha) - np.exp(-c * beta)) / c
+    return g, ((beta - alpha) - g) / c
+
+
+def window_weights(
+    sent_s: F64, now_s: float, horizon_s: F64, drag_1_s: float
+) -> tuple[F64, F64, F64, F64]:
+    """Weights of the prediction over [now, now + D) for commands sent at `sent_s` (oldest
+    first, all before now; command j is held until command j + 1, the last until now).
+
+    Returns (g, f, e, phi): g and f shaped (K, 3) as above, e = e^{−cD} and phi = (1 − e)/c
+    shaped (3,), per axis (D may differ per axis).
+    """
+    sent = np.asarray(sent_s, dtype=np.float64)
+    ends = np.append(sent[1:], now_s)
+    horizon = np.asarray(horizon_s, dtype=np.float64)
+    window_end = now_s + horizon  # (3,)
+    # plant time during which command j acts: [sent_j + D, ends_j + D), clipped to the window
+    start = np.maximum(sent[:, None] + horizon, now_s)
+    stop = ends[:, None] + horizon
+    active = stop > start
+    alpha = np.where(active, window_end - stop, 0.0)  # time from the piece's end to the window's
+    beta = np.where(active, window_end - start, 0.0)
+    g, f = _decay_integrals(alpha, beta, drag_1_s)
+    phi, _ = _decay_integrals(np.zeros(3), horizon, drag_1_s)
+    return g, f, np.exp(-drag_1_s * horizon), phi
+
+
+def predict(
+    pos_m: F64, vel_m_s: F64, u_hist_m_s2: F64, weights: tuple[F64, F64, F64, F64]
+) -> tuple[F64, F64]:
+    """(p̂, v̂) of every agent: pos and vel (N, 3), its commands `u_hist` (K, N, 3) oldest first."""
+    g, f, decay, phi = weights
+    v_hat = decay * vel_m_s + np.einsum("kna,ka->na", u_hist_m_s2, g)
+    p_hat = pos_m + phi * vel_m_s + np.einsum("kna,ka->na", u_hist_m_s2, f)
+    return p_hat, v_hat

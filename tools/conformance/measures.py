@@ -1,0 +1,163 @@
+"""The figures of a conformance trace: pure functions of what the client recorded."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from typing import Any
+
+import numpy as np
+
+from tools.conformance.client import RATE_WINDOW_S, ROLL_STEPS_DEG, TAKEOFF_HEIGHT_M, Trace
+
+STREAMS = (
+    "HEARTBEAT", "ATTITUDE", "ATTITUDE_QUATERNION", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT",
+    "ODOMETRY", "HIGHRES_IMU", "SYS_STATUS", "EXTENDED_SYS_STATE", "TIMESYNC", "GPS_RAW_INT",
+    "VFR_HUD", "ALTITUDE", "ATTITUDE_TARGET", "POSITION_TARGET_LOCAL_NED", "SYSTEM_TIME",
+    "HOME_POSITION", "BATTERY_STATUS", "ESTIMATOR_STATUS", "VIBRATION",
+)  # fmt: skip
+RESULTS = {
+    0: "ACCEPTED",
+    1: "TEMPORARILY_REJECTED",
+    2: "DENIED",
+    3: "UNSUPPORTED",
+    4: "FAILED",
+    None: "no ACK",
+}
+MAIN = {1: "MANUAL", 2: "ALTCTL", 3: "POSCTL", 4: "AUTO", 5: "ACRO", 6: "OFFBOARD", 7: "STABILIZED"}
+AUTO = {2: "TAKEOFF", 3: "LOITER", 4: "MISSION", 5: "RTL", 6: "LAND"}
+
+
+def mode_name(main: int, sub: int) -> str:
+    name = MAIN.get(main, str(main))
+    return f"AUTO_{AUTO.get(sub, sub)}" if main == 4 else name
+
+
+def _modes(tr: Trace, since: float, until: float = math.inf) -> list[tuple[float, str]]:
+    seen: list[tuple[float, str]] = []
+    for t, hb in tr.of("HEARTBEAT", since, until):
+        name = mode_name((hb.custom_mode >> 16) & 0xFF, (hb.custom_mode >> 24) & 0xFF)
+        if not seen or seen[-1][1] != name:
+            seen.append((t, name))
+    return seen
+
+
+def stream_rates(tr: Trace) -> dict[str, float]:
+    start = tr.marks["rates"]
+    counts = Counter(ty for t, ty, _ in tr.messages if start <= t < start + RATE_WINDOW_S)
+    return {ty: n / RATE_WINDOW_S for ty, n in counts.items()}
+
+
+def _series(tr: Trace, msg: str, since: float, until: float, field: str) -> tuple[np.ndarray, np.ndarray]:
+    rows = tr.of(msg, since, until)
+    return np.array([t for t, _ in rows]), np.array([getattr(m, field) for _, m in rows], float)
+
+
+def roll_steps(tr: Trace) -> tuple[float, float, float]:
+    """Mean (dead time to 10 %, rise 10-90 %, overshoot %) over the four roll transitions."""
+    t, roll = _series(tr, "ATTITUDE", tr.marks["roll_steps"], tr.marks["roll_sine"], "roll")
+    roll = np.degrees(roll)
+    t10s, rises, overs = [], [], []
+    for k in range(4):
+        start = tr.marks["roll_steps"] + 1.5 * k
+        a, b = ROLL_STEPS_DEG[k - 1], ROLL_STEPS_DEG[k]
+        sel = (t >= start) & (t < start + 1.5)
+        frac = (roll[sel] - a) / (b - a)
+        ts = t[sel] - start
+        if not len(frac) or frac.max() < 0.9:
+            continue
+        t10, t90 = ts[np.argmax(frac >= 0.1)], ts[np.argmax(frac >= 0.9)]
+        t10s.append(t10)
+        rises.append(t90 - t10)
+        overs.append(100.0 * max(0.0, frac.max() - 1.0))
+    if not rises:
+        return math.nan, math.nan, math.nan
+    return float(np.mean(t10s)), float(np.mean(rises)), float(np.mean(overs))
+
+
+def roll_sine_rms_deg(tr: Trace) -> float:
+    t, roll = _series(tr, "ATTITUDE", tr.marks["roll_sine"] + 1.0, tr.marks["sine_end"], "roll")
+    sp_t = np.array([s[0] for s in tr.setpoints])
+    sp_roll = np.array([s[1] for s in tr.setpoints])
+    idx = np.clip(np.searchsorted(sp_t, t) - 1, 0, len(sp_t) - 1)
+    return float(np.sqrt(np.mean((np.degrees(roll) - sp_roll[idx]) ** 2)))
+
+
+def hover_thrust(tr: Trace) -> float:
+    start = tr.marks["hover_window"]
+    values = [s[3] for s in tr.setpoints if start <= s[0] < start + 2.0]
+    return float(np.mean(values))
+
+
+def thrust_step(tr: Trace) -> tuple[float, float]:
+    """(upward acceleration per unit thrust, m/s^2; delay until vz moves, s) of +0.1 thrust."""
+    start, end = tr.marks["thrust_step"], tr.marks["thrust_step_end"]
+    t, vz = _series(tr, "LOCAL_POSITION_NED", start - 0.3, end + 0.1, "vz")
+    up = -vz
+    base = up[t < start].mean()
+    sel = (t >= start + 0.25) & (t <= end)
+    slope = np.polyfit(t[sel], up[sel], 1)[0]
+    moved = t[(t >= start) & (up - base > 0.02)]
+    return float(slope / 0.1), float(moved[0] - start) if len(moved) else math.nan
+
+
+def takeoff(tr: Trace) -> tuple[float, float, float]:
+    """(s from NAV_TAKEOFF to AUTO_LOITER shown, height above home 3 s later, its maximum)."""
+    home_z = tr.notes["home"].z
+    _, z = _series(tr, "LOCAL_POSITION_NED", tr.marks["takeoff"], tr.marks["loiter"] + 3.0, "z")
+    height = home_z - z
+    return tr.marks["loiter"] - tr.marks["takeoff"], float(height[-1]), float(height.max())
+
+
+def failsafe(tr: Trace) -> tuple[float, float, str]:
+    """(s from the last setpoint to the failsafe STATUSTEXT, to the new mode in HEARTBEAT, mode)."""
+    last = tr.marks["last_setpoint"]
+    texts = [t for t, m in tr.of("STATUSTEXT", last) if "ailsafe" in m.text]
+    modes = _modes(tr, last)
+    after = next(((t, name) for t, name in modes if name != "OFFBOARD"), (math.nan, "none"))
+    return (texts[0] - last if texts else math.nan), after[0] - last, after[1]
+
+
+def measure(tr: Trace) -> dict[str, Any]:
+    """Every row's figure, by row key (see `rows.ROWS`)."""
+    home = tr.notes["home"]
+    av = next((m for _, m in tr.of("AUTOPILOT_VERSION")), None)
+    sw = av.flight_sw_version if av is not None else 0
+    t10, rise, overshoot = roll_steps(tr)
+    accel, accel_delay = thrust_step(tr)
+    tko_s, tko_h, tko_max = takeoff(tr)
+    fs_text, fs_mode_s, fs_mode = failsafe(tr)
+    after_takeoff = " → ".join(name for _, name in _modes(tr, tr.marks["takeoff"], tr.marks["loiter"] + 0.5))
+    return {
+        "rates": stream_rates(tr),
+        "prearm_s": tr.marks["prearm_ok"] - tr.marks["first_heartbeat"],
+        "origin": "sent" if tr.of("GPS_GLOBAL_ORIGIN") else "never",
+        "home_offset_m": (home.x, home.y, home.z),
+        "heartbeat_10hz": RESULTS.get(tr.notes["heartbeat_10hz"], "?"),
+        "flight_sw": f"{sw >> 24 & 0xFF}.{sw >> 16 & 0xFF}.{sw >> 8 & 0xFF} (type {sw & 0xFF})",
+        "takeoff_modes": after_takeoff,
+        "takeoff_s": tko_s,
+        "takeoff_height_m": tko_h,
+        "takeoff_max_m": tko_max,
+        "offboard_shown_s": tr.marks["offboard_shown"] - tr.marks["offboard_cmd"],
+        "roll_t10_s": t10,
+        "roll_rise_s": rise,
+        "roll_overshoot_pct": overshoot,
+        "roll_sine_rms_deg": roll_sine_rms_deg(tr),
+        "hover_thrust": hover_thrust(tr),
+        "accel_per_thrust": accel,
+        "thrust_delay_s": accel_delay,
+        "failsafe_text_s": fs_text,
+        "failsafe_mode_s": fs_mode_s,
+        "failsafe_mode": fs_mode,
+        "after_landing": ("armed, " if _still_armed(tr) else "disarmed, ")
+        + mode_name(*tr.notes["mode_after"]),
+        "rearm": RESULTS.get(tr.notes["rearm"], "?"),
+        "land_result": RESULTS.get(tr.notes.get("land"), "not sent"),
+        "takeoff_height_target_m": TAKEOFF_HEIGHT_M,
+    }
+
+
+def _still_armed(tr: Trace) -> bool:
+    hb = [m for _, m in tr.of("HEARTBEAT", tr.marks["disarmed"])]
+    return bool(hb and hb[-1].base_mode & 128)

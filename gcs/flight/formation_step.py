@@ -12,6 +12,7 @@ from flightmath.thrust_attitude import ThrustLimits
 from gcs.agents.controllers import AgentOutput, agent_commands
 from gcs.agents.kinematics import Kinematics, MissionFrame, NeighbourState
 from gcs.control.setpoint import attitude_setpoint
+from gcs.flight.disturbance_stage import DisturbanceCompensator
 from gcs.flight.prediction_stage import StatePredictor
 from gcs.vehicle.state_machine import Vehicle
 
@@ -37,6 +38,7 @@ class TickResult:
     thrust: dict[str, float]
     limited: dict[str, bool]
     measured: dict[str, Kinematics] | None = None  # the vehicles' kinematics; None: same as own
+    compensation: dict[str, F64] | None = None  # d̂ of the disturbance stage: u − d̂ was sent
 
     @property
     def kinematics(self) -> dict[str, Kinematics]:
@@ -67,6 +69,7 @@ async def formation_tick(
     yaw_ned_rad: float,
     last_u: dict[str, F64],
     predictor: StatePredictor | None = None,
+    compensator: DisturbanceCompensator | None = None,
 ) -> TickResult:
     """Publish, gather, compute and hand each flying vehicle its attitude setpoint.
 
@@ -75,6 +78,7 @@ async def formation_tick(
     states of this same tick, so a lockstep flight is deterministic.
     """
     measured = _kinematics(vehicles, flying, frame)
+    d_hat = None if compensator is None else compensator.update(measured, stamp_s)
     own = measured if predictor is None else predictor.predict(measured, stamp_s)
     outputs: dict[str, AgentOutput] = {}
     seen: dict[str, dict[str, NeighbourState]] = {}
@@ -98,8 +102,15 @@ async def formation_tick(
     thrust, limited, quats = {}, {}, {}
     if outputs:
         names = list(outputs)
-        q, th, lim = attitude_setpoint(np.stack([outputs[n].u_m_s2 for n in names]), yaw_ned_rad, limits)
+        u_sent = np.stack([outputs[n].u_m_s2 for n in names])
+        if d_hat is not None:
+            u_sent = u_sent - np.stack([d_hat[n] for n in names])
+            compensator.record(stamp_s, dict(zip(names, u_sent, strict=True)))  # type: ignore[union-attr]
+        q, th, lim = attitude_setpoint(u_sent, yaw_ned_rad, limits)
         for i, name in enumerate(names):
             vehicles[name].set_attitude_target(q[i], float(th[i]))
             thrust[name], limited[name], quats[name] = float(th[i]), bool(lim[i]), q[i]
-    return TickResult(own, seen, outputs, quats, thrust, limited, None if predictor is None else measured)
+    compensation = None if d_hat is None else {n: d_hat[n] for n in outputs}
+    return TickResult(
+        own, seen, outputs, quats, thrust, limited, None if predictor is None else measured, compensation
+    )

@@ -17,11 +17,12 @@ import numpy as np
 from gcs.agents.kinematics import MissionFrame
 from gcs.control.hierarchy import Hierarchy
 from gcs.control.setpoint import thrust_limits
+from gcs.flight.disturbance_stage import DisturbanceCompensator
 from gcs.flight.formation_step import StateExchange, TickResult, formation_tick
 from gcs.flight.prediction_stage import StatePredictor
 from gcs.flight.result import FlightResult, ProgressFn
 from gcs.flight.trace_builder import TraceBuilder
-from gcs.mission.model import Mission
+from gcs.mission.model import Mission, Prediction
 from gcs.record.flight_log import FlightLog
 from gcs.vehicle.config import Phase
 from gcs.vehicle.state_machine import Vehicle
@@ -60,6 +61,12 @@ class FlightLoop:
         use = p.enabled and opts.prediction and max(p.horizon_paper_s) > 0
         drag = mission.vehicle.drag_per_mass_1_s
         self.predictor = StatePredictor(mission.agent_names, p, drag) if use else None
+        dob = mission.disturbance_observer
+        self.compensator = (
+            DisturbanceCompensator(mission.agent_names, dob, p if use else Prediction(enabled=False), drag)
+            if dob.enabled and opts.disturbance_observer
+            else None
+        )
         self.state = _FlightState()
         self._names = list(vehicles)
 
@@ -138,7 +145,7 @@ class FlightLoop:
         flying = {n for n, v in self.vehicles.items() if v.phase is Phase.MISSION}
         tick = await formation_tick(
             tau, t, self.agents, self.vehicles, flying, self.frame, self.exchange, self.limits,
-            self.mission.yaw_ned_rad, self.last_u, self.predictor,
+            self.mission.yaw_ned_rad, self.last_u, self.predictor, self.compensator,
         )  # fmt: skip
         if tau >= self.duration_s or not flying:
             self._land_all()

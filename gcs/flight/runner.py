@@ -34,15 +34,14 @@ from gcs.vehicle.state_machine import Vehicle
 log = logging.getLogger(__name__)
 
 # The formation reads LOCAL_POSITION_NED (set to the control rate by the vehicle layer) and
-# EXTENDED_SYS_STATE; PX4's 100 Hz ATTITUDE and 50 Hz GLOBAL_POSITION_INT would more than
-# double the link load for nothing, so they are stopped. ATTITUDE_QUATERNION only feeds the
-# recording and its pose display, so 10 Hz does; at the control rate it was 40 % of the
-# inbound frames, each decoded in Python (docs/benchmarks.md).
+# EXTENDED_SYS_STATE; PX4's 100 Hz ATTITUDE, 50 Hz GLOBAL_POSITION_INT and HIGHRES_IMU, 30 Hz
+# ODOMETRY and its 10 Hz housekeeping would triple the link load for nothing, so they are
+# stopped. ATTITUDE_QUATERNION only feeds the recording and its pose display, so 10 Hz does; at
+# the control rate it was 40 % of the inbound frames, each decoded in Python (docs/benchmarks.md).
 UNUSED_STREAMS_OFF = {
     ids.MSG_ID_EXTENDED_SYS_STATE: 5.0,
-    ids.MSG_ID_ATTITUDE: 0.0,
-    ids.MSG_ID_GLOBAL_POSITION_INT: 0.0,
     ids.MSG_ID_ATTITUDE_QUATERNION: 10.0,
+    **dict.fromkeys(ids.PX4_STREAMS_NOT_READ, 0.0),
 }
 
 
@@ -52,6 +51,7 @@ class FlyOptions:
     law: LeaderLaw = "finite-time"
     lockstep: bool = True
     prediction: bool = True  # False: the mission's prediction stage off (measure its benefit)
+    disturbance_observer: bool = True  # False: its disturbance-compensation stage off
     duration_s: float | None = None
     connect: tuple[str, ...] = ()  # empty: start the vehicles of `autopilot`
     autopilot: AutopilotKind = "mock"  # the in-process mock fleet, or PX4 SIH processes
@@ -94,6 +94,7 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
                 start_yaw_ned_rad=mission.yaw_ned_rad, control_rate_hz=mission.control_rate_hz,
                 lockstep=opts.lockstep, heartbeat_timeout_s=opts.heartbeat_timeout_s,
                 extra_streams_hz=UNUSED_STREAMS_OFF,
+                velocity_bias_tau_s=mission.telemetry.velocity_bias_tau_s,
             )  # fmt: skip
             encoder = Encoder(opts.gcs_sysid, opts.gcs_compid)
             vehicle = Vehicle(config, clock, encoder, VehicleFrame(p.name, site))

@@ -9,6 +9,7 @@ from gcs.mission.model import (
     Cluster,
     CosineTerm,
     Disturbance,
+    DisturbanceObserverConfig,
     Edge,
     ExogenousLeader,
     FollowerGains,
@@ -20,6 +21,7 @@ from gcs.mission.model import (
     Prediction,
     Reference,
     Site,
+    TelemetryConfig,
     VehicleParams,
 )
 from gcs.mission.toml_table import MissionConfigError, Table
@@ -79,6 +81,8 @@ def _mission(root: Table, path: Path) -> Mission:
         objectives=_finished(_objectives, root.table("objectives")),
         site=_finished(_site, root.table("site")) if root.has("site") else None,
         prediction=_finished(_prediction, root.table("prediction", {})),
+        telemetry=_finished(_telemetry, root.table("telemetry", {})),
+        disturbance_observer=_finished(_disturbance_observer, root.table("disturbance_observer", {})),
     )
     top.finish()
     leaders.finish()
@@ -205,6 +209,22 @@ def _prediction(t: Table) -> Prediction:
         if not 0.0 <= getattr(p, key) <= 1.0:
             raise t.error(key, "a delay of 0 to 1 s", getattr(p, key))
     return p
+
+
+def _disturbance_observer(t: Table) -> DisturbanceObserverConfig:
+    d = DisturbanceObserverConfig()
+    return DisturbanceObserverConfig(
+        enabled=t.boolean("enabled", d.enabled),
+        tau_s=t.number("tau_s", d.tau_s, positive=True),
+        limit_m_s2=t.number("limit_m_s2", d.limit_m_s2, positive=True),
+    )
+
+
+def _telemetry(t: Table) -> TelemetryConfig:
+    tau = t.number("velocity_bias_tau_s", TelemetryConfig().velocity_bias_tau_s)
+    if tau < 0:
+        raise t.error("velocity_bias_tau_s", "0 (off) or a time constant in seconds", tau)
+    return TelemetryConfig(velocity_bias_tau_s=tau)
 
 
 def _site(t: Table) -> Site:

@@ -141,6 +141,22 @@ class Prediction:
 
 
 @dataclass(frozen=True)
+class DisturbanceObserverConfig:
+    """Compensation of the acceleration the vehicle model leaves unexplained (gcs.control.disturbance)."""
+
+    enabled: bool = True
+    tau_s: float = 1.0  # slow: the laws' own transients must not be taken for a disturbance
+    limit_m_s2: float = 1.5  # per axis; a real trim error is a few tenths
+
+
+@dataclass(frozen=True)
+class TelemetryConfig:
+    """How the ground station reads its vehicles (gcs.vehicle)."""
+
+    velocity_bias_tau_s: float = 0.2  # 0: the autopilot's velocity as it is
+
+
+@dataclass(frozen=True)
 class Site:
     """The common frame's reference point on the ground (WGS84 degrees, metres AMSL)."""
 
@@ -171,6 +187,8 @@ class Mission:
     objectives: Objectives
     site: Site | None = None  # None: the EKF origin of the first aircraft (gcs.vehicle.frames)
     prediction: Prediction = Prediction()
+    telemetry: TelemetryConfig = TelemetryConfig()
+    disturbance_observer: DisturbanceObserverConfig = DisturbanceObserverConfig()
 
     @property
     def followers(self) -> tuple[FollowerSpec, ...]:

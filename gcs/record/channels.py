@@ -54,9 +54,12 @@ def pack_tick(tick: Any) -> PackedTick:
     for name, out in tick.outputs.items():
         own = tick.own[name]
         predicted = tick.measured is not None
+        compensated = tick.compensation is not None
         if predicted:  # the vehicle's measurement first, then what the law acted on
             measured = tick.measured[name]
             arrays += (measured.pos_m, measured.vel_m_s)
+        if compensated:
+            arrays.append(tick.compensation[name])
         arrays += (own.pos_m, own.vel_m_s, out.u_m_s2)
         layout, scalars = [], []
         for key, value in out.internals.items():
@@ -74,7 +77,7 @@ def pack_tick(tick: Any) -> PackedTick:
         if q is not None:
             arrays.append(q)
         agents.append(
-            (name, predicted, layout, scalars, received, q is not None, tick.thrust.get(name),
+            (name, predicted, compensated, layout, scalars, received, q is not None, tick.thrust.get(name),
              tick.limited.get(name))
         )  # fmt: skip
     flat = np.concatenate(arrays, dtype=np.float64) if arrays else np.empty(0)
@@ -94,8 +97,9 @@ def tick_messages(t_s: float, tau_s: float, packed: PackedTick) -> Iterator[Json
 
     batch_size = len(agents)  # the rows of this tick's attitude_setpoint call, in order
     for index, agent in enumerate(agents):
-        name, predicted, layout, scalars, received, has_setpoint, thrust, limited = agent
+        name, predicted, compensated, layout, scalars, received, has_setpoint, thrust, limited = agent
         measured = (take(3), take(3)) if predicted else None
+        compensation = take(3) if compensated else None
         pos, vel, u = take(3), take(3), take(3)
         internals: dict[str, Any] = {}
         others = iter(scalars)
@@ -113,6 +117,8 @@ def tick_messages(t_s: float, tau_s: float, packed: PackedTick) -> Iterator[Json
         if measured is not None:  # pos_m, vel_m_s: the vehicle's; predicted_*: the law's input
             control |= {"pos_m": measured[0], "vel_m_s": measured[1], "predicted_pos_m": pos,
                         "predicted_vel_m_s": vel}  # fmt: skip
+        if compensation is not None:  # u − d̂ went to the attitude mapping
+            control["disturbance_m_s2"] = compensation
         yield f"/agent/{name}/control", "gcs.AgentControl", schemas.AGENT_CONTROL, t_s, control
         inbox = {
             sender: {"pos_m": take(3), "vel_m_s": take(3), "u_m_s2": take(3), "stamp_s": s, "stale": stale}

@@ -39,6 +39,7 @@ AGENT_CONTROL = _obj(
     {
         "saturated": {"type": "boolean"},
         "predicted_pos_m": VEC3, "predicted_vel_m_s": VEC3,  # with the prediction stage: the law's input
+        "disturbance_m_s2": VEC3,  # with the disturbance stage: d̂, and u − d̂ was sent
         "internals": _obj(
             {},
             {

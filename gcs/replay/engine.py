@@ -106,7 +106,10 @@ def _replay_tick(
     # inputs give the same bits.
     outputs = agent_commands([agents[a.name] for a in tick.agents], tick.tau_s, own, seen)
     u = np.stack([outputs[a.name].u_m_s2 for a in tick.agents])
-    q, thrust, _ = attitude_setpoint(u, yaw_ned_rad, limits)
+    u_sent = u
+    if all(a.disturbance_m_s2 is not None for a in tick.agents):  # the flight sent u − d̂
+        u_sent = u - np.stack([a.disturbance_m_s2 for a in tick.agents])  # type: ignore[misc]
+    q, thrust, _ = attitude_setpoint(u_sent, yaw_ned_rad, limits)
     for i, a in enumerate(tick.agents):
         dq = float(min(np.abs(q[i] - a.q_wxyz).max(), np.abs(q[i] + a.q_wxyz).max()))
         du = float(np.abs(u[i] - a.u_m_s2).max())

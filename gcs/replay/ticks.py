@@ -35,6 +35,7 @@ class AgentTick:
     thrust: float
     limited: bool
     measured: Kinematics | None = None  # the vehicle's, when the law acted on a prediction
+    disturbance_m_s2: F64 | None = None  # d̂, when u − d̂ was sent
 
 
 @dataclass(frozen=True)
@@ -53,6 +54,9 @@ class RecordedTick:
             thrust={a.name: a.thrust for a in self.agents},
             limited={a.name: a.limited for a in self.agents},
             measured={a.name: a.measured for a in self.agents} if predicted else None,  # type: ignore[misc]
+            compensation={a.name: a.disturbance_m_s2 for a in self.agents}  # type: ignore[misc]
+            if all(a.disturbance_m_s2 is not None for a in self.agents)
+            else None,
         )
 
 
@@ -73,7 +77,7 @@ def _agent(name: str, parts: dict[str, dict[str, Any]]) -> tuple[int, int, Agent
         own, measured_kin = measured, None
     tick = AgentTick(
         name, own, seen, _vec(c["u_m_s2"]), c.get("internals", {}), _vec(s["q_wxyz"]), s["thrust"],
-        s["limited"], measured_kin,
+        s["limited"], measured_kin, _vec(c["disturbance_m_s2"]) if "disturbance_m_s2" in c else None,
     )  # fmt: skip
     return s["batch_index"], s["batch_size"], tick
 

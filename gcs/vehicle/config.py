@@ -35,6 +35,7 @@ class VehicleConfig:
     sysid: int | None = None  # None: adopt the first autopilot heard on this link
     start_yaw_ned_rad: float = 0.0
     control_rate_hz: float = 50.0  # LOCAL_POSITION_NED and ATTITUDE_QUATERNION rate
+    velocity_bias_tau_s: float = 0.0  # > 0: velocity follows the positions (gcs.vehicle.velocity)
     extra_streams_hz: dict[int, float] = field(default_factory=lambda: {ids.MSG_ID_EXTENDED_SYS_STATE: 5.0})
     lockstep: bool = False  # True: defer TIMESYNC answers to the period driver
     command: CommandPolicy = field(default_factory=CommandPolicy)

@@ -59,7 +59,7 @@ class Vehicle:
         self._enc = encoder or Encoder()
         self.sysid: int | None = config.sysid
         frame = frame or VehicleFrame(config.name, SiteReference(adopt_from=config.name))
-        self._tracker = TelemetryTracker(config.sysid or 0, frame)
+        self._tracker = TelemetryTracker(config.sysid or 0, frame, config.velocity_bias_tau_s)
         self.phase = Phase.DISCOVER
         self.error: VehicleError | None = None
         self._phase_since_s = clock.now_s()

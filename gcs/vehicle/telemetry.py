@@ -19,6 +19,7 @@ from typing import Any
 from flightmath.geodesy import GeoPoint
 from gcs.mavlink import ids
 from gcs.vehicle.frames import SiteReference, VehicleFrame
+from gcs.vehicle.velocity import VelocityBiasObserver
 
 log = logging.getLogger(__name__)
 
@@ -97,6 +98,9 @@ def _stamp(tel: VehicleTelemetry, t_s: float) -> float:
 
 def _local_position(tel: VehicleTelemetry, msg: Any, tr: TelemetryTracker) -> VehicleTelemetry:
     t_s = msg.time_boot_ms / 1000.0
+    pos, vel = (msg.x, msg.y, msg.z), (msg.vx, msg.vy, msg.vz)
+    if tr.velocity is not None:
+        vel = tr.velocity.correct(t_s, pos, vel)
     to_common = tr.frame.to_common
     if to_common is None and tr.frame.refresh():
         to_common = tr.frame.to_common
@@ -104,12 +108,9 @@ def _local_position(tel: VehicleTelemetry, msg: Any, tr: TelemetryTracker) -> Ve
     if to_common is None:  # no origin yet: nowhere in the mission frame
         return _with(tel, time_s=_stamp(tel, t_s), pos_time_s=t_s)
     return _with(
-        tel,
-        time_s=_stamp(tel, t_s),
-        pos_ned_m=to_common.position((msg.x, msg.y, msg.z)),
-        vel_ned_m_s=to_common.vector((msg.vx, msg.vy, msg.vz)),
+        tel, time_s=_stamp(tel, t_s), pos_ned_m=to_common.position(pos), vel_ned_m_s=to_common.vector(vel),
         pos_time_s=t_s,
-    )
+    )  # fmt: skip
 
 
 def _gps_global_origin(tel: VehicleTelemetry, msg: Any, tr: TelemetryTracker) -> VehicleTelemetry:
@@ -196,12 +197,16 @@ class TelemetryTracker:
     """Applies inbound messages through `HANDLERS`; counts, and logs once, unknown types.
 
     `frame` places the vehicle's own local frame in the mission's; a vehicle alone (tests, a
-    single aircraft) makes its own origin the site.
+    single aircraft) makes its own origin the site. `velocity_bias_tau_s` > 0 corrects the
+    reported velocity towards the positions' derivative (`gcs.vehicle.velocity`).
     """
 
-    def __init__(self, sysid: int = 0, frame: VehicleFrame | None = None) -> None:
+    def __init__(
+        self, sysid: int = 0, frame: VehicleFrame | None = None, velocity_bias_tau_s: float = 0.0
+    ) -> None:
         self.telemetry = VehicleTelemetry(sysid=sysid)
         self.frame = frame or VehicleFrame("", SiteReference(adopt_from=""))
+        self.velocity = VelocityBiasObserver(velocity_bias_tau_s) if velocity_bias_tau_s > 0 else None
         self.home_local_ned_m: Vec3 | None = None
         self.now_s = 0.0
         self.unhandled: dict[str, int] = {}

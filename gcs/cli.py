@@ -127,9 +127,15 @@ def fly_command(
     zenoh_listen: Annotated[list[str] | None, typer.Option(help="zenoh endpoint to listen on.")] = None,
     zenoh_connect: Annotated[list[str] | None, typer.Option(help="zenoh endpoint to connect to.")] = None,
     seed: Annotated[int, typer.Option(help="Mock fleet seed (recorded in the file).")] = 0,
+    prediction: Annotated[
+        bool, typer.Option(help="Predict states over the actuation delay (mission [prediction]).")
+    ] = True,
+    disturbance_observer: Annotated[
+        bool, typer.Option(help="Compensate unmodelled accelerations (mission [disturbance_observer]).")
+    ] = True,
     verbose: bool = False,
 ) -> None:
-    """Fly the formation over MAVLink: against the built-in mock PX4 fleet, or --connect."""
+    """Fly the formation over MAVLink: the mock PX4 fleet, PX4 SIH (--autopilot px4-sih), or --connect."""
     from gcs.autopilot import AUTOPILOT_KINDS
     from gcs.bus.zenoh_bus import BusConfig
     from gcs.flight.session import FlySettings, run_fly
@@ -161,7 +167,8 @@ def fly_command(
         duration_s=duration, connect=tuple(connect or ()), record=record, summary_json=summary_json,
         api_base_port=base_port, fleet_base_port=fleet_base_port, qgc_link=qgc_link,
         gcs_sysid=gcs_sysid, gcs_compid=gcs_compid, bus=bus, seed=seed,
-        autopilot=autopilot, px4_sih_dir=px4_sih_dir,  # type: ignore[arg-type]
+        autopilot=autopilot, px4_sih_dir=px4_sih_dir, prediction=prediction,  # type: ignore[arg-type]
+        disturbance_observer=disturbance_observer,
     )  # fmt: skip
     raise typer.Exit(run_fly(console, m, settings))
 

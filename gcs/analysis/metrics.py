@@ -42,9 +42,11 @@ def min_separation(trace: Trace) -> float:
 
 
 def summarize(
-    trace: Trace, hierarchy: Hierarchy, gains: LeaderGains, drag_per_mass_1_s: float, law: str
+    trace: Trace, hierarchy: Hierarchy, gains: LeaderGains, drag_per_mass_1_s: float, law: str,
+    extra_thresholds_m: tuple[float, ...] = (),
 ) -> dict[str, Any]:
-    """The summary keys shared by `gcs simulate` and `gcs fly` (see docs/results.md)."""
+    """The summary keys shared by `gcs simulate` and `gcs fly` (see docs/results.md); settle
+    times at SETTLE_THRESHOLDS_M and at `extra_thresholds_m` (an objective's own)."""
     t = trace.t_s
     err = formation_error(trace, hierarchy)
     steady = t >= t[-1] - STEADY_WINDOW_S
@@ -64,7 +66,9 @@ def summarize(
     has_followers = trace.follower_vel_m_s.shape[1] > 0
     return {
         "law": law,
-        "settle_time_s": {str(h): settle_time(t, err, h) for h in SETTLE_THRESHOLDS_M},
+        "settle_time_s": {
+            str(h): settle_time(t, err, h) for h in dict.fromkeys(SETTLE_THRESHOLDS_M + extra_thresholds_m)
+        },
         "steady_formation_error_m": float(np.nanmax(err[steady])),
         "follower_velocity_error_m_s": float(np.sqrt(np.nanmean((vel_err[steady] ** 2).sum(axis=2))))
         if has_followers

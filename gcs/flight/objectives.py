@@ -10,12 +10,15 @@ from gcs.flight.runner import FlightResult
 from gcs.mission.model import Mission
 
 
-def flight_summary(mission: Mission, result: FlightResult, log_path: str | None) -> dict[str, Any]:
+def flight_summary(
+    mission: Mission, result: FlightResult, log_path: str | None, autopilot: str = "mock"
+) -> dict[str, Any]:
     gains = mission.gains_for(result.law)
     if result.trace is not None:
         summary = summarize(
-            result.trace, build_hierarchy(mission), gains, mission.vehicle.drag_per_mass_1_s, result.law
-        )
+            result.trace, build_hierarchy(mission), gains, mission.vehicle.drag_per_mass_1_s, result.law,
+            (mission.objectives_for(autopilot).settle_threshold_m,),
+        )  # fmt: skip
     else:
         summary = {"law": result.law, "settle_time_s": {}, "sim_time_s": 0.0}
     summary.update(
@@ -28,13 +31,15 @@ def flight_summary(mission: Mission, result: FlightResult, log_path: str | None)
         errors=result.errors,
         saturated_follower_ticks=result.saturated_ticks,
         limited_setpoint_ticks=result.limited_ticks,
+        autopilot=autopilot,
     )
     return summary
 
 
 def failed_objectives(mission: Mission, summary: dict[str, Any]) -> list[str]:
-    """One line per objective that did not hold (empty: the mission succeeded)."""
-    o = mission.objectives
+    """One line per objective that did not hold (empty: the mission succeeded), against the
+    objectives of the autopilot that flew (the mission's, or its [objectives.<autopilot>])."""
+    o = mission.objectives_for(summary.get("autopilot", "mock"))
     out = []
     if summary.get("interrupted"):
         out.append("flight interrupted (Ctrl-C or SIGTERM): the fleet was landed early")

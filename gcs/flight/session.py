@@ -46,6 +46,8 @@ class FlySettings:
     seed: int = 0  # the mock fleet's (impairments); recorded so a file reproduces its flight
     autopilot: AutopilotKind = "mock"
     px4_sih_dir: Path | None = None
+    prediction: bool = True  # the mission's prediction stage (off: measure what it brings)
+    disturbance_observer: bool = True
 
     def options(
         self, mission: Mission, law: str, recorder: Any, stop: asyncio.Event, log_path: Path | None = None
@@ -55,6 +57,7 @@ class FlySettings:
         return FlyOptions(
             mission, law=law, lockstep=self.lockstep, duration_s=self.duration_s,  # type: ignore[arg-type]
             connect=self.connect, autopilot=self.autopilot, px4_sih_dir=self.px4_sih_dir,
+            prediction=self.prediction, disturbance_observer=self.disturbance_observer,
             autopilot_log_dir=px4_logs, api_base_port=self.api_base_port,
             fleet_base_port=self.fleet_base_port or self.api_base_port + 40, gcs_link=self.qgc_link,
             gcs_sysid=self.gcs_sysid, gcs_compid=self.gcs_compid, bus=self.bus,
@@ -137,7 +140,7 @@ async def _one_flight(console: Console, mission: Mission, law: str, settings: Fl
                 status.update(f"{law}: {phase}; sim t = {t_s:6.1f} s{extra}")
 
             result = await fly(opts, progress)
-        summary = flight_summary(mission, result, str(path))
+        summary = flight_summary(mission, result, str(path), metadata["autopilot"])
         summary["interrupted"] = stop.is_set()
         record_outcome(recorder, result.end_clock_s, summary, failed_objectives(mission, summary))
     finally:

@@ -59,6 +59,7 @@ def load_mission(name_or_path: str) -> Mission:
 
 def _mission(root: Table, path: Path) -> Mission:
     top = root.table("mission")
+    objectives, autopilot_objectives = _objectives(root.table("objectives"))
     leaders = root.table("leaders")
     mission = Mission(
         name=top.string("name"),
@@ -78,11 +79,12 @@ def _mission(root: Table, path: Path) -> Mission:
         follower_gains=_finished(_follower_gains, root.table("followers")),
         clusters=tuple(_finished(_cluster, t) for t in root.tables("clusters")),
         disturbance=_finished(_disturbance, root.table("disturbance")),
-        objectives=_finished(_objectives, root.table("objectives")),
+        objectives=objectives,
         site=_finished(_site, root.table("site")) if root.has("site") else None,
         prediction=_finished(_prediction, root.table("prediction", {})),
         telemetry=_finished(_telemetry, root.table("telemetry", {})),
         disturbance_observer=_finished(_disturbance_observer, root.table("disturbance_observer", {})),
+        autopilot_objectives=autopilot_objectives,
     )
     top.finish()
     leaders.finish()
@@ -236,7 +238,26 @@ def _site(t: Table) -> Site:
     return Site(lat_deg=lat, lon_deg=lon, alt_m=t.number("alt_m"))
 
 
-def _objectives(t: Table) -> Objectives:
+AUTOPILOT_KEYS = ("mock", "px4-sih", "connect")
+
+
+def _objectives(t: Table) -> tuple[Objectives, tuple[tuple[str, Objectives], ...]]:
+    """[objectives], and each [objectives.<autopilot>] over it (keys it leaves out: the base's)."""
+    base = _objectives_of(t)
+    per_autopilot = []
+    for key in AUTOPILOT_KEYS:
+        if t.has(key):
+            sub = t.table(key)
+            fields = Objectives.__dataclass_fields__
+            per_autopilot.append(
+                (key, Objectives(**{k: sub.number(k, getattr(base, k), positive=True) for k in fields}))
+            )
+            sub.finish()
+    t.finish()
+    return base, tuple(per_autopilot)
+
+
+def _objectives_of(t: Table) -> Objectives:
     return Objectives(
         settle_threshold_m=t.number("settle_threshold_m", positive=True),
         settle_within_s=t.number("settle_within_s", positive=True),

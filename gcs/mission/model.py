@@ -189,6 +189,12 @@ class Mission:
     prediction: Prediction = Prediction()
     telemetry: TelemetryConfig = TelemetryConfig()
     disturbance_observer: DisturbanceObserverConfig = DisturbanceObserverConfig()
+    # [objectives.<autopilot>]: what an autopilot is honestly held to where it differs
+    autopilot_objectives: tuple[tuple[str, Objectives], ...] = ()
+
+    def objectives_for(self, autopilot: str) -> Objectives:
+        """`autopilot`'s objectives: "mock", "px4-sih" or "connect" (vehicles run elsewhere)."""
+        return dict(self.autopilot_objectives).get(autopilot, self.objectives)
 
     @property
     def followers(self) -> tuple[FollowerSpec, ...]:

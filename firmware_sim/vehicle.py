@@ -233,6 +233,13 @@ class SimVehicle:
                     self.send_fields(link, msg_id, fields(snapshot))
             link.flush(now_us)
 
+    def heartbeat_now(self) -> None:
+        """An extra HEARTBEAT on every link: PX4 SIH shows a commanded mode change within
+        ~0.1 s, not at its next 1 Hz one (a failsafe's, it shows at the next one)."""
+        fields = WIRE_FIELDS[mavlink.MAVLINK_MSG_ID_HEARTBEAT](self.snapshot())
+        for link in self.links:
+            self.send_fields(link, mavlink.MAVLINK_MSG_ID_HEARTBEAT, fields)
+
     def _origin_news(self, link: UdpLink) -> bool:
         """PX4 streams GPS_GLOBAL_ORIGIN only when the origin changed since it last sent it."""
         key = (self.frame.origin, self.frame.set_at_us)

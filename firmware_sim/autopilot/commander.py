@@ -181,7 +181,7 @@ class Commander:
             return Result.DENIED
         alt = self.params["MIS_TAKEOFF_ALT"] if alt_above_home_m is None else alt_above_home_m
         home_down = (self.home_ned_m or self._view.pos_ned_m)[2]
-        self.nav.start_takeoff(self._view, home_down - alt)
+        self.nav.start_takeoff(self._view, home_down - alt, self.clock.now_us)
         self.mode = self.user_mode = FlightMode.TAKEOFF
         self.failsafe = False
         return Result.ACCEPTED
@@ -239,6 +239,7 @@ class Commander:
             self._check_offboard_loss(now_us)
         if self.mode == FlightMode.TAKEOFF and self.nav.takeoff_done(view):
             self.mode = FlightMode.LOITER
+            self.nav.hold_at(view.pos_ned_m)  # where it is, as PX4 does, not the target
             if self.user_mode == FlightMode.TAKEOFF:
                 self.user_mode = FlightMode.LOITER
         request = self._request(now_us, view)
@@ -301,7 +302,7 @@ class Commander:
         limits = navigator.Limits(
             p["MPC_TKO_SPEED"], p["MPC_LAND_SPEED"], p["MPC_Z_VEL_MAX_UP"], p["MPC_Z_VEL_MAX_DN"]
         )
-        return self.nav.request(self.mode, view, limits)
+        return self.nav.request(self.mode, view, limits, now_us)
 
     def _offboard_request(self, view: VehicleView) -> ControlRequest:
         sp = self.setpoint

@@ -9,8 +9,14 @@ from enum import Enum
 from firmware_sim.autopilot.modes import FlightMode
 from firmware_sim.autopilot.requests import ControlKind, ControlRequest, VehicleView
 
-TAKEOFF_ACCEPT_M = 0.3  # altitude error that ends AUTO.TAKEOFF (then AUTO.LOITER holds)
+# PX4 SIH (docs/px4-conformance.md): it leaves the ground ~4 s after NAV_TAKEOFF (spool-up and
+# its take-off ramp), declares the take-off done ~0.45 m short of the target and holds there.
+TAKEOFF_ACCEPT_M = 0.45  # altitude error that ends AUTO.TAKEOFF (then AUTO.LOITER holds)
+TAKEOFF_SPOOLUP_US = 4_000_000
 RTL_ACCEPT_M = 1.0  # horizontal acceptance radius of the return leg
+# PX4's landing speed profile (MPC_LAND_ALT1/ALT2): the descent limit above ALT1, the landing
+# speed below ALT2, a blend between; over flat ground at down = 0.
+LAND_ALT1_M, LAND_ALT2_M = 10.0, 5.0
 
 
 @dataclass(frozen=True)
@@ -34,6 +40,8 @@ class Navigator:
         self.rtl_phase = RtlPhase.CLIMB
         self._rtl_home = (0.0, 0.0, 0.0)
         self._rtl_down_m = 0.0
+        self._climb_at_us = 0
+        self._ground_down_m = 0.0
 
     @property
     def descending(self) -> bool:
@@ -44,9 +52,11 @@ class Navigator:
         if yaw_rad is not None:
             self.hold_yaw_rad = yaw_rad
 
-    def start_takeoff(self, view: VehicleView, target_down_m: float) -> None:
-        north, east, _ = view.pos_ned_m
+    def start_takeoff(self, view: VehicleView, target_down_m: float, now_us: int) -> None:
+        north, east, down = view.pos_ned_m
         self.hold_at((north, east, target_down_m), view.yaw_rad)
+        self._ground_down_m = down
+        self._climb_at_us = now_us + TAKEOFF_SPOOLUP_US
 
     def takeoff_done(self, view: VehicleView) -> bool:
         return abs(view.pos_ned_m[2] - self.hold_ned_m[2]) < TAKEOFF_ACCEPT_M
@@ -57,11 +67,14 @@ class Navigator:
         self._rtl_down_m = min(down_m, view.pos_ned_m[2])  # never descend to the return altitude
         self.hold_at((view.pos_ned_m[0], view.pos_ned_m[1], self._rtl_down_m), view.yaw_rad)
 
-    def request(self, mode: FlightMode, view: VehicleView, limits: Limits) -> ControlRequest:
+    def request(self, mode: FlightMode, view: VehicleView, limits: Limits, now_us: int = 0) -> ControlRequest:
         if mode == FlightMode.TAKEOFF:
+            if now_us < self._climb_at_us:  # spooling up: stay on the ground
+                north, east, _ = self.hold_ned_m
+                return self._position((north, east, self._ground_down_m), limits.takeoff_m_s, limits.down_m_s)
             return self._position(self.hold_ned_m, limits.takeoff_m_s, limits.down_m_s)
         if mode == FlightMode.LAND:
-            return self._land(limits)
+            return self._land(limits, view)
         if mode == FlightMode.RTL:
             return self._rtl(view, limits)
         if mode == FlightMode.ALTCTL:
@@ -81,15 +94,18 @@ class Navigator:
             ControlKind.POSITION, pos, yaw_rad=self.hold_yaw_rad, up_limit_m_s=up, down_limit_m_s=down
         )
 
-    def _land(self, limits: Limits) -> ControlRequest:
+    def _land(self, limits: Limits, view: VehicleView) -> ControlRequest:
         north, east, _ = self.hold_ned_m
+        height = -view.pos_ned_m[2]
+        blend = min(1.0, max(0.0, (height - LAND_ALT2_M) / (LAND_ALT1_M - LAND_ALT2_M)))
+        speed = limits.land_m_s + blend * (max(limits.down_m_s, limits.land_m_s) - limits.land_m_s)
         return ControlRequest(
             ControlKind.POSITION,
             (north, east, math.nan),
-            (math.nan, math.nan, limits.land_m_s),
+            (math.nan, math.nan, speed),
             self.hold_yaw_rad,
             limits.up_m_s,
-            limits.land_m_s,
+            speed,
         )
 
     def _rtl(self, view: VehicleView, limits: Limits) -> ControlRequest:
@@ -103,5 +119,5 @@ class Navigator:
         ):
             self.rtl_phase = RtlPhase.DESCEND
         if self.rtl_phase == RtlPhase.DESCEND:
-            return self._land(limits)
+            return self._land(limits, view)
         return self._position(self.hold_ned_m, limits.up_m_s, limits.down_m_s)

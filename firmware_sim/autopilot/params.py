@@ -34,7 +34,7 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("MPC_Z_VEL_MAX_UP", 3.0, REAL32, "climb speed limit, m/s"),
     ParamSpec("MPC_Z_VEL_MAX_DN", 1.5, REAL32, "descent speed limit, m/s"),
     ParamSpec("MPC_TILTMAX_AIR", 45.0, REAL32, "tilt limit of the position controller, deg"),
-    ParamSpec("RTL_RETURN_ALT", 60.0, REAL32, "return altitude above home, m"),
+    ParamSpec("RTL_RETURN_ALT", 30.0, REAL32, "return altitude above home, m (PX4 SIH returned at 30 m)"),
     ParamSpec("MC_ROLL_P", 6.5, REAL32, "attitude P gain, 1/s"),
     ParamSpec("MC_PITCH_P", 6.5, REAL32, "attitude P gain, 1/s"),
     ParamSpec("MC_YAW_P", 2.8, REAL32, "attitude P gain, 1/s"),

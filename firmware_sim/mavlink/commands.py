@@ -146,6 +146,11 @@ def _reply_with(v: SimVehicle, msg_id: int) -> Outcome:
     return Result.ACCEPTED, BUILDERS[msg_id](v.snapshot())
 
 
+# Commands that change the flight mode: accepted, the new mode is announced at once.
+MODE_COMMANDS = frozenset(
+    (M.MAV_CMD_DO_SET_MODE, M.MAV_CMD_NAV_TAKEOFF, M.MAV_CMD_NAV_LAND, M.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+)
+
 HANDLERS: dict[int, Handler] = {
     M.MAV_CMD_COMPONENT_ARM_DISARM: _arm_disarm,
     M.MAV_CMD_DO_SET_MODE: _set_mode,
@@ -190,3 +195,5 @@ def execute(v: SimVehicle, link: UdpLink, msg: M.MAVLink_message) -> None:
     )
     if reply is not None:
         v.send(link, reply)
+    if cmd.command in MODE_COMMANDS and result == Result.ACCEPTED:
+        v.heartbeat_now()

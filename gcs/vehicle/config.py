@@ -44,7 +44,7 @@ class VehicleConfig:
     gcs_heartbeat_period_s: float = 1.0
     configure_timeout_s: float = 20.0  # for the EKF origin, first position and attitude
     prearm_timeout_s: float = 30.0  # PX4 passes pre-arm 4-6 s after boot
-    takeoff_tolerance_m: float = 0.5  # close enough in height to go on to the start point
+    takeoff_tolerance_m: float = 0.8  # close enough to go on (PX4 SIH stops 0.35-0.5 m short)
     takeoff_timeout_s: float = 30.0
     prestream_s: float = 0.5  # PX4 wants a setpoint stream before it accepts OFFBOARD
     start_tolerance_m: float = 0.3

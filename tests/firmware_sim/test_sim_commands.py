@@ -60,7 +60,8 @@ def _take_off(fleet: FleetThread, client: Client, alt_m: float | None = None) ->
     assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == ACCEPTED
     amsl = NAN if alt_m is None else fleet.config.home.alt_m + alt_m
     assert client.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, NAN, NAN, NAN, amsl) == ACCEPTED
-    client.wait_mode(LOITER, timeout_s=15)
+    client.wait_mode(TAKEOFF, timeout_s=2)  # announced at once, as PX4 does
+    client.wait_mode(LOITER, timeout_s=20)  # PX4 SIH: ~4 s on the ground first, then the climb
 
 
 def test_heartbeat_is_px4_quadrotor_in_hold(sim) -> None:
@@ -106,7 +107,7 @@ def test_takeoff_hold_and_land(sim) -> None:
     _take_off(fleet, client, alt_m=4.0)
     fleet.wait_sim(2.0)
     down = fleet.fleet.truth(0).pos_ned_m[2]
-    assert down == pytest.approx(-4.0, abs=0.3)
+    assert down == pytest.approx(-4.0, abs=0.5)  # PX4 SIH ends its take-off ~0.4 m short
     client.drain()
     state = client.wait("EXTENDED_SYS_STATE")
     assert state.landed_state == M.MAV_LANDED_STATE_IN_AIR

@@ -115,7 +115,7 @@ def test_killed_vehicle_goes_silent_and_falls_while_the_others_fly_on() -> None:
             dead, alive = fleet.run(lambda: (fleet.fleet.truth(1), fleet.fleet.truth(0)))  # between steps
             assert not dead.alive
             assert dead.pos_ned_m[2] == 0.0, dead  # fell to the ground
-            assert alive.alive and alive.pos_ned_m[2] == pytest.approx(-2.5, abs=0.3), alive
+            assert alive.alive and alive.pos_ned_m[2] == pytest.approx(-2.5, abs=0.6), alive
             clients[0].drain()
             clients[0].wait("HEARTBEAT")
     finally:

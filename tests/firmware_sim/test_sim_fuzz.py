@@ -62,7 +62,7 @@ def test_vehicle_keeps_flying_and_answering_under_fuzz() -> None:
                                                            socket.SOCK_DGRAM) as attacker:
             assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
             assert client.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, NAN, NAN, NAN, NAN) == 0
-            fleet.wait_sim(4.0)
+            fleet.wait_sim(7.0)
             target = fleet.fleet.api_address(0)
             start = fleet.fleet.counters(0).rx_datagrams
             for k in range(0, len(datagrams), 50):
@@ -74,7 +74,7 @@ def test_vehicle_keeps_flying_and_answering_under_fuzz() -> None:
             client.drain()
             assert client.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_HOME_POSITION) == 0
             truth = fleet.fleet.truth(0)
-            assert truth.armed and truth.pos_ned_m[2] == pytest.approx(-2.5, abs=0.3)
+            assert truth.armed and truth.pos_ned_m[2] == pytest.approx(-2.5, abs=0.6)
             counters = fleet.fleet.counters(0)
     finally:
         client.close()

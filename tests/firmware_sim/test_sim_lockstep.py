@@ -34,13 +34,13 @@ def flight_script(i: int, t_s: float) -> list[M.MAVLink_message]:
     if tick == 30:
         return [_command(i, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, nan, nan, nan, nan)]
     out = []
-    if 200 <= tick < 300:
+    if 380 <= tick < 480:  # after PX4 SIH's 4 s on the ground and the climb
         roll = 0.1 * math.sin(tick / 10) * (1 if i == 0 else -1)
         q = [math.cos(roll / 2), math.sin(roll / 2), 0.0, 0.0]
         out.append(M.MAVLink_set_attitude_target_message(0, i + 1, 1, 7, q, 0, 0, 0, 0.5))
-    if tick == 210:
+    if tick == 390:
         out.append(_command(i, M.MAV_CMD_DO_SET_MODE, 1, 6, 0))
-    if tick == 300:
+    if tick == 480:
         out.append(_command(i, M.MAV_CMD_NAV_LAND))
     return out
 
@@ -71,8 +71,8 @@ def _run(seed: int, t_end_s: float, impairment: ImpairmentConfig) -> list[list[b
 
 def test_two_lockstep_runs_with_the_same_seed_are_identical_byte_for_byte() -> None:
     impaired = ImpairmentConfig(loss_prob=0.05, latency_ms=15, jitter_ms=10, duplicate_prob=0.05)
-    first = _run(7, 7.0, impaired)
-    second = _run(7, 7.0, impaired)
+    first = _run(7, 10.2, impaired)
+    second = _run(7, 10.2, impaired)
     assert [len(r) for r in first] == [len(r) for r in second]
     assert first == second
     other_seed = _run(8, 7.0, impaired)

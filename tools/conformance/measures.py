@@ -90,15 +90,35 @@ def hover_thrust(tr: Trace) -> float:
 
 
 def thrust_step(tr: Trace) -> tuple[float, float]:
-    """(upward acceleration per unit thrust, m/s^2; delay until vz moves, s) of +0.1 thrust."""
+    """(upward acceleration per unit thrust, m/s^2; delay until vz moves, s) of +0.1 thrust.
+
+    The acceleration from the height's curvature (a parabola through the step's last 0.35 s),
+    not from vz: PX4 SIH's velocity estimate disagrees with its positions (the table's own row)."""
     start, end = tr.marks["thrust_step"], tr.marks["thrust_step_end"]
     t, vz = _series(tr, "LOCAL_POSITION_NED", start - 0.3, end + 0.1, "vz")
-    up = -vz
-    base = up[t < start].mean()
+    _, z = _series(tr, "LOCAL_POSITION_NED", start - 0.3, end + 0.1, "z")
+    up_v, up = -vz, -z
+    base = up_v[t < start].mean()
     sel = (t >= start + 0.25) & (t <= end)
-    slope = np.polyfit(t[sel], up[sel], 1)[0]
-    moved = t[(t >= start) & (up - base > 0.02)]
-    return float(slope / 0.1), float(moved[0] - start) if len(moved) else math.nan
+    curvature = np.polyfit(t[sel] - start, up[sel], 2)[0]
+    moved = t[(t >= start) & (up_v - base > 0.02)]
+    return float(2.0 * curvature / 0.1), float(moved[0] - start) if len(moved) else math.nan
+
+
+def velocity_consistency(tr: Trace) -> float:
+    """RMS of (the position's derivative over 0.2 s − the reported velocity), horizontal, while
+    the client flies offboard: a perfect estimator gives 0; PX4 SIH's does not."""
+    t, x = _series(tr, "LOCAL_POSITION_NED", tr.marks["roll_steps"], tr.marks["sine_end"], "x")
+    _, y = _series(tr, "LOCAL_POSITION_NED", tr.marks["roll_steps"], tr.marks["sine_end"], "y")
+    _, vx = _series(tr, "LOCAL_POSITION_NED", tr.marks["roll_steps"], tr.marks["sine_end"], "vx")
+    _, vy = _series(tr, "LOCAL_POSITION_NED", tr.marks["roll_steps"], tr.marks["sine_end"], "vy")
+    k = 10
+    dt = t[k:] - t[:-k]
+    diffs = []
+    for p, v in ((x, vx), (y, vy)):
+        mean_v = np.convolve(v, np.ones(k + 1) / (k + 1), "valid")
+        diffs.append((p[k:] - p[:-k]) / dt - mean_v[: len(dt)])
+    return float(np.sqrt(np.mean(np.concatenate(diffs) ** 2)))
 
 
 def takeoff(tr: Trace) -> tuple[float, float, float]:
@@ -147,6 +167,7 @@ def measure(tr: Trace) -> dict[str, Any]:
         "hover_thrust": hover_thrust(tr),
         "accel_per_thrust": accel,
         "thrust_delay_s": accel_delay,
+        "velocity_consistency_m_s": velocity_consistency(tr),
         "failsafe_text_s": fs_text,
         "failsafe_mode_s": fs_mode_s,
         "failsafe_mode": fs_mode,

@@ -55,6 +55,8 @@ SCALARS: tuple[tuple[str, str, str, str, Check | None, str], ...] = (
     ("hover_thrust", "hover thrust that held altitude", "{:.3f}", "±0.02", _abs(0.02), ""),
     ("accel_per_thrust", "upward acceleration per unit thrust, m/s²", "{:.1f}", "±10 %", _rel(0.10), ""),
     ("thrust_delay_s", "+0.1 thrust step: until vz moves, s", "{:.3f}", "±0.05 s", _abs(0.05), ""),
+    ("velocity_consistency_m_s", "reported velocity vs its positions' derivative, RMS, m/s", "{:.3f}",
+     "±0.05 m/s", _abs(0.05), "PX4 SIH's EKF; gcs.vehicle.velocity corrects it"),
     ("failsafe_text_s", "last setpoint to the failsafe STATUSTEXT, s", "{:.2f}", "±0.1 s", _abs(0.1), ""),
     ("failsafe_mode_s", "last setpoint to the new mode in HEARTBEAT, s", "{:.2f}", "±1.0 s", _abs(1.0),
      "a 1 Hz HEARTBEAT"),

@@ -1,0 +1,57 @@
+"""`gcs fly --autopilot px4-sih`, as a user runs it: l0 and three leaders on four real PX4 SIH
+instances, in real time, objectives held (the mission's [objectives.px4-sih]), every PX4 process
+gone afterwards, each instance's px4.log beside the recording, and the recording replays exactly."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from gcs.flight.free_ports import free_port_run
+
+GCS = [sys.executable, "-m", "gcs.cli"]
+pytestmark = pytest.mark.timeout(240)
+
+
+def _processes_under(folder: Path) -> list[int]:
+    """PIDs whose working directory is inside `folder` (each PX4 instance runs in its own)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if Path(os.readlink(entry / "cwd")).is_relative_to(folder):
+                    found.append(int(entry.name))
+            except OSError:
+                continue
+    return found
+
+
+def test_four_px4_sih_instances_fly_the_leaders_and_nothing_is_left_behind(px4_sih_dir, tmp_path):
+    mission = tmp_path / "leaders.toml"
+    subprocess.run([*GCS, "generate-mission", "--clusters", "3", "--followers", "0", "--out", str(mission)],
+                   check=True, capture_output=True)  # fmt: skip
+    record, summary_json = tmp_path / "f.mcap", tmp_path / "summary.json"
+    env = {**os.environ, "PX4_SIH_DIR": str(px4_sih_dir)}
+    fly = subprocess.run(
+        [*GCS, "fly", "--mission", str(mission), "--autopilot", "px4-sih", "--duration", "20",
+         "--base-port", str(free_port_run(4)), "--fleet-base-port", str(free_port_run(4)), "--no-qgc-link",
+         "--record", str(record), "--summary-json", str(summary_json)],
+        capture_output=True, text=True, env=env, timeout=220,
+    )  # fmt: skip
+    out = fly.stdout + fly.stderr
+    assert fly.returncode == 0, out[-3000:]
+    assert "all objectives held" in out
+    summary = json.loads(summary_json.read_text())
+    assert summary["autopilot"] == "px4-sih" and set(summary["phases"].values()) == {"done"}
+    assert summary["steady_formation_error_m"] < 0.5 and summary["settle_time_s"]["0.5"] is not None
+    logs = tmp_path / "f-px4-sih"
+    for name in ("l0", "l1", "l2", "l3"):
+        assert "Startup script returned successfully" in (logs / name / "px4.log").read_text()
+    assert _processes_under(logs) == []
+    replay = subprocess.run([*GCS, "replay", str(record), "--check"], capture_output=True, text=True)
+    assert replay.returncode == 0, replay.stdout[-2000:]

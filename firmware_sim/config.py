@@ -46,8 +46,12 @@ class VehicleConfig:
     prearm_delay_s: float = 4.0  # PX4 SIH: 4-6 s after boot, 3.3 s after its first HEARTBEAT
     # Measured on PX4 SIH (docs/px4-conformance.md): attitude commands act this late, thrust
     # follows its command with this first-order lag (SIH_T_TAU). 0 and 0: the ideal airframe.
-    att_delay_s: float = 0.075
+    att_delay_s: float = 0.065
     motor_tau_s: float = 0.05
+    # PX4 SIH's reported velocity is off by 0.1-0.4 m/s rms, slowly (autopilot/estimator_errors).
+    velocity_error_m_s: float = 0.2
+    # ...and its vehicles hold an attitude a little off the one asked: 0.2-0.5 m/s² of trim error.
+    tilt_error_deg: float = 1.75
     impairment: ImpairmentConfig = field(default_factory=ImpairmentConfig)
     # Parameter overrides applied at boot, as if stored in the autopilot's flash.
     params: tuple[tuple[str, float], ...] = ()

@@ -77,6 +77,8 @@ VEHICLE_KEYS: dict[str, Parser] = {
     "prearm_delay_s": _number,
     "att_delay_s": _number,
     "motor_tau_s": _number,
+    "velocity_error_m_s": _number,
+    "tilt_error_deg": _number,
     "origin_offset_ned_m": _vector3,
     "params": _params,
 }

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from firmware_sim.autopilot.estimator_errors import TiltError
 from firmware_sim.autopilot.fleet_control import ControllerGains, FleetController
 from firmware_sim.autopilot.modes import FlightMode
 from firmware_sim.autopilot.requests import MOTORS_OFF
@@ -98,7 +99,9 @@ class Fleet:
         self.physics = RigidBodyPhysics(self.state, physical, first_order)
         delays = np.array([c.att_delay_s for c in config.vehicles])
         lags = np.array([c.motor_tau_s for c in config.vehicles])
-        self.actuators = ActuatorDynamics(len(config.vehicles), clock.physics_step_us / 1e6, delays, lags)
+        tilt = TiltError(config.seed, np.array([c.tilt_error_deg for c in config.vehicles]))
+        step_s = clock.physics_step_us / 1e6
+        self.actuators = ActuatorDynamics(len(config.vehicles), step_s, delays, lags, tilt)
         self._controller = FleetController(len(self.vehicles))
         self._pacer = Pacer(clock.speed, wall_clock)
         self._waiters: list[tuple[int, asyncio.Future[None]]] = []
@@ -219,7 +222,7 @@ class Fleet:
             while self.sim_time_us < period_end:
                 if steps % control_every == 0:
                     self._control_tick(step_us * control_every / 1e6)
-                airframe = self.actuators.step(self._controller.commands)
+                airframe = self.actuators.step(self._controller.commands, self.sim_time_us / 1e6)
                 self.physics.step(airframe, self.sim_time_us / 1e6, step_us / 1e6)
                 steps += 1
                 self.sim_time_us += step_us

@@ -10,6 +10,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from firmware_sim.autopilot.commander import Commander
+from firmware_sim.autopilot.estimator_errors import VelocityError
 from firmware_sim.autopilot.fleet_control import ControllerGains
 from firmware_sim.autopilot.params import ParamStore, wire_value
 from firmware_sim.autopilot.requests import VehicleView
@@ -86,6 +87,7 @@ class SimVehicle:
         spawn, offset = self.config.spawn_ned_m, origin_offset_ned_m(fleet, index)
         origin_ned = (spawn[0] + offset[0], spawn[1] + offset[1], spawn[2] + offset[2])
         self.frame = VehicleFrame.at(fleet.home, origin_ned, clock.now_us)
+        self.velocity_error = VelocityError(fleet.seed, index, self.config.velocity_error_m_s)
         self.alive = True
         net, seed = fleet.network, fleet.seed
         self.api_link = UdpLink(
@@ -174,11 +176,15 @@ class SimVehicle:
         s, i, c, to_local = self._state, self.index, self.commander, self.frame.to_local
         q = tuple(s.q_body_to_ned[i].tolist())
         home = c.home_ned_m
+        vn, ve, vd = s.vel_ned_m_s[i].tolist()
+        if not s.on_ground[i]:  # the estimator's error, in flight (at rest its velocity is right)
+            en, ee, ed = self.velocity_error.at(self.now_us / 1e6)
+            vn, ve, vd = vn + en, ve + ee, vd + ed
         return VehicleSnapshot(
             sysid=self.sysid,
             time_us=self.now_us,
             pos_ned_m=to_local.position(tuple(s.pos_ned_m[i].tolist())),
-            vel_ned_m_s=to_local.vector(tuple(s.vel_ned_m_s[i].tolist())),
+            vel_ned_m_s=to_local.vector((vn, ve, vd)),
             q_body_to_ned=q,
             rate_body_rad_s=tuple(s.rate_body_rad_s[i].tolist()),
             euler_rad=euler_of(q),

@@ -133,6 +133,9 @@ def fly_command(
     disturbance_observer: Annotated[
         bool, typer.Option(help="Compensate unmodelled accelerations (mission [disturbance_observer]).")
     ] = True,
+    ideal_mock: Annotated[
+        bool, typer.Option(help="The mock as the paper's model: no actuation delay, no estimator error.")
+    ] = False,
     verbose: bool = False,
 ) -> None:
     """Fly the formation over MAVLink: the mock PX4 fleet, PX4 SIH (--autopilot px4-sih), or --connect."""
@@ -154,6 +157,9 @@ def fly_command(
             "[red]error:[/red] PX4 SIH runs on the wall clock: --autopilot px4-sih needs --clock realtime"
         )
         raise typer.Exit(2)
+    if ideal_mock and (connect or autopilot != "mock"):
+        console.print("[red]error:[/red] --ideal-mock shapes the built-in mock fleet only")
+        raise typer.Exit(2)
     if connect and autopilot != "mock":
         console.print("[red]error:[/red] --connect flies vehicles someone else runs: leave out --autopilot")
         raise typer.Exit(2)
@@ -168,7 +174,7 @@ def fly_command(
         api_base_port=base_port, fleet_base_port=fleet_base_port, qgc_link=qgc_link,
         gcs_sysid=gcs_sysid, gcs_compid=gcs_compid, bus=bus, seed=seed,
         autopilot=autopilot, px4_sih_dir=px4_sih_dir, prediction=prediction,  # type: ignore[arg-type]
-        disturbance_observer=disturbance_observer,
+        disturbance_observer=disturbance_observer, ideal_mock=ideal_mock,
     )  # fmt: skip
     raise typer.Exit(run_fly(console, m, settings))
 

@@ -10,11 +10,16 @@ from gcs.autopilot import spawn_world
 from gcs.flight.plan import AircraftPlan
 from gcs.mission.model import Mission
 
+# The mock as the paper's model: no actuation delay, no motor lag, no estimator error (its
+# PX4 SIH defaults otherwise; docs/px4-conformance.md).
+IDEAL_AIRFRAME = {"att_delay_s": 0.0, "motor_tau_s": 0.0, "velocity_error_m_s": 0.0, "tilt_error_deg": 0.0}
+
 
 def fleet_vehicles(
-    mission: Mission, plan: Sequence[AircraftPlan], refuse_arm: Sequence[str] = ()
+    mission: Mission, plan: Sequence[AircraftPlan], refuse_arm: Sequence[str] = (), ideal: bool = False
 ) -> tuple[VehicleConfig, ...]:
-    """The mission's airframe per aircraft, spawned on the ground below its start point."""
+    """The mission's airframe per aircraft, spawned on the ground below its start point; as PX4
+    SIH measures, or (`ideal`) as the paper models it."""
     v = mission.vehicle
     return tuple(
         VehicleConfig(
@@ -24,6 +29,7 @@ def fleet_vehicles(
             hover_thrust=v.hover_thrust,
             paper_disturbance=mission.disturbance.enabled,
             prearm_ok=p.name not in refuse_arm,
+            **(IDEAL_AIRFRAME if ideal else {}),  # type: ignore[arg-type]
         )
         for p in plan
     )
@@ -73,12 +79,14 @@ def mission_fleet(
     gcs_link: bool,
     seed: int,
     refuse_arm: Sequence[str] = (),
+    ideal: bool = False,
 ) -> Fleet:
     """One simulated PX4 per aircraft, spawned on the ground below its start point.
 
-    `refuse_arm` names aircraft whose pre-arm checks fail (to test a refused arm).
+    `refuse_arm` names aircraft whose pre-arm checks fail (to test a refused arm); `ideal`
+    flies the paper's model instead of PX4 SIH's measured airframe and estimator.
     """
-    vehicles = fleet_vehicles(mission, plan, refuse_arm)
+    vehicles = fleet_vehicles(mission, plan, refuse_arm, ideal)
     period_ms = round(1000 / mission.control_rate_hz)
     return Fleet(
         FleetConfig(

@@ -8,13 +8,12 @@ enabled = false`, or `gcs fly --no-disturbance-observer`), the stage is absent.
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 from numpy.typing import NDArray
 
 from gcs.agents.kinematics import Kinematics
 from gcs.control.disturbance import observe
+from gcs.flight.command_history import CommandHistory
 from gcs.mission.model import DisturbanceObserverConfig, Prediction
 
 F64 = NDArray[np.float64]
@@ -31,8 +30,7 @@ class DisturbanceCompensator:
         self.d_hat = np.zeros((len(names), 3))
         self._last_vel = np.full((len(names), 3), np.nan)
         self._last_t: float | None = None
-        self._sent: deque[float] = deque()
-        self._u: deque[F64] = deque()
+        self._history = CommandHistory(names, float(self._delay.max()) + 1.0)
 
     def update(self, measured: dict[str, Kinematics], now_s: float) -> dict[str, F64]:
         """d̂ of every measured agent, after this tick's measurement."""
@@ -43,7 +41,7 @@ class DisturbanceCompensator:
             dt = now_s - self._last_t
             before = self._last_vel[rows]
             known = ~np.isnan(before).any(axis=1)
-            applied = self._applied(now_s - dt / 2)[rows]  # in force over the interval
+            applied = self._history.in_force(now_s - dt / 2, self._delay)[rows]  # over the interval
             mid_vel = 0.5 * (vel + np.where(np.isnan(before), vel, before))
             c = self._config
             updated = observe(self.d_hat[rows], vel - np.nan_to_num(before), dt, applied, mid_vel, self._drag,
@@ -55,24 +53,5 @@ class DisturbanceCompensator:
         return {n: self.d_hat[self._index[n]].copy() for n in names}
 
     def record(self, sent_s: float, u_sent_m_s2: dict[str, F64]) -> None:
-        row = np.zeros((len(self._index), 3))
-        for name, u in u_sent_m_s2.items():
-            row[self._index[name]] = u
-        self._sent.append(sent_s)
-        self._u.append(row)
-        keep = float(self._delay.max()) + 1.0
-        while len(self._sent) > 1 and self._sent[1] <= sent_s - keep:
-            self._sent.popleft()
-            self._u.popleft()
-
-    def _applied(self, plant_t_s: float) -> F64:
-        """Per axis, the command in force at plant time t: the last one sent by t − D."""
-        out = np.zeros((len(self._index), 3))
-        if not self._sent:
-            return out
-        sent = np.array(self._sent)
-        for axis, delay in enumerate(self._delay):
-            k = int(np.searchsorted(sent, plant_t_s - delay, side="right")) - 1
-            if k >= 0:
-                out[:, axis] = self._u[k][:, axis]
-        return out
+        """This tick's commands as sent (u − d̂)."""
+        self._history.record(sent_s, u_sent_m_s2)

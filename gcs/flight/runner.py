@@ -57,6 +57,7 @@ class FlyOptions:
     autopilot: AutopilotKind = "mock"  # the in-process mock fleet, or PX4 SIH processes
     px4_sih_dir: Path | None = None  # None: $PX4_SIH_DIR, then ../shared/px4-sih
     autopilot_log_dir: Path | None = None  # where PX4 SIH instances keep their folders
+    ideal_mock: bool = False  # the mock as the paper's model, not as PX4 SIH measures
     api_base_port: int = 14540  # PX4 SITL: vehicle i talks to 14540 + i
     fleet_base_port: int = 14580  # the mock fleet's own ports (PX4 SITL: 14580 + i)
     gcs_link: bool = True  # the mock fleet's QGroundControl link to 14550
@@ -142,7 +143,7 @@ def autopilots_for(opts: FlyOptions, plan: tuple[AircraftPlan, ...]) -> Autopilo
 
     fleet = mission_fleet(
         mission, plan, opts.lockstep, opts.api_base_port, opts.fleet_base_port, qgc, opts.seed,
-        opts.refuse_arm,
+        opts.refuse_arm, opts.ideal_mock,
     )  # fmt: skip
     return MockFleet(fleet, opts.api_base_port)
 

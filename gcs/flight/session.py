@@ -47,6 +47,14 @@ class FlySettings:
     autopilot: AutopilotKind = "mock"
     px4_sih_dir: Path | None = None
     prediction: bool = True  # the mission's prediction stage (off: measure what it brings)
+    ideal_mock: bool = False
+
+    @property
+    def autopilot_name(self) -> str:
+        """Which objectives apply ([objectives.<this>]): mock, ideal-mock, px4-sih or connect."""
+        if self.connect:
+            return "connect"
+        return "ideal-mock" if self.ideal_mock else self.autopilot
     disturbance_observer: bool = True
 
     def options(
@@ -58,6 +66,7 @@ class FlySettings:
             mission, law=law, lockstep=self.lockstep, duration_s=self.duration_s,  # type: ignore[arg-type]
             connect=self.connect, autopilot=self.autopilot, px4_sih_dir=self.px4_sih_dir,
             prediction=self.prediction, disturbance_observer=self.disturbance_observer,
+            ideal_mock=self.ideal_mock,
             autopilot_log_dir=px4_logs, api_base_port=self.api_base_port,
             fleet_base_port=self.fleet_base_port or self.api_base_port + 40, gcs_link=self.qgc_link,
             gcs_sysid=self.gcs_sysid, gcs_compid=self.gcs_compid, bus=self.bus,
@@ -124,7 +133,7 @@ async def _one_flight(console: Console, mission: Mission, law: str, settings: Fl
     metadata = {
         "mission": mission.name, "law": law, "clock": clock, "command_line": " ".join(sys.argv),
         "software_version": _version(), "seed": str(settings.seed),
-        "autopilot": "connect" if settings.connect else settings.autopilot,
+        "autopilot": settings.autopilot_name,
     }  # fmt: skip
     recorder = FlightRecorder(path, metadata, {"mission.toml": Path(mission.source).read_text()})
     stop = asyncio.Event()

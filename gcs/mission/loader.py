@@ -238,7 +238,7 @@ def _site(t: Table) -> Site:
     return Site(lat_deg=lat, lon_deg=lon, alt_m=t.number("alt_m"))
 
 
-AUTOPILOT_KEYS = ("mock", "px4-sih", "connect")
+AUTOPILOT_KEYS = ("mock", "ideal-mock", "px4-sih", "connect")
 
 
 def _objectives(t: Table) -> tuple[Objectives, tuple[tuple[str, Objectives], ...]]:

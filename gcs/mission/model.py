@@ -145,7 +145,7 @@ class DisturbanceObserverConfig:
     """Compensation of the acceleration the vehicle model leaves unexplained (gcs.control.disturbance)."""
 
     enabled: bool = True
-    tau_s: float = 1.0  # slow: the laws' own transients must not be taken for a disturbance
+    tau_s: float = 0.5  # slow: the laws' own transients must not be taken for a disturbance
     limit_m_s2: float = 1.5  # per axis; a real trim error is a few tenths
 
 
@@ -153,7 +153,7 @@ class DisturbanceObserverConfig:
 class TelemetryConfig:
     """How the ground station reads its vehicles (gcs.vehicle)."""
 
-    velocity_bias_tau_s: float = 0.2  # 0: the autopilot's velocity as it is
+    velocity_bias_tau_s: float = 0.05  # 0: the autopilot's velocity as it is
 
 
 @dataclass(frozen=True)
@@ -193,7 +193,8 @@ class Mission:
     autopilot_objectives: tuple[tuple[str, Objectives], ...] = ()
 
     def objectives_for(self, autopilot: str) -> Objectives:
-        """`autopilot`'s objectives: "mock", "px4-sih" or "connect" (vehicles run elsewhere)."""
+        """`autopilot`'s objectives: "mock", "ideal-mock" (`--ideal-mock`), "px4-sih" or
+        "connect" (vehicles run elsewhere)."""
         return dict(self.autopilot_objectives).get(autopilot, self.objectives)
 
     @property

@@ -1,4 +1,5 @@
-"""The triangle mission over real UDP MAVLink on loopback, lockstep, against the mock fleet."""
+"""The triangle mission over real UDP MAVLink on loopback, lockstep, against the mock fleet flown
+as the paper's model (`ideal_mock`): the paper's centimetre formation through the whole loop."""
 
 import asyncio
 
@@ -16,10 +17,10 @@ DURATION_S = 25.0
 def _fly(law="finite-time", **kw):
     opts = FlyOptions(
         MISSION, law=law, duration_s=DURATION_S, api_base_port=free_port_run(11),
-        fleet_base_port=free_port_run(11), gcs_link=False, **kw,
+        fleet_base_port=free_port_run(11), gcs_link=False, ideal_mock=True, **kw,
     )  # fmt: skip
     result = asyncio.run(fly(opts))
-    return result, flight_summary(MISSION, result, None)
+    return result, flight_summary(MISSION, result, None, "ideal-mock")
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +44,8 @@ def test_pd_settles_later_through_the_full_loop(flights):
 
 def test_followers_hold_consensus_and_aircraft_keep_apart(flights):
     for s in flights.values():
-        assert s["follower_velocity_error_m_s"] < MISSION.objectives.follower_velocity_error_max_m_s
+        ideal = MISSION.objectives_for("ideal-mock")
+        assert s["follower_velocity_error_m_s"] < ideal.follower_velocity_error_max_m_s
         assert s["min_separation_m"] > MISSION.objectives.min_separation_m
         assert s["min_beta"] >= 1.0
 

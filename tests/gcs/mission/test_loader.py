@@ -71,7 +71,7 @@ def test_site_and_the_field_stages_are_read_with_clear_errors(tmp_path):
     m = load_mission("triangle")
     assert (m.site.lat_deg, m.site.lon_deg, m.site.alt_m) == (47.397742, 8.545594, 489.4)
     assert m.prediction.enabled and m.prediction.horizon_paper_s == (0.12, 0.12, 0.05)
-    assert m.disturbance_observer.enabled and m.telemetry.velocity_bias_tau_s == 0.2
+    assert m.disturbance_observer.enabled and m.telemetry.velocity_bias_tau_s == 0.05
     with pytest.raises(MissionConfigError, match=r"key 'site.lat_deg': expected a latitude"):
         load_mission(variant(tmp_path, "lat_deg = 47.397742", "lat_deg = 147.0"))
     no_site = variant(tmp_path, "[site]\nlat_deg = 47.397742\nlon_deg = 8.545594\nalt_m = 489.4\n", "")
@@ -84,11 +84,12 @@ def test_site_and_the_field_stages_are_read_with_clear_errors(tmp_path):
 
 def test_per_autopilot_objectives_override_only_what_they_name(tmp_path):
     m = load_mission("triangle")
-    px4, mock = m.objectives_for("px4-sih"), m.objectives_for("mock")
-    assert (px4.settle_threshold_m, px4.steady_error_max_m) == (0.5, 0.5)
-    assert px4.min_separation_m == mock.min_separation_m == 0.12 and mock.settle_threshold_m == 0.05
-    assert m.objectives_for("connect") == mock
-    typo = variant(tmp_path, "[objectives.px4-sih]", "[objectives.px4-sih]\nsettle_whithin_s = 3")
-    expected = r"unknown key\(s\) in \[objectives.px4-sih\]: settle_whithin_s"
+    ideal, mock = m.objectives_for("ideal-mock"), m.objectives_for("mock")
+    assert (ideal.settle_threshold_m, ideal.steady_error_max_m) == (0.05, 0.05)
+    assert ideal.min_separation_m == mock.min_separation_m == 0.12 and mock.settle_threshold_m == 0.25
+    assert m.objectives_for("connect") == m.objectives_for("px4-sih") == mock
+    table = "\n[objectives.ideal-mock]\n"
+    typo = variant(tmp_path, table, table + "settle_whithin_s = 3\n")
+    expected = r"unknown key\(s\) in \[objectives.ideal-mock\]: settle_whithin_s"
     with pytest.raises(MissionConfigError, match=expected):
         load_mission(typo)

@@ -1,0 +1,35 @@
+"""The triangle on the mock as PX4 SIH measures it (actuation delay, estimator velocity and tilt
+errors): the mission's field objectives hold, and each stage between the measurement and the
+laws is needed for it; without it the same flight misses them."""
+
+import asyncio
+
+import pytest
+
+from gcs.flight.free_ports import free_port_run
+from gcs.flight.objectives import failed_objectives, flight_summary
+from gcs.flight.runner import FlyOptions, fly
+from gcs.mission import load_mission
+
+MISSION = load_mission("triangle")
+
+
+def _fly(**kw):
+    opts = FlyOptions(
+        MISSION, duration_s=25.0, api_base_port=free_port_run(11), fleet_base_port=free_port_run(11),
+        gcs_link=False, **kw,
+    )  # fmt: skip
+    return flight_summary(MISSION, asyncio.run(fly(opts)), None, "mock")
+
+
+def test_the_px4_like_mock_holds_the_field_objectives():
+    s = _fly()
+    assert failed_objectives(MISSION, s) == []
+    assert s["steady_formation_error_m"] < 0.15
+
+
+@pytest.mark.parametrize("stage", ["prediction", "disturbance_observer"])
+def test_without_a_stage_the_same_flight_misses_them(stage):
+    s = _fly(**{stage: False})
+    steady = s["steady_formation_error_m"]
+    assert steady > MISSION.objectives.steady_error_max_m, steady

@@ -102,6 +102,8 @@ class Fleet:
         tilt = TiltError(config.seed, np.array([c.tilt_error_deg for c in config.vehicles]))
         step_s = clock.physics_step_us / 1e6
         self.actuators = ActuatorDynamics(len(config.vehicles), step_s, delays, lags, tilt)
+        for vehicle in self.vehicles:  # its estimator believes the attitude asked for: no tilt error
+            vehicle.tilt_error = self.actuators.tilt_of
         self._controller = FleetController(len(self.vehicles))
         self._pacer = Pacer(clock.speed, wall_clock)
         self._waiters: list[tuple[int, asyncio.Future[None]]] = []

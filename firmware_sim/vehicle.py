@@ -49,6 +49,18 @@ def boot_params(config: VehicleConfig, sysid: int) -> dict[str, float]:
     return values
 
 
+def quaternion_product(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, float, float, float]:
+    """a ⊗ b of (w, x, y, z): flightmath.quaternion.multiply in scalar math, for one vehicle."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
+
+
 def euler_of(q: tuple[float, ...]) -> tuple[float, float, float]:
     """ZYX roll, pitch, yaw of one unit quaternion: flightmath.quaternion.to_euler, but in
     scalar math, which is 40 times faster for a single vehicle's telemetry."""
@@ -88,6 +100,8 @@ class SimVehicle:
         origin_ned = (spawn[0] + offset[0], spawn[1] + offset[1], spawn[2] + offset[2])
         self.frame = VehicleFrame.at(fleet.home, origin_ned, clock.now_us)
         self.velocity_error = VelocityError(fleet.seed, index, self.config.velocity_error_m_s)
+        # the airframe's tilt error (physics/actuators.py), which its estimator does not see
+        self.tilt_error: Callable[[int], tuple[float, float, float, float] | None] = lambda _i: None
         self.alive = True
         net, seed = fleet.network, fleet.seed
         self.api_link = UdpLink(
@@ -175,6 +189,9 @@ class SimVehicle:
         as it is: the frames' rotation, ~1e-5 rad across a field, is below float32's noise."""
         s, i, c, to_local = self._state, self.index, self.commander, self.frame.to_local
         q = tuple(s.q_body_to_ned[i].tolist())
+        tilt = self.tilt_error(i)
+        if tilt is not None:  # what it reports is its estimate: the attitude without the error
+            q = quaternion_product((tilt[0], -tilt[1], -tilt[2], -tilt[3]), q)
         home = c.home_ned_m
         vn, ve, vd = s.vel_ned_m_s[i].tolist()
         if not s.on_ground[i]:  # the estimator's error, in flight (at rest its velocity is right)

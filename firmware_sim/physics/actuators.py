@@ -46,6 +46,10 @@ class ActuatorDynamics:
         self._enabled = np.ones((size, len(att_delay_s)), bool)
         self._filled = False
 
+    def tilt_of(self, index: int) -> tuple[float, float, float, float] | None:
+        """The tilt error vehicle `index` flies with now (w, x, y, z), or None without one."""
+        return None if self._tilt_q is None else tuple(self._tilt_q[index].tolist())  # type: ignore[return-value]
+
     def step(self, cmd: ActuatorCommands, t_s: float = 0.0) -> ActuatorCommands:
         """The commands the airframe feels this physics step."""
         size = len(self._q)

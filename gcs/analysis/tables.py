@@ -6,8 +6,6 @@ from typing import Any
 
 from rich.table import Table
 
-from gcs.analysis.metrics import SETTLE_THRESHOLDS_M
-
 
 def _fmt(value: Any, unit: str = "", digits: int = 3) -> str:
     if value is None:
@@ -18,10 +16,9 @@ def _fmt(value: Any, unit: str = "", digits: int = 3) -> str:
 
 
 def summary_rows(summary: dict[str, Any]) -> list[tuple[str, str]]:
-    rows = [
-        (f"settle time, e ≤ {h} m", _fmt(summary["settle_time_s"][str(h)], " s", 4))
-        for h in SETTLE_THRESHOLDS_M
-    ]
+    settle = summary["settle_time_s"]  # the usual thresholds, and an objective's own
+    thresholds = sorted(settle, key=float, reverse=True)
+    rows = [(f"settle time, e ≤ {h} m", _fmt(settle[h], " s", 4)) for h in thresholds]
     rows += [
         ("steady formation error (last 10 s)", _fmt(summary["steady_formation_error_m"], " m")),
         ("follower velocity error, RMS", _fmt(summary["follower_velocity_error_m_s"], " m/s")),

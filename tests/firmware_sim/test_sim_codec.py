@@ -69,10 +69,13 @@ def test_decode_counts_bad_crc_truncation_and_junk() -> None:
     assert len(junk_then_good.messages) == 1 and junk_then_good.malformed >= 1
 
 
-@given(st.floats(width=32, allow_nan=False), st.floats(width=32, allow_nan=False),
-       st.integers(0, 2**32 - 1), st.integers(0, 255))
-def test_attitude_round_trip_is_exact_in_float32(roll: float, yaw: float, t_ms: int,
-                                                 seq: int) -> None:
+@given(
+    st.floats(width=32, allow_nan=False),
+    st.floats(width=32, allow_nan=False),
+    st.integers(0, 2**32 - 1),
+    st.integers(0, 255),
+)
+def test_attitude_round_trip_is_exact_in_float32(roll: float, yaw: float, t_ms: int, seq: int) -> None:
     msg = M.MAVLink_attitude_message(t_ms, roll, 0.25, yaw, 0.0, -1.5, 3.0)
     (decoded,) = codec.decode_datagram(codec.encode(msg, sysid=9, compid=1, seq=seq)).messages
     assert (decoded.time_boot_ms, decoded.roll, decoded.yaw) == (t_ms, roll, yaw)
@@ -89,11 +92,20 @@ def test_addressing_rules() -> None:
 
 def _snapshot(**kw: object) -> VehicleSnapshot:
     base = dict(
-        sysid=1, time_us=12_345_678, pos_ned_m=(111.195, 0.0, -10.0), vel_ned_m_s=(1.0, -2.0, 0.5),
-        q_body_to_ned=(1.0, 0.0, 0.0, 0.0), rate_body_rad_s=(0.0, 0.0, 0.0),
-        euler_rad=(0.0, 0.0, np.pi / 2), armed=True, mode=FlightMode.OFFBOARD,
-        landed_state=LandedState.IN_AIR, prearm_ok=True, origin=GeoPoint(47.0, 8.0, 500.0),
-        origin_set_us=768_000, home_ned_m=(0.0, 0.0, 0.0),
+        sysid=1,
+        time_us=12_345_678,
+        pos_ned_m=(111.195, 0.0, -10.0),
+        vel_ned_m_s=(1.0, -2.0, 0.5),
+        q_body_to_ned=(1.0, 0.0, 0.0, 0.0),
+        rate_body_rad_s=(0.0, 0.0, 0.0),
+        euler_rad=(0.0, 0.0, np.pi / 2),
+        armed=True,
+        mode=FlightMode.OFFBOARD,
+        landed_state=LandedState.IN_AIR,
+        prearm_ok=True,
+        origin=GeoPoint(47.0, 8.0, 500.0),
+        origin_set_us=768_000,
+        home_ned_m=(0.0, 0.0, 0.0),
     )
     base.update(kw)
     return VehicleSnapshot(**base)  # type: ignore[arg-type]
@@ -116,7 +128,10 @@ def test_telemetry_builders_encode_px4_conventions() -> None:
     assert telemetry.system_time(s).time_unix_usec == telemetry.SIM_EPOCH_UNIX_US + 12_345_678
     origin = telemetry.BUILDERS[M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN](s)
     assert (origin.latitude, origin.longitude, origin.altitude, origin.time_usec) == (
-        470_000_000, 80_000_000, 500_000, 768_000
+        470_000_000,
+        80_000_000,
+        500_000,
+        768_000,
     )
     home = telemetry.home_position(_snapshot(home_ned_m=(-111.195, 0.0, 0.25)))
     assert (home.latitude, home.longitude, home.altitude) == (469_990_000, 80_000_000, 499_750)
@@ -210,3 +225,14 @@ def test_what_the_fast_decoder_declines_still_decodes() -> None:
     assert len(codec.decode_datagram(timesync + command).messages) == 2
     assert codec.decode_datagram(command).messages[0].command == 400
     assert codec.decode_datagram(bad_crc).bad_crc == 1
+
+
+@given(st.lists(st.floats(-1, 1), min_size=8, max_size=8))
+def test_scalar_quaternion_product_matches_flightmath(values: list[float]) -> None:
+    from firmware_sim.vehicle import quaternion_product
+    from flightmath import quaternion
+
+    a, b = values[:4], values[4:]
+    assert quaternion_product(a, b) == pytest.approx(
+        tuple(quaternion.multiply(np.array(a), np.array(b))), abs=1e-12
+    )

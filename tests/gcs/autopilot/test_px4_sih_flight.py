@@ -1,5 +1,5 @@
 """`gcs fly --autopilot px4-sih`, as a user runs it: l0 and three leaders on four real PX4 SIH
-instances, in real time, objectives held (the mission's [objectives.px4-sih]), every PX4 process
+instances, in real time, objectives held (the mission's, for px4-sih), every PX4 process
 gone afterwards, each instance's px4.log beside the recording, and the recording replays exactly."""
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from gcs.flight.free_ports import free_port_run
+from gcs.mission import load_mission
 
 GCS = [sys.executable, "-m", "gcs.cli"]
 pytestmark = pytest.mark.timeout(240)
@@ -48,7 +49,9 @@ def test_four_px4_sih_instances_fly_the_leaders_and_nothing_is_left_behind(px4_s
     assert "all objectives held" in out
     summary = json.loads(summary_json.read_text())
     assert summary["autopilot"] == "px4-sih" and set(summary["phases"].values()) == {"done"}
-    assert summary["steady_formation_error_m"] < 0.5 and summary["settle_time_s"]["0.5"] is not None
+    objectives = load_mission(str(mission)).objectives_for("px4-sih")
+    assert summary["steady_formation_error_m"] < objectives.steady_error_max_m
+    assert summary["settle_time_s"][str(objectives.settle_threshold_m)] is not None
     logs = tmp_path / "f-px4-sih"
     for name in ("l0", "l1", "l2", "l3"):
         assert "Startup script returned successfully" in (logs / name / "px4.log").read_text()

@@ -145,7 +145,7 @@ class DisturbanceObserverConfig:
     """Compensation of the acceleration the vehicle model leaves unexplained (gcs.control.disturbance)."""
 
     enabled: bool = True
-    tau_s: float = 0.5  # slow: the laws' own transients must not be taken for a disturbance
+    tau_s: float = 1.0  # slow: the laws' own transients must not be taken for a disturbance
     limit_m_s2: float = 1.5  # per axis; a real trim error is a few tenths
 
 

@@ -1,3 +1,4 @@
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -87,7 +88,8 @@ def test_per_autopilot_objectives_override_only_what_they_name(tmp_path):
     ideal, mock = m.objectives_for("ideal-mock"), m.objectives_for("mock")
     assert (ideal.settle_threshold_m, ideal.steady_error_max_m) == (0.05, 0.05)
     assert ideal.min_separation_m == mock.min_separation_m == 0.12 and mock.settle_threshold_m == 0.25
-    assert m.objectives_for("connect") == m.objectives_for("px4-sih") == mock
+    assert m.objectives_for("connect") == mock
+    assert m.objectives_for("px4-sih") == dataclasses.replace(mock, min_separation_m=0.1)
     table = "\n[objectives.ideal-mock]\n"
     typo = variant(tmp_path, table, table + "settle_whithin_s = 3\n")
     expected = r"unknown key\(s\) in \[objectives.ideal-mock\]: settle_whithin_s"

@@ -3,6 +3,7 @@ errors): the mission's field objectives hold, and each stage between the measure
 laws is needed for it; without it the same flight misses them."""
 
 import asyncio
+import dataclasses
 
 import pytest
 
@@ -10,13 +11,14 @@ from gcs.flight.free_ports import free_port_run
 from gcs.flight.objectives import failed_objectives, flight_summary
 from gcs.flight.runner import FlyOptions, fly
 from gcs.mission import load_mission
+from gcs.mission.model import TelemetryConfig
 
 MISSION = load_mission("triangle")
 
 
-def _fly(**kw):
+def _fly(mission=MISSION, **kw):
     opts = FlyOptions(
-        MISSION, duration_s=25.0, api_base_port=free_port_run(11), fleet_base_port=free_port_run(11),
+        mission, duration_s=25.0, api_base_port=free_port_run(11), fleet_base_port=free_port_run(11),
         gcs_link=False, **kw,
     )  # fmt: skip
     return flight_summary(MISSION, asyncio.run(fly(opts)), None, "mock")
@@ -32,4 +34,10 @@ def test_the_px4_like_mock_holds_the_field_objectives():
 def test_without_a_stage_the_same_flight_misses_them(stage):
     s = _fly(**{stage: False})
     steady = s["steady_formation_error_m"]
+    assert steady > MISSION.objectives.steady_error_max_m, steady
+
+
+def test_without_the_velocity_observer_the_same_flight_misses_them():
+    raw_velocity = dataclasses.replace(MISSION, telemetry=TelemetryConfig(velocity_bias_tau_s=0.0))
+    steady = _fly(raw_velocity)["steady_formation_error_m"]
     assert steady > MISSION.objectives.steady_error_max_m, steady

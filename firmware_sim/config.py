@@ -43,7 +43,7 @@ class VehicleConfig:
     paper_disturbance: bool = False
     wind_ned_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
     prearm_ok: bool = True
-    prearm_delay_s: float = 4.0  # PX4 SIH: 4-6 s after boot, 3.3 s after its first HEARTBEAT
+    prearm_delay_s: float = 4.3  # PX4 SIH: 4-6 s after boot, 3.3-5.3 s after its first HEARTBEAT
     # Measured on PX4 SIH (docs/px4-conformance.md): attitude commands act this late, thrust
     # follows its command with this first-order lag (SIH_T_TAU). 0 and 0: the ideal airframe.
     att_delay_s: float = 0.065

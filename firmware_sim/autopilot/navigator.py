@@ -10,8 +10,8 @@ from firmware_sim.autopilot.modes import FlightMode
 from firmware_sim.autopilot.requests import ControlKind, ControlRequest, VehicleView
 
 # PX4 SIH (docs/px4-conformance.md): it leaves the ground ~4 s after NAV_TAKEOFF (spool-up and
-# its take-off ramp), declares the take-off done ~0.45 m short of the target and holds there.
-TAKEOFF_ACCEPT_M = 0.45  # altitude error that ends AUTO.TAKEOFF (then AUTO.LOITER holds)
+# its take-off ramp), declares the take-off done ~0.35 m short of the target and holds there.
+TAKEOFF_ACCEPT_M = 0.35  # altitude error that ends AUTO.TAKEOFF (then AUTO.LOITER holds)
 TAKEOFF_SPOOLUP_US = 4_000_000
 RTL_ACCEPT_M = 1.0  # horizontal acceptance radius of the return leg
 # PX4's landing speed profile (MPC_LAND_ALT1/ALT2): the descent limit above ALT1, the landing

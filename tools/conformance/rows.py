@@ -37,8 +37,8 @@ def _same(a: Any, b: Any) -> bool:
 
 # key, label, format, tolerance text, check (None: informational), note
 SCALARS: tuple[tuple[str, str, str, str, Check | None, str], ...] = (
-    ("prearm_s", "pre-arm OK after the first HEARTBEAT, s", "{:.2f}", "±1.0 s", _abs(1.0),
-     "PX4 SIH: 4-6 s after boot"),
+    ("prearm_s", "pre-arm OK after the first HEARTBEAT, s", "{:.2f}", "±1.2 s", _abs(1.2),
+     "PX4 SIH: 4-6 s after boot, 3.3-5.3 s after its first HEARTBEAT over runs"),
     ("origin", "GPS_GLOBAL_ORIGIN on request", "{}", "same", _same, ""),
     ("heartbeat_10hz", "SET_MESSAGE_INTERVAL HEARTBEAT 10 Hz", "{}", "same", _same, ""),
     ("flight_sw", "AUTOPILOT_VERSION flight_sw_version", "{}", "—", None,
@@ -48,7 +48,8 @@ SCALARS: tuple[tuple[str, str, str, str, Check | None, str], ...] = (
     ("takeoff_height_m", "height above home 3 s after, m (5 asked)", "{:.2f}", "±0.3 m", _abs(0.3), ""),
     ("offboard_shown_s", "DO_SET_MODE OFFBOARD to HEARTBEAT showing it, s", "{:.2f}", "±0.6 s", _abs(0.6),
      "a 1 Hz HEARTBEAT: up to a second either way"),
-    ("roll_t10_s", "10° roll step: to 10 %, s", "{:.3f}", "±25 %", _rel(0.25), ""),
+    ("roll_t10_s", "10° roll step: to 10 %, s", "{:.3f}", "±0.04 s", _abs(0.04),
+     "100 Hz ATTITUDE, 50 Hz setpoints: a run lands anywhere in two samples"),
     ("roll_rise_s", "10° roll step: rise 10-90 %, s", "{:.3f}", "±25 %", _rel(0.25), ""),
     ("roll_overshoot_pct", "10° roll step: overshoot, %", "{:.1f}", "±3 points", _abs(3.0), ""),
     ("roll_sine_rms_deg", "5° roll sine at 0.5 Hz: RMS error, deg", "{:.2f}", "±25 %", _rel(0.25), ""),

@@ -59,7 +59,7 @@ def _table(table_rows: list[Row]) -> Table:
 
 def _write_markdown(path: Path, table_rows: list[Row], quick: bool) -> None:
     commit = subprocess.run(
-        ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True
+        ["git", "describe", "--always", "--dirty"], capture_output=True, text=True
     ).stdout.strip()
     load = os.getloadavg()[0]
     stamp = datetime.date.today().isoformat()

@@ -53,11 +53,11 @@ async def _measure(n: int, sim_seconds: float, gcs: bool) -> float:
     )
     config = fleet_of(n, network=network, clock=ClockConfig(speed=1e6))
     async with Fleet(config) as fleet:
-        await fleet.wait_sim_time(0.1)
+        await fleet.wait_sim_time(config.vehicles[0].prearm_delay_s + 0.1)  # PX4's pre-arm wait
         for vehicle in fleet.vehicles:
             assert vehicle.commander.arm(fleet.sim_time_us, force=False) == 0
             assert vehicle.commander.takeoff(None) == 0
-        await fleet.wait_sim_time(5.0)  # climbed to MIS_TAKEOFF_ALT and holding
+        await fleet.wait_sim_time(fleet.sim_time_s + 9.0)  # 4 s on the ground, climbed, holding
         assert all(fleet.truth(i).pos_ned_m[2] < -2.0 for i in range(n)), "not hovering"
         sent_before = sum(fleet.counters(i).tx_datagrams for i in range(n))
         start_sim, start_wall, start_cpu = fleet.sim_time_s, time.perf_counter(), time.process_time()

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import dataclasses
 import logging
 import signal
 import sys
@@ -19,17 +18,27 @@ from firmware_sim.config import (
     ClockConfig,
     FleetConfig,
     HomeConfig,
-    ImpairmentConfig,
+    LinkImpairment,
     NetworkConfig,
     VehicleConfig,
     default_spawn_ned_m,
 )
 from firmware_sim.config_toml import ConfigError, load
 from firmware_sim.fleet import Fleet
+from firmware_sim.impairment_config import ImpairmentError, link_impairment
 
 log = logging.getLogger("firmware_sim")
 app = typer.Typer(add_completion=False, help=__doc__)
 STATUS_EVERY_S = 10.0
+IMPAIRMENT_OPTIONS = {
+    "loss_prob": "--loss",
+    "burst_len": "--burst-len",
+    "latency_ms": "--latency-ms",
+    "jitter_ms": "--jitter-ms",
+    "duplicate_prob": "--duplicate",
+    "reorder_prob": "--reorder",
+    "direction": "--direction",
+}
 
 
 def build_config(
@@ -38,9 +47,10 @@ def build_config(
     network: NetworkConfig,
     clock: ClockConfig,
     seed: int | None,
-    impairment: ImpairmentConfig | None,
+    link: LinkImpairment | None,
 ) -> FleetConfig:
-    """CLI options over the vehicle file over defaults; impairment options apply to all."""
+    """CLI options over the vehicle file over defaults; impairment options apply to all, in
+    their direction(s)."""
     listed: tuple[VehicleConfig, ...] = ()
     home, file_seed = HomeConfig(), None
     make_default = lambda i: VehicleConfig(spawn_ned_m=default_spawn_ned_m(i))  # noqa: E731
@@ -54,8 +64,8 @@ def build_config(
         )
     n = vehicles if vehicles is not None else max(len(listed), 1)
     fleet = tuple(listed[i] if i < len(listed) else make_default(i) for i in range(n))
-    if impairment is not None:
-        fleet = tuple(dataclasses.replace(v, impairment=impairment) for v in fleet)
+    if link is not None:
+        fleet = tuple(link.applied_to(v) for v in fleet)
     return FleetConfig(fleet, home, network, clock, seed if seed is not None else file_seed or 0)
 
 
@@ -111,12 +121,25 @@ def run(
     speed: Annotated[float, typer.Option(min=0.001, help="sim time per wall time")] = 1.0,
     seed: Annotated[int | None, typer.Option(help="seed (impairments)")] = None,
     vehicle_config: Annotated[Path | None, typer.Option(help="vehicle config TOML")] = None,
-    loss: Annotated[float | None, typer.Option(min=0, max=1, help="loss probability")] = None,
-    latency_ms: Annotated[float, typer.Option(min=0)] = 0.0,
-    jitter_ms: Annotated[float, typer.Option(min=0)] = 0.0,
-    duplicate: Annotated[float, typer.Option(min=0, max=1, help="duplication probability")] = 0.0,
+    loss: Annotated[float | None, typer.Option(help="fraction of datagrams lost, [0, 1)")] = None,
+    burst_len: Annotated[
+        float | None, typer.Option(help="mean datagrams lost in a row (1: independent)")
+    ] = None,
+    latency_ms: Annotated[float | None, typer.Option(help="delay of every datagram")] = None,
+    jitter_ms: Annotated[float | None, typer.Option(help="plus a uniform delay in [0, J] ms")] = None,
+    duplicate: Annotated[float | None, typer.Option(help="duplication probability")] = None,
+    reorder: Annotated[float | None, typer.Option(help="chance a datagram goes after the next one")] = None,
+    direction: Annotated[
+        str,
+        typer.Option(
+            help="where the impairments act: down (what vehicles send), up (what they receive), both"
+        ),
+    ] = "down",
     lockstep_period_ms: Annotated[int, typer.Option(min=1)] = 20,
     lockstep_timeout_ms: Annotated[int, typer.Option(min=1)] = 500,
+    lockstep_hold_at_start: Annotated[
+        bool, typer.Option(help="lockstep: simulate nothing until every vehicle's client answers")
+    ] = False,
     physics_step_us: Annotated[int, typer.Option(min=100, max=4000)] = 2500,
     log_level: Annotated[str, typer.Option()] = "INFO",
 ) -> None:
@@ -129,8 +152,19 @@ def run(
     )
     if clock not in ("realtime", "lockstep"):
         raise typer.BadParameter("realtime or lockstep", param_hint="--clock")
-    impaired = loss is not None or latency_ms or jitter_ms or duplicate
-    impairment = ImpairmentConfig(loss or 0.0, latency_ms, jitter_ms, duplicate) if impaired else None
+    try:
+        link = link_impairment(
+            direction,
+            loss=loss,
+            burst_len=burst_len,
+            latency_ms=latency_ms,
+            jitter_ms=jitter_ms,
+            duplicate=duplicate,
+            reorder=reorder,
+        )
+    except ImpairmentError as exc:
+        log.error("%s: expected %s, got %r", IMPAIRMENT_OPTIONS[exc.key], exc.expected, exc.value)
+        raise typer.Exit(2) from None
     network = NetworkConfig(
         host=host,
         bind_host=bind,
@@ -146,9 +180,10 @@ def run(
         physics_step_us,
         lockstep_period_ms,  # type: ignore[arg-type]
         lockstep_timeout_ms,
+        lockstep_hold_at_start,
     )
     try:
-        config = build_config(vehicles, vehicle_config, network, clock_config, seed, impairment)
+        config = build_config(vehicles, vehicle_config, network, clock_config, seed, link)
     except (ConfigError, ValueError) as exc:
         log.error("%s", exc)
         raise typer.Exit(2) from None

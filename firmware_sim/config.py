@@ -11,22 +11,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+# Re-exported, so that every config type is importable from here; they live in their own module.
+from firmware_sim.impairment_config import ImpairmentConfig, LinkImpairment  # noqa: F401
+
 AttitudeModel = Literal["px4", "first_order"]
 ClockMode = Literal["realtime", "lockstep"]
-
-
-@dataclass(frozen=True)
-class ImpairmentConfig:
-    """Seeded impairments of everything a vehicle sends (see docs/firmware_sim.md)."""
-
-    loss_prob: float = 0.0
-    latency_ms: float = 0.0
-    jitter_ms: float = 0.0
-    duplicate_prob: float = 0.0
-
-    @property
-    def is_clean(self) -> bool:
-        return not (self.loss_prob or self.latency_ms or self.jitter_ms or self.duplicate_prob)
 
 
 @dataclass(frozen=True)
@@ -52,7 +41,8 @@ class VehicleConfig:
     velocity_error_m_s: float = 0.2
     # ...and its vehicles hold an attitude a little off the one asked: 0.2-0.5 m/s² of trim error.
     tilt_error_deg: float = 1.75
-    impairment: ImpairmentConfig = field(default_factory=ImpairmentConfig)
+    impairment: ImpairmentConfig = field(default_factory=ImpairmentConfig)  # what it sends
+    uplink_impairment: ImpairmentConfig = field(default_factory=ImpairmentConfig)  # what it receives
     # Parameter overrides applied at boot, as if stored in the autopilot's flash.
     params: tuple[tuple[str, float], ...] = ()
     # Where its EKF origin (GPS_GLOBAL_ORIGIN) lies from its spawn point, world NED; None: the
@@ -89,6 +79,9 @@ class ClockConfig:
     physics_step_us: int = 2500
     lockstep_period_ms: int = 20
     lockstep_timeout_ms: int = 500
+    # Lockstep: simulate nothing until every vehicle's client has answered a request at t = 0,
+    # instead of pacing until one joins, so a run does not depend on how fast its client starts.
+    lockstep_hold_at_start: bool = False
 
 
 @dataclass(frozen=True)

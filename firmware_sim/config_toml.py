@@ -4,7 +4,7 @@ Layout (every table optional; see docs/firmware_sim.md):
     seed = 1
     [home]            lat_deg, lon_deg, alt_m
     [defaults]        any VehicleConfig key, applied to every vehicle
-    [defaults.impairment] / [defaults.params]
+    [defaults.impairment] / [defaults.uplink_impairment] / [defaults.params]
     [[vehicles]]      one table per vehicle, in index order, same keys as [defaults]
 Errors name the file, the key and what was expected; unknown keys are errors.
 """
@@ -19,6 +19,7 @@ from typing import Any
 
 from firmware_sim.autopilot.params import ParamStore, UnknownParamError
 from firmware_sim.config import HomeConfig, ImpairmentConfig, VehicleConfig, default_spawn_ned_m
+from firmware_sim.impairment_config import ImpairmentError
 
 
 class ConfigError(ValueError):
@@ -52,6 +53,12 @@ def _attitude_model(value: Any) -> str:
     return value
 
 
+def _windows(value: Any) -> tuple[tuple[float, float], ...]:
+    if not isinstance(value, list) or not all(isinstance(w, list) and len(w) == 2 for w in value):
+        raise TypeError("a list of [start_s, end_s] pairs")
+    return tuple((_number(start), _number(end)) for start, end in value)
+
+
 def _params(value: Any) -> tuple[tuple[str, float], ...]:
     if not isinstance(value, dict):
         raise TypeError("a table of PARAM_NAME = number")
@@ -82,7 +89,11 @@ VEHICLE_KEYS: dict[str, Parser] = {
     "origin_offset_ned_m": _vector3,
     "params": _params,
 }
-IMPAIRMENT_KEYS: dict[str, Parser] = {f.name: _number for f in dataclasses.fields(ImpairmentConfig)}
+IMPAIRMENT_KEYS: dict[str, Parser] = {
+    **{f.name: _number for f in dataclasses.fields(ImpairmentConfig)},
+    "outages_s": _windows,
+}
+IMPAIRMENT_TABLES = ("impairment", "uplink_impairment")  # what a vehicle sends, what it receives
 HOME_KEYS: dict[str, Parser] = {f.name: _number for f in dataclasses.fields(HomeConfig)}
 
 
@@ -104,17 +115,23 @@ def _table(path: Path, where: str, raw: Any, keys: dict[str, Parser]) -> dict[st
 
 def _vehicle(path: Path, where: str, raw: Any) -> dict[str, Any]:
     raw = dict(raw) if isinstance(raw, dict) else raw
-    impairment = raw.pop("impairment", None) if isinstance(raw, dict) else None
+    tables = {t: raw.pop(t) for t in IMPAIRMENT_TABLES if t in raw} if isinstance(raw, dict) else {}
     fields = _table(path, where, raw, VEHICLE_KEYS)
-    if impairment is not None:
-        fields["impairment"] = _table(path, f"{where}.impairment", impairment, IMPAIRMENT_KEYS)
+    for name, table in tables.items():
+        fields[name] = _table(path, f"{where}.{name}", table, IMPAIRMENT_KEYS)
     return fields
 
 
-def _merge(defaults: dict[str, Any], own: dict[str, Any], index: int) -> VehicleConfig:
+def _merge(
+    path: Path, where: str, defaults: dict[str, Any], own: dict[str, Any], index: int
+) -> VehicleConfig:
     fields = {"spawn_ned_m": default_spawn_ned_m(index), **defaults, **own}
-    impairment = {**defaults.get("impairment", {}), **own.get("impairment", {})}
-    fields["impairment"] = ImpairmentConfig(**impairment)
+    for name in IMPAIRMENT_TABLES:
+        merged = {**defaults.get(name, {}), **own.get(name, {})}
+        try:
+            fields[name] = ImpairmentConfig(**merged)
+        except ImpairmentError as exc:
+            raise ConfigError(f"{path}: {where}.{name}.{exc}") from None
     fields["params"] = tuple({**dict(defaults.get("params", ())), **dict(own.get("params", ()))}.items())
     return VehicleConfig(**fields)
 
@@ -143,5 +160,8 @@ def load(path: Path) -> VehicleFile:
     listed = raw.get("vehicles", [])
     if not isinstance(listed, list):
         raise ConfigError(f"{path}: vehicles: expected an array of tables ([[vehicles]])")
-    vehicles = tuple(_merge(defaults, _vehicle(path, f"vehicles[{i}]", v), i) for i, v in enumerate(listed))
-    return VehicleFile(vehicles, lambda i: _merge(defaults, {}, i), home, seed)
+    vehicles = tuple(
+        _merge(path, f"vehicles[{i}]", defaults, _vehicle(path, f"vehicles[{i}]", v), i)
+        for i, v in enumerate(listed)
+    )
+    return VehicleFile(vehicles, lambda i: _merge(path, "defaults", defaults, {}, i), home, seed)

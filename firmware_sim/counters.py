@@ -25,6 +25,8 @@ class VehicleCounters:
     tx_errors: int
     tx_impairment_dropped: int
     tx_impairment_duplicated: int
+    rx_impairment_dropped: int  # lost on the way in (uplink impairments): never seen
+    rx_impairment_duplicated: int
     setpoints_accepted: int
     setpoints_rejected: int
 
@@ -41,6 +43,8 @@ def counters_of(vehicle: SimVehicle) -> VehicleCounters:
         **sums,
         tx_impairment_dropped=sum(link.outbox.dropped for link in vehicle.links),
         tx_impairment_duplicated=sum(link.outbox.duplicated for link in vehicle.links),
+        rx_impairment_dropped=sum(link.inbox.dropped for link in vehicle.links),
+        rx_impairment_duplicated=sum(link.inbox.duplicated for link in vehicle.links),
         setpoints_accepted=vehicle.commander.setpoints_accepted,
         setpoints_rejected=vehicle.commander.setpoints_rejected,
     )

@@ -217,6 +217,8 @@ class Fleet:
         control_every = control_steps(step_us, period_us)
         lockstep = clock.mode == "lockstep"
         steps = 0
+        if lockstep and clock.lockstep_hold_at_start:
+            await self._hold_for_clients()
         for vehicle in self.vehicles:
             vehicle.emit_streams(self.sim_time_us)
         while True:
@@ -256,6 +258,20 @@ class Fleet:
         commands = self._controller.update(requests, self.state, self._gains, dt_s)
         for vehicle, thrust in zip(self.vehicles, commands.thrust_sp.tolist(), strict=True):
             vehicle.commander.record_thrust(thrust)
+
+    async def _hold_for_clients(self) -> None:
+        """Ask at t = 0 until every live vehicle's client has answered (docs/lockstep.md): a
+        request can be lost while the client is still binding its socket, so it is repeated,
+        every lockstep timeout, to those that have not answered."""
+        log.info("lockstep: holding at t = 0 until every vehicle's client answers")
+        self.lockstep.begin_period(0)
+        while True:
+            silent = {v.index for v in self.vehicles if v.alive} - self.lockstep.answered
+            if not silent:
+                return
+            for index in sorted(silent):
+                self.vehicles[index].request_lockstep(0)
+            await self.lockstep.gather(silent, self.lockstep.timeout_s)
 
     async def _lockstep_wait(self) -> bool:
         self.lockstep.begin_period(self.sim_time_us * 1000)

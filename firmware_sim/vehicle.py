@@ -18,7 +18,8 @@ from firmware_sim.clock.sim_clock import SimClock
 from firmware_sim.config import FleetConfig, VehicleConfig
 from firmware_sim.geo import VehicleFrame, origin_offset_ned_m
 from firmware_sim.mavlink import codec, inbound
-from firmware_sim.mavlink.link import UdpLink
+from firmware_sim.mavlink.impairments import DOWN, UP, ImpairedQueue
+from firmware_sim.mavlink.link import Address, UdpLink
 from firmware_sim.mavlink.snapshot import VehicleSnapshot
 from firmware_sim.mavlink.streams import GCS_RATES_HZ, ONBOARD_RATES_HZ, StreamSchedule
 from firmware_sim.mavlink.telemetry import BUILDERS, WIRE_FIELDS, Fields
@@ -103,34 +104,42 @@ class SimVehicle:
         # the airframe's tilt error (physics/actuators.py), which its estimator does not see
         self.tilt_error: Callable[[int], tuple[float, float, float, float] | None] = lambda _i: None
         self.alive = True
-        net, seed = fleet.network, fleet.seed
-        self.api_link = UdpLink(
-            f"v{self.sysid}/api",
+        net, self._seed, self._lockstep = fleet.network, fleet.seed, fleet.clock.mode == "lockstep"
+        self.api_link = self._link(
+            API_LINK,
             (net.bind_host, net.api_local_base_port + index),
             (net.host, net.api_remote_base_port + index),
-            self.config.impairment,
-            (seed, index, API_LINK),
-            self._on_datagram,
         )
         self.links = [self.api_link]
         self._origin_sent: dict[int, tuple[GeoPoint, int]] = {}  # per link: what it last streamed
         streamable = set(BUILDERS)
         onboard = dict(ONBOARD_RATES_HZ)
-        if fleet.clock.mode == "lockstep":
+        if self._lockstep:
             # The end-of-period requests replace PX4's 10 Hz ones (docs/lockstep.md).
             del onboard[mavlink.MAVLINK_MSG_ID_TIMESYNC]
         self._streams = {id(self.api_link): StreamSchedule(onboard, streamable)}
         if net.gcs_enabled:
-            gcs = UdpLink(
-                f"v{self.sysid}/gcs",
-                (net.bind_host, net.gcs_local_base_port + index),
-                (net.host, net.gcs_remote_port),
-                self.config.impairment,
-                (seed, index, GCS_LINK),
-                self._on_datagram,
+            gcs = self._link(
+                GCS_LINK, (net.bind_host, net.gcs_local_base_port + index), (net.host, net.gcs_remote_port)
             )
             self.links.append(gcs)
             self._streams[id(gcs)] = StreamSchedule(GCS_RATES_HZ, streamable)
+
+    def _link(self, number: int, local: Address, remote: Address) -> UdpLink:
+        """The API or the GCS link, impaired both ways as the vehicle's config says."""
+        key = (self._seed, self.index, number)
+        return UdpLink(
+            f"v{self.sysid}/{('api', 'gcs')[number]}",
+            local,
+            remote,
+            outbox=ImpairedQueue(self.config.impairment, (*key, DOWN)),
+            inbox=ImpairedQueue(self.config.uplink_impairment, (*key, UP)),
+            clock=self.clock,
+            on_datagram=self._on_datagram,
+            wake=self._wake,
+            # Lockstep answers are the clock, not data: delaying them would stall the fleet.
+            rx_exempt=codec.is_timesync if self._lockstep else None,
+        )
 
     @property
     def now_us(self) -> int:
@@ -241,7 +250,10 @@ class SimVehicle:
             self._wake()  # a delayed datagram may now be due before the fleet's next emission
 
     def emit_streams(self, now_us: int) -> None:
-        """Send every stream message due by now_us, and release delayed datagrams."""
+        """Take the received datagrams due by now_us, then send every stream message due and
+        release the delayed outbound datagrams."""
+        for link in self.links:
+            link.deliver_due(now_us)
         snapshot = None
         for link in self.links:
             for msg_id in self._streams[id(link)].due(now_us):
@@ -275,7 +287,8 @@ class SimVehicle:
     def next_emission_us(self) -> int:
         """Earliest simulated time at which emit_streams has anything to do."""
         return min(
-            min(self._streams[id(link)].next_due_us, link.outbox.next_release_us) for link in self.links
+            min(self._streams[id(link)].next_due_us, link.outbox.next_release_us, link.inbox.next_release_us)
+            for link in self.links
         )
 
     def request_lockstep(self, period_end_us: int) -> None:

@@ -5,17 +5,20 @@ from __future__ import annotations
 import json
 import logging
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, NoReturn
 
 import typer
 from rich.console import Console
 from rich.logging import RichHandler
+from rich.markup import escape
 
 from gcs.analysis.tables import simulation_table
 from gcs.mission import MissionConfigError, load_mission
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
 console = Console()
+# Errors go to stderr, each on one line however long (soft wrap): scripts and logs read them whole.
+err_console = Console(stderr=True, soft_wrap=True)
 MissionOpt = Annotated[str, typer.Option("--mission", help="Name in configs/missions/ or a path.")]
 
 
@@ -35,12 +38,29 @@ def _setup_logging(verbose: bool) -> None:
         logging.getLogger("gcs.flight").setLevel(logging.INFO)
 
 
+def _fail(message: str) -> NoReturn:
+    """Bad input: one line on stderr naming the problem, exit status 2."""
+    err_console.print(f"[red]error:[/red] {escape(message)}")  # escaped: "[leaders]" is no markup
+    raise typer.Exit(2)
+
+
 def _mission(name: str):  # type: ignore[no-untyped-def]
     try:
         return load_mission(name)
     except MissionConfigError as exc:
-        console.print(f"[red]error:[/red] {exc}")
-        raise typer.Exit(2) from exc
+        _fail(str(exc))
+
+
+def _connect_urls(urls: list[str] | None) -> list[str] | None:
+    """--connect's URLs are checked as the options are parsed, before any socket is opened."""
+    from gcs.mavlink.transport import LinkUrl
+
+    for url in urls or []:
+        try:
+            LinkUrl.parse(url)
+        except ValueError as exc:
+            _fail(f"--connect: {exc}")
+    return urls
 
 
 def _write_json(path: Path | None, payload: dict[str, Any]) -> None:
@@ -70,8 +90,7 @@ def simulate(
 
     _setup_logging(verbose)
     if law not in ("finite-time", "pd") or leader not in ("reference", "vehicle"):
-        console.print("[red]error:[/red] --law is finite-time or pd; --leader is reference or vehicle")
-        raise typer.Exit(2)
+        _fail("--law is finite-time or pd; --leader is reference or vehicle")
     m = _mission(mission)
     laws = ["finite-time", "pd"] if compare else [law]
     results = {}
@@ -105,8 +124,12 @@ def fly_command(
     ] = None,
     duration: Annotated[float | None, typer.Option(help="Mission seconds (default: mission's).")] = None,
     connect: Annotated[
-        list[str] | None, typer.Option(help="A MAVLink URL per aircraft, in fleet order (real PX4).")
+        list[str] | None,
+        typer.Option(help="A MAVLink URL per aircraft, in fleet order (real PX4).", callback=_connect_urls),
     ] = None,
+    discovery_timeout: Annotated[
+        float, typer.Option(help="Seconds to wait for every aircraft's first heartbeat before giving up.")
+    ] = 30.0,
     autopilot: Annotated[
         str, typer.Option(help="Vehicles to start: mock (in-process firmware_sim) or px4-sih (PX4 SITL).")
     ] = "mock",
@@ -133,40 +156,67 @@ def fly_command(
     disturbance_observer: Annotated[
         bool, typer.Option(help="Compensate unmodelled accelerations (mission [disturbance_observer]).")
     ] = True,
+    latency_compensation: Annotated[
+        bool, typer.Option(help="Predict each sample from when it was taken (mission [prediction] latency).")
+    ] = True,
     ideal_mock: Annotated[
         bool, typer.Option(help="The mock as the paper's model: no actuation delay, no estimator error.")
     ] = False,
+    link_loss: Annotated[
+        float | None, typer.Option(help="Mock fleet's links: fraction of datagrams lost, in [0, 1).")
+    ] = None,
+    link_burst_len: Annotated[
+        float | None, typer.Option(help="Mean datagrams lost in a row (default 1: independent losses).")
+    ] = None,
+    link_latency_ms: Annotated[float | None, typer.Option(help="Delay of every datagram, ms.")] = None,
+    link_jitter_ms: Annotated[
+        float | None, typer.Option(help="Plus a uniform [0, J] ms (reorders datagrams closer than J).")
+    ] = None,
+    link_duplicate: Annotated[float | None, typer.Option(help="Chance a datagram arrives twice.")] = None,
+    link_reorder: Annotated[
+        float | None, typer.Option(help="Probability a datagram is held back behind the next one.")
+    ] = None,
+    link_direction: Annotated[
+        str | None,
+        typer.Option(help="Which way: both (default), down (telemetry) or up (setpoints, commands)."),
+    ] = None,
     verbose: bool = False,
 ) -> None:
     """Fly the formation over MAVLink: the mock PX4 fleet, PX4 SIH (--autopilot px4-sih), or --connect."""
-    from gcs.autopilot import AUTOPILOT_KINDS
+    from gcs.autopilot import AUTOPILOT_KINDS, ConnectError, check_connect_urls
     from gcs.bus.zenoh_bus import BusConfig
     from gcs.flight.session import FlySettings, run_fly
 
     _setup_logging(verbose)
     clock = clock or ("realtime" if connect or autopilot == "px4-sih" else "lockstep")
     if law not in ("finite-time", "pd") or clock not in ("lockstep", "realtime"):
-        console.print("[red]error:[/red] --law is finite-time or pd; --clock is lockstep or realtime")
-        raise typer.Exit(2)
+        _fail("--law is finite-time or pd; --clock is lockstep or realtime")
     if autopilot not in AUTOPILOT_KINDS:
         kinds = ", ".join(AUTOPILOT_KINDS)
-        console.print(f"[red]error:[/red] --autopilot is one of {kinds}, not {autopilot!r}")
-        raise typer.Exit(2)
+        _fail(f"--autopilot is one of {kinds}, not {autopilot!r}")
     if autopilot == "px4-sih" and clock == "lockstep":
-        console.print(
-            "[red]error:[/red] PX4 SIH runs on the wall clock: --autopilot px4-sih needs --clock realtime"
-        )
-        raise typer.Exit(2)
+        _fail("PX4 SIH runs on the wall clock: --autopilot px4-sih needs --clock realtime")
     if ideal_mock and (connect or autopilot != "mock"):
-        console.print("[red]error:[/red] --ideal-mock shapes the built-in mock fleet only")
-        raise typer.Exit(2)
+        _fail("--ideal-mock shapes the built-in mock fleet only")
     if connect and autopilot != "mock":
-        console.print("[red]error:[/red] --connect flies vehicles someone else runs: leave out --autopilot")
-        raise typer.Exit(2)
+        _fail("--connect flies vehicles someone else runs: leave out --autopilot")
     if not (1 <= gcs_sysid <= 255 and 0 <= gcs_compid <= 255):
-        console.print("[red]error:[/red] --gcs-sysid is 1..255 and --gcs-compid 0..255")
-        raise typer.Exit(2)
+        _fail("--gcs-sysid is 1..255 and --gcs-compid 0..255")
+    if not discovery_timeout > 0:
+        _fail(f"--discovery-timeout is a number of seconds > 0, not {discovery_timeout:g}")
+    link = _link_impairment(
+        link_direction, loss=link_loss, burst_len=link_burst_len, latency_ms=link_latency_ms,
+        jitter_ms=link_jitter_ms, duplicate=link_duplicate, reorder=link_reorder,
+    )  # fmt: skip
+    given = link is not None or link_direction is not None
+    if given and (connect or autopilot != "mock"):
+        _fail("--link-* impair the built-in mock fleet's links: not with --connect or --autopilot px4-sih")
     m = _mission(mission)
+    if connect:
+        try:
+            check_connect_urls(connect, m.agent_names)
+        except ConnectError as exc:
+            _fail(f"{m.source}: {exc}")
     bus = BusConfig(listen=tuple(zenoh_listen or BusConfig().listen), connect=tuple(zenoh_connect or ()))
     settings = FlySettings(
         laws=("finite-time", "pd") if compare else (law,), lockstep=clock == "lockstep",
@@ -175,8 +225,27 @@ def fly_command(
         gcs_sysid=gcs_sysid, gcs_compid=gcs_compid, bus=bus, seed=seed,
         autopilot=autopilot, px4_sih_dir=px4_sih_dir, prediction=prediction,  # type: ignore[arg-type]
         disturbance_observer=disturbance_observer, ideal_mock=ideal_mock,
+        discovery_timeout_s=discovery_timeout,
+        latency_compensation=latency_compensation, link_impairment=link,
     )  # fmt: skip
     raise typer.Exit(run_fly(console, m, settings))
+
+
+LINK_OPTIONS = {
+    "loss_prob": "--link-loss", "burst_len": "--link-burst-len", "latency_ms": "--link-latency-ms",
+    "jitter_ms": "--link-jitter-ms", "duplicate_prob": "--link-duplicate",
+    "reorder_prob": "--link-reorder", "direction": "--link-direction",
+}  # fmt: skip
+
+
+def _link_impairment(direction: str | None, **values: float | None):  # type: ignore[no-untyped-def]
+    """The --link-* options as one typed LinkImpairment (None: none given); bad values exit 2."""
+    from firmware_sim.impairment_config import ImpairmentError, link_impairment
+
+    try:
+        return link_impairment(direction, **values)
+    except ImpairmentError as exc:
+        _fail(f"{LINK_OPTIONS[exc.key]}: expected {exc.expected}, got {exc.value!r}")
 
 
 @app.command("generate-mission")
@@ -191,8 +260,7 @@ def generate_mission(
     try:
         text = generate_mission_toml(clusters, followers)
     except ValueError as exc:
-        console.print(f"[red]error:[/red] {exc}")
-        raise typer.Exit(2) from exc
+        _fail(str(exc))
     if out is None:
         typer.echo(text)
     else:
@@ -210,8 +278,7 @@ def _gains(items: list[str]) -> dict[str, float]:
         except ValueError:
             sep = ""
         if not sep:
-            console.print(f"[red]error:[/red] --gain {item!r}: expected NAME=NUMBER, e.g. k1=3.0")
-            raise typer.Exit(2)
+            _fail(f"--gain {item!r}: expected NAME=NUMBER, e.g. k1=3.0")
     return out
 
 
@@ -235,8 +302,7 @@ def replay_command(
     try:
         result = replay(file, law, _gains(gain or []))
     except ReplayError as exc:
-        console.print(f"[red]error:[/red] {exc}")
-        raise typer.Exit(2) from exc
+        _fail(str(exc))
     console.print(replay_table(result, tolerance))
     if result.truncated:
         tau = "no tick" if result.last_tau_s is None else f"mission time {result.last_tau_s:.2f} s"
@@ -263,8 +329,7 @@ def report_command(
     try:
         written = write_report(file, compare, out)
     except ReplayError as exc:
-        console.print(f"[red]error:[/red] {exc}")
-        raise typer.Exit(2) from exc
+        _fail(str(exc))
     for path in written:
         console.print(f"wrote {path}")
 

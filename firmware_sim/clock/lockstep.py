@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import logging
 
 log = logging.getLogger(__name__)
@@ -18,6 +19,11 @@ class LockstepCoordinator:
         self._pending_ns: int | None = None
         self._event = asyncio.Event()
         self.timeouts = 0
+
+    @property
+    def answered(self) -> frozenset[int]:
+        """The vehicles whose clients answered the pending request."""
+        return frozenset(self._answered)
 
     def begin_period(self, period_end_ns: int) -> None:
         self._pending_ns = period_end_ns
@@ -40,6 +46,20 @@ class LockstepCoordinator:
         self.wait_set.discard(vehicle)
         if self._pending_ns is not None and self.wait_set <= self._answered:
             self._event.set()  # the others have all answered: no need to wait for it
+
+    async def gather(self, vehicles: set[int], timeout_s: float) -> bool:
+        """Wait up to timeout_s of wall time for every one of `vehicles` to answer the pending
+        request; False if some have not."""
+        loop = asyncio.get_running_loop()
+        end = loop.time() + timeout_s
+        while not vehicles <= self._answered:
+            left = end - loop.time()
+            if left <= 0:
+                return False
+            self._event.clear()
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self._event.wait(), left)
+        return True
 
     async def wait(self) -> bool:
         """Wait for every member's answer; False if nobody is in the wait set (then pace)."""

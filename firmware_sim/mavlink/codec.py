@@ -132,3 +132,14 @@ def target_of(msg: Message) -> tuple[int, int] | None:
 def is_for(msg: Message, sysid: int, compid: int) -> bool:
     target = target_of(msg)
     return target is None or (target[0] in (0, sysid) and target[1] in (0, compid))
+
+
+def is_timesync(data: bytes) -> bool:
+    """Whether a datagram's first frame is a TIMESYNC, read from its header alone (MAVLink 2 or 1)."""
+    if len(data) >= 10 and data[0] == mavlink.PROTOCOL_MARKER_V2:
+        return data[7] | data[8] << 8 | data[9] << 16 == mavlink.MAVLINK_MSG_ID_TIMESYNC
+    return (
+        len(data) >= 6
+        and data[0] == mavlink.PROTOCOL_MARKER_V1
+        and data[5] == mavlink.MAVLINK_MSG_ID_TIMESYNC
+    )

@@ -1,7 +1,9 @@
 """One UDP link of a vehicle: a bound socket that answers whoever last talked to it.
 
 Like a PX4 SITL MAVLink instance it starts by sending to a configured address and switches to the
-address of the last datagram it received, so any client port works.
+address of the last datagram it received, so any client port works. Both ways pass through the
+link's seeded impairments (`impairments.py`): what it sends through its outbox, what it receives
+through its inbox, each released on simulated time.
 """
 
 from __future__ import annotations
@@ -11,11 +13,12 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from firmware_sim.config import ImpairmentConfig
-from firmware_sim.mavlink.impairments import ImpairedOutbox
+from firmware_sim.clock.sim_clock import SimClock
+from firmware_sim.mavlink.impairments import ImpairedQueue
 
 log = logging.getLogger(__name__)
 Address = tuple[str, int]
+Arrival = tuple[bytes, Address]  # a received datagram and who sent it
 
 
 @dataclass
@@ -42,18 +45,30 @@ class UdpLink(asyncio.DatagramProtocol):
         name: str,
         local: Address,
         remote: Address,
-        impairment: ImpairmentConfig,
-        seed: tuple[int, ...],
+        *,
+        outbox: ImpairedQueue[bytes],
+        inbox: ImpairedQueue[Arrival],
+        clock: SimClock,
         on_datagram: Callable[[UdpLink, bytes], None],
+        wake: Callable[[], None],
+        rx_exempt: Callable[[bytes], bool] | None = None,
     ):
+        """`on_datagram` gets every datagram as the vehicle receives it (after the inbox's
+        delay); `wake` is called when a datagram waits in the inbox to be released sooner than
+        anything it held, which the fleet's loop may not have planned for; `rx_exempt` picks
+        the datagrams that skip the inbox (the lockstep clock's TIMESYNC answers)."""
         self.name = name
         self.local = local
         self.remote = remote
-        self.outbox = ImpairedOutbox(impairment, seed)
+        self.outbox = outbox
+        self.inbox = inbox
         self.counters = LinkCounters()
         self.seq = 0
         self.alive = True  # False after a simulated power loss: deaf and mute
+        self._clock = clock
         self._on_datagram = on_datagram
+        self._wake = wake
+        self._rx_exempt = rx_exempt
         self._transport: asyncio.DatagramTransport | None = None
 
     async def open(self) -> None:
@@ -67,6 +82,25 @@ class UdpLink(asyncio.DatagramProtocol):
     def datagram_received(self, data: bytes, addr: Address) -> None:
         if not self.alive:
             return
+        if self.inbox.clean or (self._rx_exempt is not None and self._rx_exempt(data)):
+            self._deliver(data, addr)
+            return
+        before = self.inbox.next_release_us
+        for arrival in self.inbox.push((data, addr), self._clock.now_us):
+            self._deliver(*arrival)
+        if self.inbox.next_release_us < before:
+            self._wake()
+
+    def deliver_due(self, now_us: int) -> None:
+        """Hand on the received datagrams whose impairment delay is over."""
+        if not self.inbox.pending:
+            return
+        for data, addr in self.inbox.release(now_us):
+            if self.alive:
+                self._deliver(data, addr)
+
+    def _deliver(self, data: bytes, addr: Address) -> None:
+        # A datagram lost on the way never arrived: only delivered ones move the reply address.
         self.remote = addr[:2]
         self.counters.rx_datagrams += 1
         self._on_datagram(self, data)
@@ -81,17 +115,18 @@ class UdpLink(asyncio.DatagramProtocol):
         return self.seq
 
     def send(self, frame: bytes, now_us: int, impaired: bool = True) -> bool:
-        """Send one frame now, or later if the impairments delay it; True when delayed."""
+        """Send one frame now, or later if the impairments delay it; True when it waits to be
+        released sooner than anything the outbox held (the fleet's loop must look then)."""
         if not self.alive or self._transport is None:
             return False
         self.counters.tx_messages += 1
         if not impaired or self.outbox.clean:
             self._sendto(frame)
             return False
-        queued = self.outbox.pending_count
+        before = self.outbox.next_release_us
         for datagram in self.outbox.push(frame, now_us):
             self._sendto(datagram)
-        return self.outbox.pending_count > queued
+        return self.outbox.next_release_us < before
 
     def flush(self, now_us: int) -> None:
         if not self.outbox.pending:

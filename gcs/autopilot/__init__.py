@@ -13,6 +13,7 @@ one it got.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Literal, Protocol
 
 from flightmath.geodesy import GeoPoint
@@ -46,6 +47,20 @@ class Autopilots(Protocol):
     def kill(self, index: int) -> None:
         """Simulated power loss of aircraft `index`."""
         ...
+
+
+class ConnectError(ValueError):
+    """`--connect` links that cannot fly this mission; the message says why."""
+
+
+def check_connect_urls(urls: Sequence[str], aircraft: Sequence[str]) -> None:
+    """One MAVLink URL per aircraft, in fleet order: with any other count, which link is
+    which aircraft is anyone's guess."""
+    if len(urls) != len(aircraft):
+        raise ConnectError(
+            f"--connect gave {len(urls)} URL(s) for {len(aircraft)} aircraft ({', '.join(aircraft)}):"
+            " give one per aircraft, in this order"
+        )
 
 
 class ConnectedVehicles:

@@ -4,7 +4,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from firmware_sim.config import ClockConfig, FleetConfig, HomeConfig, NetworkConfig, VehicleConfig
+from firmware_sim.config import (
+    ClockConfig,
+    FleetConfig,
+    HomeConfig,
+    LinkImpairment,
+    NetworkConfig,
+    VehicleConfig,
+)
 from firmware_sim.fleet import Fleet
 from gcs.autopilot import spawn_world
 from gcs.flight.plan import AircraftPlan
@@ -80,13 +87,17 @@ def mission_fleet(
     seed: int,
     refuse_arm: Sequence[str] = (),
     ideal: bool = False,
+    link_impairment: LinkImpairment | None = None,
 ) -> Fleet:
     """One simulated PX4 per aircraft, spawned on the ground below its start point.
 
     `refuse_arm` names aircraft whose pre-arm checks fail (to test a refused arm); `ideal`
-    flies the paper's model instead of PX4 SIH's measured airframe and estimator.
+    flies the paper's model instead of PX4 SIH's measured airframe and estimator;
+    `link_impairment` impairs every aircraft's links, seeded by `seed`.
     """
     vehicles = fleet_vehicles(mission, plan, refuse_arm, ideal)
+    if link_impairment is not None:
+        vehicles = tuple(link_impairment.applied_to(v) for v in vehicles)
     period_ms = round(1000 / mission.control_rate_hz)
     return Fleet(
         FleetConfig(
@@ -97,7 +108,13 @@ def mission_fleet(
                 api_local_base_port=fleet_base_port,
                 gcs_enabled=gcs_link,
             ),
-            clock=ClockConfig(mode="lockstep" if lockstep else "realtime", lockstep_period_ms=period_ms),
+            # Held at t = 0 until the ground station listens: what it sees is then the same
+            # every run, however long it took to start (impaired links draw per datagram).
+            clock=ClockConfig(
+                mode="lockstep" if lockstep else "realtime",
+                lockstep_period_ms=period_ms,
+                lockstep_hold_at_start=True,
+            ),
             seed=seed,
         )
     )

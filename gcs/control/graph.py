@@ -74,8 +74,11 @@ def augmented_laplacian(edges: EdgeList, pinning: NDArray[np.float64]) -> NDArra
     return laplacian(edges) + np.diag(np.asarray(pinning, dtype=np.float64))
 
 
-def check_nonsingular_m_matrix(matrix: NDArray[np.float64], what: str) -> None:
-    """Assumption 2.1: L̄ must be a non-singular M-matrix; raise naming `what` if it is not.
+def check_nonsingular_m_matrix(
+    matrix: NDArray[np.float64], what: str, names: Sequence[str] | None = None
+) -> None:
+    """Assumption 2.1: L̄ must be a non-singular M-matrix; raise naming `what` (and, given the
+    nodes' `names`, the agents with no path to the leader) if it is not.
 
     L̄ has non-positive off-diagonals by construction, so it is a non-singular M-matrix exactly
     when all its eigenvalues have positive real part: the graph is connected and at least one
@@ -86,11 +89,28 @@ def check_nonsingular_m_matrix(matrix: NDArray[np.float64], what: str) -> None:
         raise GraphError(f"{what}: augmented Laplacian has positive off-diagonal entries")
     eig = np.linalg.eigvals(matrix)
     if matrix.size and np.min(eig.real) <= 1e-9:
+        smallest = float(np.min(eig.real)) if np.min(eig.real) < -1e-9 else 0.0  # not "-3e-17"
+        cut_off = [names[i] for i in cut_off_nodes(matrix)] if names is not None else []
+        who = f"{', '.join(cut_off)} {'has' if len(cut_off) == 1 else 'have'} none; " if cut_off else ""
         raise GraphError(
             f"{what}: augmented Laplacian is not a non-singular M-matrix (smallest eigenvalue "
-            f"{np.min(eig.real):.3g}): every agent needs a path to its leader "
-            "(the graph must be connected and at least one agent must hear the leader)"
+            f"{smallest:.3g}): every agent needs a path to its leader ({who}"
+            "the graph must be connected and at least one agent must hear the leader)"
         )
+
+
+def cut_off_nodes(matrix: NDArray[np.float64]) -> list[int]:
+    """The nodes of L̄ = L + B with no path to a pinned node: L's rows sum to 0, so a row of L̄
+    sums to that node's pinning b_i, and its off-diagonal entries are its edges."""
+    reached = set(np.flatnonzero(matrix.sum(axis=1) > 1e-12).tolist())
+    frontier = list(reached)
+    while frontier:
+        node = frontier.pop()
+        for other in np.flatnonzero(matrix[:, node] < 0).tolist():
+            if other not in reached:
+                reached.add(other)
+                frontier.append(other)
+    return [i for i in range(matrix.shape[0]) if i not in reached]
 
 
 def lemma22_weights(matrix: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -39,7 +39,7 @@ def build_hierarchy(mission: Mission) -> Hierarchy:
         len(leaders), [(li[e.a], li[e.b], e.weight) for e in mission.leader_edges]
     )
     b = np.array([l.b for l in mission.leaders])
-    check_nonsingular_m_matrix(augmented_laplacian(leader_edges, b), "leader graph (L + B)")
+    check_nonsingular_m_matrix(augmented_laplacian(leader_edges, b), "leader graph (L + B)", leaders)
 
     pairs = []
     for cluster in mission.clusters:
@@ -48,7 +48,9 @@ def build_hierarchy(mission: Mission) -> Hierarchy:
             [(_index(cluster, e.a), _index(cluster, e.b), e.weight) for e in cluster.edges],
         )
         d_local = np.array([f.d for f in cluster.followers])
-        check_nonsingular_m_matrix(augmented_laplacian(local, d_local), f"cluster of leader {cluster.leader}")
+        members = [f.name for f in cluster.followers]
+        what = f"cluster of leader {cluster.leader}"
+        check_nonsingular_m_matrix(augmented_laplacian(local, d_local), what, members)
         pairs += [(fi[e.a], fi[e.b], e.weight) for e in cluster.edges]
 
     return Hierarchy(

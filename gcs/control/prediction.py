@@ -12,6 +12,10 @@ With commands held piecewise constant, the prediction is linear in them:
     v̂ = e^{−cD} v + Σ_j g_j u_j,    p̂ = p + (1 − e^{−cD})/c v + Σ_j f_j u_j,
 where g_j, f_j integrate the drag's decay over the part of the window [now, now + D) during
 which command j acts (`window_weights`). Pure and vectorised over agents and axes.
+
+Over a link the measurement is itself late: a sample taken `a` seconds before now (its age, from
+the vehicle's stamp through the link's clock sync) is carried over [now − a, now + D) instead,
+with the commands that acted on the plant since it was taken (`sample_age_s`, per agent).
 """
 
 from __future__ import annotations
@@ -31,34 +35,44 @@ def _decay_integrals(alpha: F64, beta: F64, c: float) -> tuple[F64, F64]:
 
 
 def window_weights(
-    sent_s: F64, now_s: float, horizon_s: F64, drag_1_s: float
+    sent_s: F64, now_s: float, horizon_s: F64, drag_1_s: float, sample_age_s: F64 | None = None
 ) -> tuple[F64, F64, F64, F64]:
-    """Weights of the prediction over [now, now + D) for commands sent at `sent_s` (oldest
+    """Weights of the prediction over [now − a, now + D) for commands sent at `sent_s` (oldest
     first, all before now; command j is held until command j + 1, the last until now).
 
-    Returns (g, f, e, phi): g and f shaped (K, 3) as above, e = e^{−cD} and phi = (1 − e)/c
-    shaped (3,), per axis (D may differ per axis).
+    Returns (g, f, e, phi): g and f shaped (K, 3) as above, e = e^{−c(a + D)} and
+    phi = (1 − e)/c shaped (3,), per axis (D may differ per axis). With `sample_age_s` (N,), the
+    age a of each agent's sample, g and f are (N, K, 3) and e and phi (N, 3); D may then be
+    given per agent too, (N, 3) (a command's own trip over the link adds to its delay).
     """
     sent = np.asarray(sent_s, dtype=np.float64)
     ends = np.append(sent[1:], now_s)
-    horizon = np.asarray(horizon_s, dtype=np.float64)
-    window_end = now_s + horizon  # (3,)
+    age = np.zeros(1) if sample_age_s is None else np.asarray(sample_age_s, dtype=np.float64)
+    horizon = np.broadcast_to(np.asarray(horizon_s, dtype=np.float64), (len(age), 3))[:, None, :]
+    window_start = (now_s - age)[:, None, None]  # (N, 1, 1)
+    window_end = now_s + horizon  # (N, 1, 3)
     # plant time during which command j acts: [sent_j + D, ends_j + D), clipped to the window
-    start = np.maximum(sent[:, None] + horizon, now_s)
-    stop = ends[:, None] + horizon
+    start = np.maximum(sent[None, :, None] + horizon, window_start)  # (N, K, 3)
+    stop = np.broadcast_to(ends[None, :, None] + horizon, start.shape)
     active = stop > start
     alpha = np.where(active, window_end - stop, 0.0)  # time from the piece's end to the window's
     beta = np.where(active, window_end - start, 0.0)
     g, f = _decay_integrals(alpha, beta, drag_1_s)
-    phi, _ = _decay_integrals(np.zeros(3), horizon, drag_1_s)
-    return g, f, np.exp(-drag_1_s * horizon), phi
+    length = age[:, None] + horizon[:, 0, :]  # (N, 3)
+    phi, _ = _decay_integrals(np.zeros_like(length), length, drag_1_s)
+    decay = np.exp(-drag_1_s * length)
+    if sample_age_s is None:
+        return g[0], f[0], decay[0], phi[0]
+    return g, f, decay, phi
 
 
 def predict(
     pos_m: F64, vel_m_s: F64, u_hist_m_s2: F64, weights: tuple[F64, F64, F64, F64]
 ) -> tuple[F64, F64]:
-    """(p̂, v̂) of every agent: pos and vel (N, 3), its commands `u_hist` (K, N, 3) oldest first."""
+    """(p̂, v̂) of every agent: pos and vel (N, 3), its commands `u_hist` (K, N, 3) oldest first;
+    `weights` from `window_weights`, shared by all agents or per agent (with sample ages)."""
     g, f, decay, phi = weights
-    v_hat = decay * vel_m_s + np.einsum("kna,ka->na", u_hist_m_s2, g)
-    p_hat = pos_m + phi * vel_m_s + np.einsum("kna,ka->na", u_hist_m_s2, f)
+    spec = "kna,ka->na" if g.ndim == 2 else "kna,nka->na"
+    v_hat = decay * vel_m_s + np.einsum(spec, u_hist_m_s2, g)
+    p_hat = pos_m + phi * vel_m_s + np.einsum(spec, u_hist_m_s2, f)
     return p_hat, v_hat

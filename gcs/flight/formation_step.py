@@ -39,10 +39,15 @@ class TickResult:
     limited: dict[str, bool]
     measured: dict[str, Kinematics] | None = None  # the vehicles' kinematics; None: same as own
     compensation: dict[str, F64] | None = None  # d̂ of the disturbance stage: u − d̂ was sent
+    sample_age_s: dict[str, float] | None = None  # how old each measurement was (our clock)
+    at_tick: dict[str, Kinematics] | None = None  # the measurements carried to this tick
 
     @property
     def kinematics(self) -> dict[str, Kinematics]:
-        """Where the aircraft were (the measurement), for the figures of merit."""
+        """Where the aircraft were at this tick, for the figures of merit: the measurements,
+        carried from when each was taken when the prediction stage knows how."""
+        if self.at_tick is not None:
+            return self.at_tick
         return self.own if self.measured is None else self.measured
 
 
@@ -79,7 +84,10 @@ async def formation_tick(
     """
     measured = _kinematics(vehicles, flying, frame)
     d_hat = None if compensator is None else compensator.update(measured, stamp_s)
-    own = measured if predictor is None else predictor.predict(measured, stamp_s)
+    ages = {n: vehicles[n].sample_age_s(stamp_s) for n in measured}
+    uplink = {n: vehicles[n].clock_sync.latency_s for n in measured}
+    own = measured if predictor is None else predictor.predict(measured, stamp_s, ages, uplink)
+    at_tick = None if predictor is None else predictor.to_tick(measured, stamp_s, ages)
     outputs: dict[str, AgentOutput] = {}
     seen: dict[str, dict[str, NeighbourState]] = {}
     for name in own:
@@ -112,5 +120,14 @@ async def formation_tick(
             thrust[name], limited[name], quats[name] = float(th[i]), bool(lim[i]), q[i]
     compensation = None if d_hat is None else {n: d_hat[n] for n in outputs}
     return TickResult(
-        own, seen, outputs, quats, thrust, limited, None if predictor is None else measured, compensation
+        own,
+        seen,
+        outputs,
+        quats,
+        thrust,
+        limited,
+        None if predictor is None else measured,
+        compensation,
+        ages,
+        at_tick,
     )

@@ -7,6 +7,7 @@ only then is the tick booked (trace, recording): bookkeeping never delays a setp
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from dataclasses import dataclass, field
@@ -17,14 +18,18 @@ import numpy as np
 from gcs.agents.kinematics import MissionFrame
 from gcs.control.hierarchy import Hierarchy
 from gcs.control.setpoint import thrust_limits
+from gcs.flight.discovery import DiscoveryWatch
 from gcs.flight.disturbance_stage import DisturbanceCompensator
 from gcs.flight.formation_step import StateExchange, TickResult, formation_tick
+from gcs.flight.link_watch import LinkWatch
+from gcs.flight.lost_leaders import dependents
 from gcs.flight.prediction_stage import StatePredictor
 from gcs.flight.result import FlightResult, ProgressFn
 from gcs.flight.trace_builder import TraceBuilder
 from gcs.mission.model import Mission, Prediction
 from gcs.record.flight_log import FlightLog
 from gcs.vehicle.config import Phase
+from gcs.vehicle.driver import LockstepStalled
 from gcs.vehicle.state_machine import Vehicle
 
 if TYPE_CHECKING:
@@ -58,7 +63,8 @@ class FlightLoop:
         self.flog = FlightLog(opts.recorder, mission, hierarchy)
         self.last_u: dict[str, np.ndarray] = {}
         p = mission.prediction
-        use = p.enabled and opts.prediction and max(p.horizon_paper_s) > 0
+        p = dataclasses.replace(p, latency=p.latency and opts.latency_compensation)
+        use = p.enabled and opts.prediction and (max(p.horizon_paper_s) > 0 or p.latency)
         drag = mission.vehicle.drag_per_mass_1_s
         self.predictor = StatePredictor(mission.agent_names, p, drag) if use else None
         dob = mission.disturbance_observer
@@ -69,6 +75,11 @@ class FlightLoop:
         )
         self.state = _FlightState()
         self._names = list(vehicles)
+        self.link_watch = LinkWatch(driver.links, mission.link, self.flog)
+        self._hierarchy = hierarchy
+        self._losses_seen: set[str] = set()
+        links = dict(zip(self._names, fleet.urls, strict=True)) if fleet is not None else {}
+        self.discovery = DiscoveryWatch(links, opts.discovery_timeout_s)
 
     async def run(self) -> FlightResult:
         timing, s = self.opts.timing, self.state
@@ -76,7 +87,13 @@ class FlightLoop:
         t_first: float | None = None  # the flight clock's first period (wall clock: arbitrary origin)
         wall_first = 0.0
         while True:
-            t = await self.driver.next_period()
+            try:
+                t = await self.driver.next_period()
+            except LockstepStalled:
+                if t_first is not None:
+                    raise
+                self._never_a_period(t)
+                break
             started = timing.now_s() if timing else 0.0
             if t_first is None:
                 t_first, wall_first = t, time.perf_counter()
@@ -87,6 +104,8 @@ class FlightLoop:
             self._stop_if_asked(t)
             tick = await self._mission_tick(t) if s.mission_start_s is not None and not s.landing else None
             self.driver.finish_period(t)
+            self.link_watch.check(t)
+            self.discovery.check(t, self.vehicles)  # after the ticks: they give up on the silent
             if timing:
                 timing.period(started, timing.now_s(), tick is not None)
             if tick is not None:
@@ -94,7 +113,9 @@ class FlightLoop:
             if self.progress is not None:
                 flying = s.mission_start_s is not None and not s.landing
                 tau = None if s.mission_start_s is None else t - s.mission_start_s
-                self.progress("mission" if flying else _phase_summary(phases), t, tau)
+                degraded = self.link_watch.degraded
+                shown = "mission" + (f" (link degraded: {', '.join(degraded)})" if degraded else "")
+                self.progress(shown if flying else _phase_summary(phases), t, tau)
             if all(v.phase.terminal for v in self.vehicles.values()):
                 self.flog.period(t, self.vehicles)  # the final phases
                 break
@@ -108,14 +129,18 @@ class FlightLoop:
             end_clock_s=t,
             wall_time_s=time.perf_counter() - wall_first if t_first is not None else 0.0,
             messages={},
+            link=self.link_watch.summary(),
             saturated_ticks=s.saturated_ticks,
             limited_ticks=s.limited_ticks,
         )
 
     def _start_or_abort(self, t: float, phases: dict[str, Phase]) -> None:
-        failed = [n for n, p in phases.items() if p in (Phase.FAILED, Phase.LOST)]
+        failed = [n for n, p in phases.items() if p in (Phase.FAILED, Phase.LOST, Phase.UNSEEN)]
         if failed:
-            log.error("before the mission: %s", "; ".join(_why(self.vehicles[n]) for n in failed))
+            # The aircraft never heard from are named, with their links, by the discovery watch.
+            heard = [n for n in failed if phases[n] is not Phase.UNSEEN]
+            if heard:
+                log.error("before the mission: %s", "; ".join(_why(self.vehicles[n]) for n in heard))
             self.flog.event(t, "land", None, "a vehicle failed before the mission", failed=failed)
             self._land_all()
         elif all(p is Phase.READY for p in phases.values()):
@@ -125,6 +150,20 @@ class FlightLoop:
             n = len(self.vehicles)
             self.flog.event(t, "mission_start", None, f"{n} aircraft at their start points")
             log.info("all %d aircraft at their start points: mission starts", n)
+
+    def _never_a_period(self, t: float) -> None:
+        """Lockstep: no vehicle ever reported a period, so no simulated time passed in which
+        they could time out; the driver waited the discovery timeout in wall time instead."""
+        heard = [n for n, v in self.vehicles.items() if v.telemetry.last_heartbeat_s is not None]
+        if heard:
+            log.error(
+                "lockstep: %s sent heartbeats but no period: is the fleet in lockstep? (else fly with"
+                " --clock realtime)", ", ".join(heard),
+            )  # fmt: skip
+        self.flog.event(t, "land", None, "no vehicle reported a lockstep period")
+        self._land_all()
+        self.discovery.report_unseen(self.vehicles, self.opts.discovery_timeout_s)
+        self.flog.period(t, self.vehicles)  # the final phases
 
     def _stop_if_asked(self, t: float) -> None:
         if self.opts.stop is not None and self.opts.stop.is_set() and not self.state.landing:
@@ -147,6 +186,7 @@ class FlightLoop:
             tau, t, self.agents, self.vehicles, flying, self.frame, self.exchange, self.limits,
             self.mission.yaw_ned_rad, self.last_u, self.predictor, self.compensator,
         )  # fmt: skip
+        self._land_who_steers_by_the_lost(t)
         if tau >= self.duration_s or not flying:
             self._land_all()
             log.info("mission time %.1f s reached: landing", tau)
@@ -160,6 +200,20 @@ class FlightLoop:
         self.state.saturated_ticks += sum(bool(o.internals.get("saturated")) for o in tick.outputs.values())
         self.state.limited_ticks += sum(tick.limited.values())
         self.flog.tick(t, tau, tick)
+
+    def _land_who_steers_by_the_lost(self, t: float) -> None:
+        """`gcs.flight.lost_leaders`: an aircraft lost in the mission lands those that steer by it."""
+        for name, v in self.vehicles.items():
+            if name in self._losses_seen or v.phase not in (Phase.LOST, Phase.FAILED):
+                continue
+            self._losses_seen.add(name)
+            steer_by = [n for n in dependents(name, self.mission.exogenous.name, self._hierarchy)
+                        if not self.vehicles[n].phase.terminal]  # fmt: skip
+            if steer_by:
+                log.warning("%s lost: landing %s, which steer by it", name, ", ".join(steer_by))
+                self.flog.event(t, "land", None, f"{name} lost: its dependents land", vehicles=steer_by)
+                for n in steer_by:
+                    self.vehicles[n].request_land()
 
     def _land_all(self) -> None:
         for v in self.vehicles.values():

@@ -26,6 +26,7 @@ def flight_summary(
         real_time_factor=result.sim_time_s / result.wall_time_s if result.wall_time_s else None,
         flight_sim_time_s=result.sim_time_s,
         messages=result.messages,
+        link=result.link,
         log=log_path,
         phases=result.phases,
         errors=result.errors,
@@ -43,12 +44,16 @@ def failed_objectives(mission: Mission, summary: dict[str, Any]) -> list[str]:
     out = []
     if summary.get("interrupted"):
         out.append("flight interrupted (Ctrl-C or SIGTERM): the fleet was landed early")
+    unseen = [n for n, p in summary["phases"].items() if p == "unseen"]
+    if unseen:  # one line for all: each one's error would say the same
+        out.append(f"never heard from (no heartbeat, nothing flown): {', '.join(unseen)}")
     for name, error in summary["errors"].items():
-        out.append(f"{name}: {error}")
+        if name not in unseen:
+            out.append(f"{name}: {error}")
     lost = [n for n, p in summary["phases"].items() if p == "lost"]
     if lost:
         out.append(f"vehicle(s) lost: {', '.join(lost)}")
-    not_done = [n for n, p in summary["phases"].items() if p not in ("done", "lost")]
+    not_done = [n for n, p in summary["phases"].items() if p not in ("done", "lost", "unseen")]
     if not_done:
         out.append(f"not landed and disarmed: {', '.join(not_done)}")
     if "steady_formation_error_m" not in summary:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 
@@ -20,6 +20,7 @@ class FlightResult:
     saturated_ticks: int = 0
     end_clock_s: float = 0.0  # the flight clock at the end (what recordings are stamped with)
     limited_ticks: int = 0
+    link: dict[str, dict[str, float | None]] = field(default_factory=dict)  # gcs.flight.link_watch
 
 
 ProgressFn = Callable[[str, float, float | None], None]

@@ -8,11 +8,11 @@ import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from flightmath.geodesy import GeoPoint
 from gcs.agents.controllers import build_agents
-from gcs.autopilot import AutopilotKind, Autopilots, ConnectedVehicles, spawn_world
+from gcs.autopilot import AutopilotKind, Autopilots, ConnectedVehicles, check_connect_urls, spawn_world
 from gcs.bus.zenoh_bus import BusConfig
 from gcs.clock import SimClock, WallClock
 from gcs.control.hierarchy import build_hierarchy
@@ -26,10 +26,14 @@ from gcs.mavlink.channel import MavlinkChannel
 from gcs.mavlink.codec import Encoder
 from gcs.mavlink.transport import UdpLink
 from gcs.mission.model import LeaderLaw, Mission
+from gcs.vehicle.commands import CommandPolicy
 from gcs.vehicle.config import VehicleConfig
 from gcs.vehicle.driver import LockstepDriver, RealtimeDriver, VehicleLink
 from gcs.vehicle.frames import SiteReference, VehicleFrame
 from gcs.vehicle.state_machine import Vehicle
+
+if TYPE_CHECKING:
+    from firmware_sim.config import LinkImpairment
 
 log = logging.getLogger(__name__)
 
@@ -52,6 +56,7 @@ class FlyOptions:
     lockstep: bool = True
     prediction: bool = True  # False: the mission's prediction stage off (measure its benefit)
     disturbance_observer: bool = True  # False: its disturbance-compensation stage off
+    latency_compensation: bool = True  # False: predict from now, not from when samples were taken
     duration_s: float | None = None
     connect: tuple[str, ...] = ()  # empty: start the vehicles of `autopilot`
     autopilot: AutopilotKind = "mock"  # the in-process mock fleet, or PX4 SIH processes
@@ -67,7 +72,8 @@ class FlyOptions:
     seed: int = 0
     refuse_arm: tuple[str, ...] = ()  # mock fleet: these aircraft fail pre-arm checks
     kill_at_s: dict[str, float] = field(default_factory=dict)  # mock fleet: power loss
-    heartbeat_timeout_s: float = 3.0
+    discovery_timeout_s: float = 30.0  # an aircraft never heard from this long: UNSEEN, flight over
+    link_impairment: LinkImpairment | None = None  # mock fleet: its links impaired (firmware_sim)
     recorder: Any = None  # gcs.record.recorder.FlightRecorder, or None
     timing: TickTiming | None = None  # wall-clock stamps of the loop, for benchmarks
     exchange: StateExchange | None = None  # None: the zenoh bus of the mission
@@ -81,8 +87,8 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
     duration = mission.duration_s if opts.duration_s is None else opts.duration_s
     clock: SimClock | WallClock = SimClock() if opts.lockstep else WallClock()
     async with contextlib.AsyncExitStack() as stack:
-        fleet = await stack.enter_async_context(autopilots_for(opts, plan))
-        urls = fleet.urls
+        autopilots = autopilots_for(opts, plan)
+        urls = autopilots.urls
         links: list[VehicleLink] = []
         site = mission_site(mission)
         for p, url in zip(plan, urls, strict=True):
@@ -93,16 +99,20 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
             config = VehicleConfig(
                 name=p.name, start_ned_m=p.start_ned_m, sysid=p.sysid,
                 start_yaw_ned_rad=mission.yaw_ned_rad, control_rate_hz=mission.control_rate_hz,
-                lockstep=opts.lockstep, heartbeat_timeout_s=opts.heartbeat_timeout_s,
-                extra_streams_hz=UNUSED_STREAMS_OFF,
+                lockstep=opts.lockstep, lost_after_s=mission.link.lost_after_s,
+                command=CommandPolicy(mission.link.command_tries, mission.link.command_timeout_s),
+                discover_timeout_s=opts.discovery_timeout_s, extra_streams_hz=UNUSED_STREAMS_OFF,
                 velocity_bias_tau_s=mission.telemetry.velocity_bias_tau_s,
             )  # fmt: skip
             encoder = Encoder(opts.gcs_sysid, opts.gcs_compid)
             vehicle = Vehicle(config, clock, encoder, VehicleFrame(p.name, site))
             links.append(VehicleLink(vehicle, channel))
+        # Started once our links listen: none of the vehicles' first datagrams is lost, so a
+        # lockstep flight sees the same ones every run.
+        fleet = await stack.enter_async_context(autopilots)
         vehicles = {lk.vehicle.name: lk.vehicle for lk in links}
         driver = (
-            LockstepDriver(links, clock)  # type: ignore[arg-type]
+            LockstepDriver(links, clock, first_period_timeout_s=opts.discovery_timeout_s)  # type: ignore[arg-type]
             if opts.lockstep
             else RealtimeDriver(links, clock, mission.control_rate_hz, follow_telemetry=True)
         )
@@ -116,6 +126,8 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
             exchange = await open_zenoh_exchange(stack, neighbours, opts.lockstep, opts.bus)
         flight = FlightLoop(opts, hierarchy, agents, duration, driver, vehicles, exchange, fleet, progress)
         result = await flight.run()
+        for lk in links:  # the fleet still talks until it stops: what is counted is what is recorded
+            lk.channel.close()
         result.messages = {lk.vehicle.name: _message_counts(lk) for lk in links}
         return result
 
@@ -123,9 +135,10 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
 def autopilots_for(opts: FlyOptions, plan: tuple[AircraftPlan, ...]) -> Autopilots:
     """The vehicles of this flight: --connect's, PX4 SIH processes, or the in-process mock."""
     mission = opts.mission
+    if opts.link_impairment is not None and (opts.connect or opts.autopilot != "mock"):
+        raise ValueError("link impairments are the mock fleet's: not with --connect or PX4 SIH")
     if opts.connect:
-        if len(opts.connect) != len(plan):
-            raise ValueError(f"--connect gave {len(opts.connect)} links for {len(plan)} aircraft")
+        check_connect_urls(opts.connect, [p.name for p in plan])
         return ConnectedVehicles(opts.connect)
     qgc = _qgc_link_possible(opts, len(plan))
     if opts.autopilot == "px4-sih":
@@ -143,7 +156,7 @@ def autopilots_for(opts: FlyOptions, plan: tuple[AircraftPlan, ...]) -> Autopilo
 
     fleet = mission_fleet(
         mission, plan, opts.lockstep, opts.api_base_port, opts.fleet_base_port, qgc, opts.seed,
-        opts.refuse_arm, opts.ideal_mock,
+        opts.refuse_arm, opts.ideal_mock, opts.link_impairment,
     )  # fmt: skip
     return MockFleet(fleet, opts.api_base_port)
 
@@ -164,12 +177,15 @@ def _tap(recorder: Any, name: str):  # type: ignore[no-untyped-def]
 
 def _message_counts(link: VehicleLink) -> dict[str, int]:
     counters = link.channel.counters()
-    sysid = link.vehicle.sysid or 0
-    # Only the vehicle's own sequence gaps: frames from any other system are not its losses.
+    # Only the vehicle's own sequence numbers: frames from any other system are not its losses.
+    own = counters.of(link.vehicle.sysid or 0)
     return {
         "sent": counters.frames_sent,
         "received": counters.frames_received,
-        "lost": counters.lost_by_sysid.get(sysid, 0),
+        "lost": own.lost,
+        "reordered": own.reordered,
+        "duplicated": own.duplicated,
+        "stale": link.vehicle.stale_samples,
     }
 
 

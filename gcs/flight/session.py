@@ -9,7 +9,7 @@ import signal
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rich.console import Console
 from rich.table import Table
@@ -24,7 +24,11 @@ from gcs.mission.model import Mission
 from gcs.record.flight_log import record_outcome
 from gcs.record.recorder import FlightRecorder
 
+if TYPE_CHECKING:
+    from firmware_sim.config import LinkImpairment
+
 log = logging.getLogger(__name__)
+MESSAGE_COUNTS = ("sent", "received", "lost", "reordered", "duplicated", "stale")  # the table's order
 
 
 @dataclass(frozen=True)
@@ -47,7 +51,11 @@ class FlySettings:
     autopilot: AutopilotKind = "mock"
     px4_sih_dir: Path | None = None
     prediction: bool = True  # the mission's prediction stage (off: measure what it brings)
+    disturbance_observer: bool = True
+    latency_compensation: bool = True  # the prediction from when each sample was taken
     ideal_mock: bool = False
+    discovery_timeout_s: float = 30.0  # on the flight's clock; lockstep's first period: wall time
+    link_impairment: LinkImpairment | None = None  # the mock fleet's impaired links (--link-*)
 
     @property
     def autopilot_name(self) -> str:
@@ -55,7 +63,6 @@ class FlySettings:
         if self.connect:
             return "connect"
         return "ideal-mock" if self.ideal_mock else self.autopilot
-    disturbance_observer: bool = True
 
     def options(
         self, mission: Mission, law: str, recorder: Any, stop: asyncio.Event, log_path: Path | None = None
@@ -66,11 +73,13 @@ class FlySettings:
             mission, law=law, lockstep=self.lockstep, duration_s=self.duration_s,  # type: ignore[arg-type]
             connect=self.connect, autopilot=self.autopilot, px4_sih_dir=self.px4_sih_dir,
             prediction=self.prediction, disturbance_observer=self.disturbance_observer,
+            latency_compensation=self.latency_compensation,
             ideal_mock=self.ideal_mock,
             autopilot_log_dir=px4_logs, api_base_port=self.api_base_port,
             fleet_base_port=self.fleet_base_port or self.api_base_port + 40, gcs_link=self.qgc_link,
             gcs_sysid=self.gcs_sysid, gcs_compid=self.gcs_compid, bus=self.bus,
-            seed=self.seed, recorder=recorder, stop=stop,
+            seed=self.seed, recorder=recorder, stop=stop, discovery_timeout_s=self.discovery_timeout_s,
+            link_impairment=self.link_impairment,
         )  # fmt: skip
 
     def log_path(self, mission: Mission, law: str) -> Path:
@@ -134,6 +143,7 @@ async def _one_flight(console: Console, mission: Mission, law: str, settings: Fl
         "mission": mission.name, "law": law, "clock": clock, "command_line": " ".join(sys.argv),
         "software_version": _version(), "seed": str(settings.seed),
         "autopilot": settings.autopilot_name,
+        "link_impairment": settings.link_impairment.describe() if settings.link_impairment else "none",
     }  # fmt: skip
     recorder = FlightRecorder(path, metadata, {"mission.toml": Path(mission.source).read_text()})
     stop = asyncio.Event()
@@ -177,7 +187,7 @@ def _table(mission: str, summaries: dict[str, dict[str, Any]]) -> Table:
     labels = [label for label, _ in summary_rows(first)] if "steady_formation_error_m" in first else []
     for label in labels:
         table.add_row(label, *(rows[law].get(label, "") for law in summaries))
-    table.add_row("real-time factor", *(f"{s['real_time_factor']:.1f}×" for s in summaries.values()))
+    table.add_row("real-time factor", *(_factor(s["real_time_factor"]) for s in summaries.values()))
     table.add_row(
         "follower ticks saturated", *(str(s["saturated_follower_ticks"]) for s in summaries.values())
     )
@@ -185,10 +195,14 @@ def _table(mission: str, summaries: dict[str, dict[str, Any]]) -> Table:
         cells = []
         for s in summaries.values():
             m = s["messages"][name]
-            cells.append(f"{m['sent']} / {m['received']} / {m['lost']}")
-        table.add_row(f"{name}: sent / received / lost", *cells)
+            cells.append(" / ".join(str(m[k]) for k in MESSAGE_COUNTS))
+        table.add_row(f"{name}: {' / '.join(MESSAGE_COUNTS)}", *cells)
     table.add_row("final phases", *(_phases(s["phases"]) for s in summaries.values()))
     return table
+
+
+def _factor(real_time_factor: float | None) -> str:
+    return "-" if real_time_factor is None else f"{real_time_factor:.1f}×"  # None: no period ran
 
 
 def _phases(phases: dict[str, str]) -> str:

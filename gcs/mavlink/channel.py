@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 from gcs.clock import Clock
 from gcs.mavlink.codec import Decoder, Frame
+from gcs.mavlink.sequence import SequenceCounter
 from gcs.mavlink.transport import Link
 
 log = logging.getLogger(__name__)
@@ -18,23 +19,51 @@ log = logging.getLogger(__name__)
 FrameTap = Callable[[Literal["rx", "tx"], float, int, bytes], None]
 FrameHandler = Callable[[Frame], None]
 
-_REORDER_WINDOW = 128  # a "gap" larger than this is a late or repeated frame, not loss
+
+@dataclass(frozen=True)
+class SequenceCounts:
+    """Frames of one system (all its components) by sequence number (`gcs.mavlink.sequence`)."""
+
+    lost: int = 0
+    reordered: int = 0
+    duplicated: int = 0
 
 
 @dataclass(frozen=True)
 class LinkCounters:
     frames_sent: int
     frames_received: int
-    frames_lost: int
     frames_bad: int
-    lost_by_sysid: dict[int, int]
+    by_sysid: dict[int, SequenceCounts] = field(default_factory=dict)
+
+    @property
+    def frames_lost(self) -> int:
+        return sum(c.lost for c in self.by_sysid.values())
+
+    @property
+    def frames_reordered(self) -> int:
+        return sum(c.reordered for c in self.by_sysid.values())
+
+    @property
+    def frames_duplicated(self) -> int:
+        return sum(c.duplicated for c in self.by_sysid.values())
+
+    @property
+    def lost_by_sysid(self) -> dict[int, int]:
+        return {sysid: c.lost for sysid, c in self.by_sysid.items()}
+
+    def of(self, sysid: int) -> SequenceCounts:
+        """One system's counts (all zero if it sent nothing)."""
+        return self.by_sysid.get(sysid, SequenceCounts())
 
 
 class MavlinkChannel:
     """Decodes what the link receives and hands each frame to `on_frame`, in arrival order.
 
-    `vehicle_sysid` labels transmitted frames for the tap; it is learnt from the first
-    autopilot frame if not given.
+    Late and repeated frames are handed on too, and counted per sender by sequence number
+    (`gcs.mavlink.sequence`); whether a sample is news is for the vehicle layer to judge, by
+    the sample's own stamp. `vehicle_sysid` labels transmitted frames for the tap; it is
+    learnt from the first autopilot frame if not given.
     """
 
     def __init__(
@@ -51,8 +80,7 @@ class MavlinkChannel:
         self.on_frame = on_frame
         self._tap = tap
         self.vehicle_sysid = vehicle_sysid
-        self._last_seq: dict[tuple[int, int], int] = {}
-        self._lost_by_sysid: dict[int, int] = {}
+        self._sequences: dict[tuple[int, int], SequenceCounter] = {}
         self._sent = 0
         self._received = 0
         link.set_receiver(self._on_datagram)
@@ -70,13 +98,13 @@ class MavlinkChannel:
             self.send(raw)
 
     def counters(self) -> LinkCounters:
-        return LinkCounters(
-            frames_sent=self._sent,
-            frames_received=self._received,
-            frames_lost=sum(self._lost_by_sysid.values()),
-            frames_bad=self._decoder.bad_frames,
-            lost_by_sysid=dict(self._lost_by_sysid),
-        )
+        by_sysid: dict[int, SequenceCounts] = {}
+        for (sysid, _compid), seq in self._sequences.items():
+            c = by_sysid.get(sysid, SequenceCounts())
+            by_sysid[sysid] = SequenceCounts(
+                c.lost + seq.lost, c.reordered + seq.reordered, c.duplicated + seq.duplicated
+            )
+        return LinkCounters(self._sent, self._received, self._decoder.bad_frames, by_sysid)
 
     def close(self) -> None:
         self._link.set_receiver(None)
@@ -85,23 +113,21 @@ class MavlinkChannel:
     def _on_datagram(self, data: bytes) -> None:
         for frame in self._decoder.decode(data):
             self._received += 1
-            self._count_gap(frame)
+            self._count_sequence(frame)
             if self.vehicle_sysid == 0 and frame.compid == 1:
                 self.vehicle_sysid = frame.sysid
             self._emit_tap("rx", frame.sysid, frame.raw)
             if self.on_frame is not None:
                 self.on_frame(frame)
 
-    def _count_gap(self, frame: Frame) -> None:
-        # Sequence numbers run per sending component, so gaps are tracked per (sys, comp).
+    def _count_sequence(self, frame: Frame) -> None:
+        # Sequence numbers run per sending component, so each (sys, comp) has its own counter.
         key = (frame.sysid, frame.compid)
-        last = self._last_seq.get(key)
-        self._last_seq[key] = frame.seq
-        if last is None:
-            return
-        gap = (frame.seq - last - 1) % 256
-        if 0 < gap < _REORDER_WINDOW:
-            self._lost_by_sysid[frame.sysid] = self._lost_by_sysid.get(frame.sysid, 0) + gap
+        counter = self._sequences.get(key)
+        if counter is None:
+            self._sequences[key] = SequenceCounter(frame.seq)
+        else:
+            counter.add(frame.seq)
 
     def _emit_tap(self, direction: Literal["rx", "tx"], sysid: int, raw: bytes) -> None:
         if self._tap is None:

@@ -13,7 +13,7 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, Protocol
-from urllib.parse import urlsplit
+from urllib.parse import SplitResult, urlsplit
 
 log = logging.getLogger(__name__)
 
@@ -44,13 +44,35 @@ class LinkUrl:
 
     @classmethod
     def parse(cls, url: str) -> LinkUrl:
+        """Raises ValueError naming the URL and what is wrong with it."""
         parts = urlsplit(url)
         modes = {"udpin": "in", "udpout": "out", "udp": "out"}
-        if parts.scheme not in modes or not parts.hostname or parts.port is None:
-            raise ValueError(
-                f"bad link URL {url!r}: expected udpin://HOST:PORT, udpout://HOST:PORT or udp://HOST:PORT"
-            )
-        return cls(modes[parts.scheme], parts.hostname, parts.port)  # type: ignore[arg-type]
+        if parts.scheme not in modes or not parts.hostname:
+            raise ValueError(f"bad link URL {url!r}: expected {_URL_FORMS}")
+        port = _port(url, parts)
+        if port == 0 and modes[parts.scheme] == "out":
+            raise ValueError(f"bad link URL {url!r}: cannot send to port 0")
+        return cls(modes[parts.scheme], parts.hostname, port)  # type: ignore[arg-type]
+
+
+_URL_FORMS = "udpin://HOST:PORT, udpout://HOST:PORT or udp://HOST:PORT"
+
+
+def _port(url: str, parts: SplitResult) -> int:
+    """The port of `url`; urlsplit's own errors name no URL, so they are put in words here."""
+    try:
+        port = parts.port
+    except ValueError:  # not a number, or out of range
+        port = None
+    if port is not None:
+        return port
+    host_port = parts.netloc.rpartition("@")[2]
+    text = host_port.rpartition("]")[2].partition(":")[2]  # after the host (IPv6 in brackets)
+    if not text:
+        raise ValueError(f"bad link URL {url!r}: no port; expected {_URL_FORMS}")
+    if not (text.isascii() and text.isdigit()):
+        raise ValueError(f"bad link URL {url!r}: port {text!r} is not a number")
+    raise ValueError(f"bad link URL {url!r}: port {text} out of range (0..65535)")
 
 
 class _Protocol(asyncio.DatagramProtocol):

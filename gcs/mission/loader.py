@@ -16,6 +16,7 @@ from gcs.mission.model import (
     FollowerSpec,
     LeaderGains,
     LeaderSpec,
+    LinkConfig,
     Mission,
     Objectives,
     Prediction,
@@ -54,6 +55,7 @@ def load_mission(name_or_path: str) -> Mission:
     mission = _mission(root, path)
     root.finish()
     _check_names(mission, root)
+    _check_graphs(mission)
     return mission
 
 
@@ -83,6 +85,7 @@ def _mission(root: Table, path: Path) -> Mission:
         site=_finished(_site, root.table("site")) if root.has("site") else None,
         prediction=_finished(_prediction, root.table("prediction", {})),
         telemetry=_finished(_telemetry, root.table("telemetry", {})),
+        link=_finished(_link, root.table("link", {})),
         disturbance_observer=_finished(_disturbance_observer, root.table("disturbance_observer", {})),
         autopilot_objectives=autopilot_objectives,
     )
@@ -206,8 +209,10 @@ def _prediction(t: Table) -> Prediction:
         enabled=t.boolean("enabled", default.enabled),
         horizontal_s=t.number("horizontal_s", default.horizontal_s),
         vertical_s=t.number("vertical_s", default.vertical_s),
+        latency=t.boolean("latency", default.latency),
+        max_sample_age_s=t.number("max_sample_age_s", default.max_sample_age_s),
     )
-    for key in ("horizontal_s", "vertical_s"):
+    for key in ("horizontal_s", "vertical_s", "max_sample_age_s"):
         if not 0.0 <= getattr(p, key) <= 1.0:
             raise t.error(key, "a delay of 0 to 1 s", getattr(p, key))
     return p
@@ -227,6 +232,28 @@ def _telemetry(t: Table) -> TelemetryConfig:
     if tau < 0:
         raise t.error("velocity_bias_tau_s", "0 (off) or a time constant in seconds", tau)
     return TelemetryConfig(velocity_bias_tau_s=tau)
+
+
+def _link(t: Table) -> LinkConfig:
+    d = LinkConfig()
+    link = LinkConfig(
+        lost_after_s=t.number("lost_after_s", d.lost_after_s),
+        degraded_below=t.number("degraded_below", d.degraded_below),
+        quality_window_s=t.number("quality_window_s", d.quality_window_s),
+        command_tries=t.integer("command_tries", d.command_tries),
+        command_timeout_s=t.number("command_timeout_s", d.command_timeout_s),
+    )
+    if link.command_tries < 1:
+        raise t.error("command_tries", "a number of tries >= 1", link.command_tries)
+    if not link.command_timeout_s > 0:
+        raise t.error("command_timeout_s", "a time in seconds > 0", link.command_timeout_s)
+    if not link.lost_after_s > 0:
+        raise t.error("lost_after_s", "a time in seconds > 0", link.lost_after_s)
+    if not 0.0 <= link.degraded_below <= 1.0:
+        raise t.error("degraded_below", "a fraction of frames received, 0 to 1", link.degraded_below)
+    if not link.quality_window_s > 0:
+        raise t.error("quality_window_s", "a time in seconds > 0", link.quality_window_s)
+    return link
 
 
 def _site(t: Table) -> Site:
@@ -265,6 +292,19 @@ def _objectives_of(t: Table) -> Objectives:
         follower_velocity_error_max_m_s=t.number("follower_velocity_error_max_m_s", positive=True),
         min_separation_m=t.number("min_separation_m", positive=True),
     )
+
+
+def _check_graphs(mission: Mission) -> None:
+    """Assumption 2.1 when the file is read, so a disconnected graph is a mission error that
+    names the file rather than a failure deep inside a simulation or a flight."""
+    # Imported here: gcs.control.hierarchy imports gcs.mission.model, whose package imports us.
+    from gcs.control.graph import GraphError
+    from gcs.control.hierarchy import build_hierarchy
+
+    try:
+        build_hierarchy(mission)
+    except GraphError as exc:
+        raise MissionConfigError(f"{mission.source}: {exc}") from exc
 
 
 def _check_names(mission: Mission, root: Table) -> None:

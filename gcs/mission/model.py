@@ -133,11 +133,28 @@ class Prediction:
     enabled: bool = True
     horizontal_s: float = 0.12
     vertical_s: float = 0.05
+    # Carry each sample from when it was measured (its age through the link's clock sync), not
+    # from now; ages above the cap are taken as the cap (a link that late is not predicted over).
+    latency: bool = True
+    max_sample_age_s: float = 0.3
 
     @property
     def horizon_paper_s(self) -> tuple[float, float, float]:
         """Per paper-frame axis: x east, y north horizontal, z up vertical."""
         return (self.horizontal_s, self.horizontal_s, self.vertical_s)
+
+
+@dataclass(frozen=True)
+class LinkConfig:
+    """When a vehicle's link counts as lost or degraded (gcs.flight.link_watch)."""
+
+    lost_after_s: float = 3.0  # no frame of any kind this long: lost (QGroundControl: 3.5 s)
+    degraded_below: float = 0.7  # fraction of its frames received over the window
+    quality_window_s: float = 2.0
+    # A command and its ACK both cross the link: at 20 % loss each way a third of the tries fail,
+    # so a command is sent up to this many times before the vehicle counts as refusing it.
+    command_tries: int = 10
+    command_timeout_s: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -188,6 +205,7 @@ class Mission:
     site: Site | None = None  # None: the EKF origin of the first aircraft (gcs.vehicle.frames)
     prediction: Prediction = Prediction()
     telemetry: TelemetryConfig = TelemetryConfig()
+    link: LinkConfig = LinkConfig()
     disturbance_observer: DisturbanceObserverConfig = DisturbanceObserverConfig()
     # [objectives.<autopilot>]: what an autopilot is honestly held to where it differs
     autopilot_objectives: tuple[tuple[str, Objectives], ...] = ()

@@ -52,6 +52,12 @@ class Table:
             raise self.error(key, "a number > 0", value)
         return float(value)
 
+    def integer(self, key: str, default: object = _MISSING) -> int:
+        value = self._get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(key, "a whole number", value)
+        return value
+
     def string(self, key: str, default: object = _MISSING, choices: tuple[str, ...] = ()) -> str:
         value = self._get(key, default)
         if not isinstance(value, str) or (choices and value not in choices):

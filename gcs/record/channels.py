@@ -38,8 +38,8 @@ def plain(value: Any) -> Any:
 
 # A tick as the loop ships it: per agent (name, internals' layout: (key, array shape or None),
 # internals' other values in order, received (sender, stamp_s, stale)s, has a setpoint, thrust,
-# limited), and every float array of the tick, in the order `tick_messages` takes them, as one
-# float64 buffer.
+# limited, sample age or None), and every float array of the tick, in the order
+# `tick_messages` takes them, as one float64 buffer.
 PackedTick = tuple[list[tuple[Any, ...]], bytes]
 
 
@@ -78,7 +78,7 @@ def pack_tick(tick: Any) -> PackedTick:
             arrays.append(q)
         agents.append(
             (name, predicted, compensated, layout, scalars, received, q is not None, tick.thrust.get(name),
-             tick.limited.get(name))
+             tick.limited.get(name), None if tick.sample_age_s is None else tick.sample_age_s.get(name))
         )  # fmt: skip
     flat = np.concatenate(arrays, dtype=np.float64) if arrays else np.empty(0)
     return agents, flat.tobytes()
@@ -97,7 +97,7 @@ def tick_messages(t_s: float, tau_s: float, packed: PackedTick) -> Iterator[Json
 
     batch_size = len(agents)  # the rows of this tick's attitude_setpoint call, in order
     for index, agent in enumerate(agents):
-        name, predicted, compensated, layout, scalars, received, has_setpoint, thrust, limited = agent
+        name, predicted, compensated, layout, scalars, received, has_setpoint, thrust, limited, age = agent
         measured = (take(3), take(3)) if predicted else None
         compensation = take(3) if compensated else None
         pos, vel, u = take(3), take(3), take(3)
@@ -119,6 +119,8 @@ def tick_messages(t_s: float, tau_s: float, packed: PackedTick) -> Iterator[Json
                         "predicted_vel_m_s": vel}  # fmt: skip
         if compensation is not None:  # u − d̂ went to the attitude mapping
             control["disturbance_m_s2"] = compensation
+        if age is not None:  # the prediction carried the measurement from this long ago
+            control["sample_age_s"] = age
         yield f"/agent/{name}/control", "gcs.AgentControl", schemas.AGENT_CONTROL, t_s, control
         inbox = {
             sender: {"pos_m": take(3), "vel_m_s": take(3), "u_m_s2": take(3), "stamp_s": s, "stale": stale}

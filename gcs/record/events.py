@@ -62,6 +62,8 @@ def changes(t_s: float, name: str, old: VehicleStatus | None, new: VehicleStatus
             out.append(event(t_s, "vehicle_lost", name, new.error or ""))
         elif new.phase == "failed":
             out.append(event(t_s, "vehicle_failed", name, new.error or ""))
+        elif new.phase == "unseen":
+            out.append(event(t_s, "vehicle_unseen", name, new.error or ""))
     if old is not None and old.armed != new.armed:
         out.append(event(t_s, "armed" if new.armed else "disarmed", name))
     if old is not None and old.mode != new.mode:

@@ -40,6 +40,7 @@ AGENT_CONTROL = _obj(
         "saturated": {"type": "boolean"},
         "predicted_pos_m": VEC3, "predicted_vel_m_s": VEC3,  # with the prediction stage: the law's input
         "disturbance_m_s2": VEC3,  # with the disturbance stage: d̂, and u − d̂ was sent
+        "sample_age_s": NUM,  # how old the measurement was when the prediction carried it
         "internals": _obj(
             {},
             {
@@ -87,7 +88,19 @@ EVENT = _obj(
     {"t_s": NUM, "kind": {"type": "string"}, "vehicle": {"type": ["string", "null"]}},
     {"detail": {"type": "string"}, "data": {"type": "object"}},
 )
-FLIGHT_SUMMARY = _obj({"law": {"type": "string"}}, {"settle_time_s": {"type": "object"}})
+COUNT = {"type": "integer", "minimum": 0}
+# Per vehicle: MAVLink frames sent and received on its link; of the vehicle's own sequence
+# numbers, frames lost, reordered (late) and duplicated; telemetry samples dropped as stale.
+MESSAGE_COUNTS = _obj(
+    {"sent": COUNT, "received": COUNT, "lost": COUNT, "reordered": COUNT, "duplicated": COUNT, "stale": COUNT}
+)
+FLIGHT_SUMMARY = _obj(
+    {"law": {"type": "string"}},
+    {
+        "settle_time_s": {"type": "object"},
+        "messages": {"type": "object", "additionalProperties": MESSAGE_COUNTS},
+    },
+)
 
 # --- foxglove.* ---------------------------------------------------------------------------------
 TIME = _obj({"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0}})

@@ -20,6 +20,7 @@ from gcs.replay.recorded import RecordedFlight, ReplayError, open_recording
 from gcs.replay.ticks import ticks_of
 
 log = logging.getLogger(__name__)
+JUDGED_COUNTS = ("lost", "reordered", "duplicated", "stale")  # per vehicle, from the recorded summary
 
 
 @dataclass(frozen=True)
@@ -62,10 +63,12 @@ class _Side:
             yield m
 
     def messages(self) -> dict[str, dict[str, int]]:
-        lost = {n: m.get("lost", 0) for n, m in self.recorded_summary.get("messages", {}).items()}
+        # Frames sent and received are counted from the raw channels; what the link and the
+        # telemetry judged of them (lost, late, repeated, stale) only the recorded summary says.
+        recorded = self.recorded_summary.get("messages", {})
         return {
             name: {"sent": self.counts[f"/mavlink/{name}/tx"], "received": self.counts[f"/mavlink/{name}/rx"],
-                   "lost": lost.get(name, 0)}
+                   **{k: recorded.get(name, {}).get(k, 0) for k in JUDGED_COUNTS}}
             for name in self.phases
         }  # fmt: skip
 
@@ -86,7 +89,7 @@ def load_flight(path: Path) -> FlightData:
         log.warning("%s; the report covers what was read", exc)
     if len(builder) < 2:
         raise ReplayError(f"{path}: fewer than two complete control ticks recorded; nothing to report")
-    failed = ("vehicle_lost", "vehicle_failed")
+    failed = ("vehicle_lost", "vehicle_failed", "vehicle_unseen")
     errors = {e["vehicle"]: e["detail"] for e in side.events if e["kind"] in failed}
     result = FlightResult(
         law=flight.law, phases=side.phases, errors=errors, trace=builder.build(), mission_start_s=start,

@@ -45,8 +45,16 @@ class CommandTimeout(VehicleError):
 
 class VehicleLost(VehicleError):
     def __init__(self, vehicle: str, silent_s: float) -> None:
-        super().__init__(vehicle, f"lost: no heartbeat for {silent_s:.1f} s")
+        super().__init__(vehicle, f"lost: no frame for {silent_s:.1f} s")
         self.silent_s = silent_s
+
+
+class VehicleUnseen(VehicleError):
+    """Never heard from (no HEARTBEAT since the flight began): there is nothing to land."""
+
+    def __init__(self, vehicle: str, waited_s: float) -> None:
+        super().__init__(vehicle, f"never heard: no heartbeat in {waited_s:.1f} s")
+        self.waited_s = waited_s
 
 
 class AutopilotTookOver(VehicleLost):

@@ -22,10 +22,11 @@ class Phase(enum.Enum):
     DONE = "done"
     LOST = "lost"  # no heartbeat: left to its own failsafe
     FAILED = "failed"  # `Vehicle.error` holds the typed error
+    UNSEEN = "unseen"  # never heard from: nothing flown, so not DONE
 
     @property
     def terminal(self) -> bool:
-        return self in (Phase.DONE, Phase.LOST, Phase.FAILED)
+        return self in (Phase.DONE, Phase.LOST, Phase.FAILED, Phase.UNSEEN)
 
 
 @dataclass(frozen=True)
@@ -39,9 +40,10 @@ class VehicleConfig:
     extra_streams_hz: dict[int, float] = field(default_factory=lambda: {ids.MSG_ID_EXTENDED_SYS_STATE: 5.0})
     lockstep: bool = False  # True: defer TIMESYNC answers to the period driver
     command: CommandPolicy = field(default_factory=CommandPolicy)
-    heartbeat_timeout_s: float = 3.0  # silent this long after discovery: LOST
-    discover_timeout_s: float | None = 30.0  # never heard from this long: LOST (None: wait)
+    lost_after_s: float = 3.0  # no frame of any kind this long after discovery: LOST
+    discover_timeout_s: float | None = 30.0  # never heard from this long: UNSEEN (None: wait)
     gcs_heartbeat_period_s: float = 1.0
+    timesync_period_s: float = 0.5  # our TIMESYNC requests: the vehicle's clock and the latency
     configure_timeout_s: float = 20.0  # for the EKF origin, first position and attitude
     prearm_timeout_s: float = 30.0  # PX4 passes pre-arm 4-6 s after boot
     takeoff_tolerance_m: float = 0.8  # close enough to go on (PX4 SIH stops 0.35-0.5 m short)

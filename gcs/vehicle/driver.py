@@ -100,11 +100,15 @@ class LockstepDriver(_Driver):
         clock: SimClock,
         report_wait_s: float = 0.4,
         stall_timeout_s: float = 5.0,
+        first_period_timeout_s: float | None = None,
     ) -> None:
         super().__init__(links)
         self.clock = clock
         self.report_wait_s = report_wait_s
         self.stall_timeout_s = stall_timeout_s
+        # Before its first period a fleet may still be starting: with no simulated time yet,
+        # discovery can only be bounded in wall time. None: like any other period.
+        self.first_period_timeout_s = first_period_timeout_s
         self._late: set[int] = set()  # indices into links
         self._last_t_s: float | None = None
         self._wake = asyncio.Event()
@@ -114,6 +118,9 @@ class LockstepDriver(_Driver):
     async def next_period(self) -> float:
         loop = asyncio.get_running_loop()
         start = loop.time()
+        stall_s = self.stall_timeout_s
+        if self._last_t_s is None and self.first_period_timeout_s is not None:
+            stall_s = self.first_period_timeout_s
         while True:
             self._answer_stragglers()
             pending = [lk.vehicle.pending_period_s for lk in self.links]
@@ -122,10 +129,10 @@ class LockstepDriver(_Driver):
             waited = loop.time() - start
             if reported and (not waiting or waited >= self.report_wait_s):
                 break
-            if waited >= self.stall_timeout_s:
+            if waited >= stall_s:
                 raise LockstepStalled(f"no vehicle reported a period for {waited:.1f} s")
             self._wake.clear()
-            limit = self.report_wait_s if reported else self.stall_timeout_s
+            limit = self.report_wait_s if reported else stall_s
             with contextlib.suppress(TimeoutError):
                 await asyncio.wait_for(self._wake.wait(), max(1e-3, limit - waited))
         for i in waiting:

@@ -25,6 +25,7 @@ from gcs.mavlink.codec import (
     request_message_params,
     takeoff_params,
 )
+from gcs.vehicle.clock_sync import ClockSync
 from gcs.vehicle.commands import (
     AutopilotTookOver,
     CommandRefused,
@@ -33,6 +34,7 @@ from gcs.vehicle.commands import (
     PhaseTimeout,
     VehicleError,
     VehicleLost,
+    VehicleUnseen,
 )
 from gcs.vehicle.config import Phase, VehicleConfig
 from gcs.vehicle.frames import SiteReference, VehicleFrame
@@ -66,6 +68,9 @@ class Vehicle:
         self._queue: deque[tuple[int, tuple[float, ...]]] = deque()
         self._pending: PendingCommand | None = None
         self._last_gcs_heartbeat_s = float("-inf")
+        self.clock_sync = ClockSync()  # this vehicle's clock and link latency (TIMESYNC)
+        self._last_timesync_s = float("-inf")
+        self._last_frame_s: float | None = None  # any frame from this vehicle, our clock
         self._stream_since_s: float | None = None  # GOTO_START: first setpoint sent
         self._offboard_requested = False
         self._arm_retry_at_s: float | None = None  # ARM: a refused arm is sent again then
@@ -92,6 +97,18 @@ class Vehicle:
         return self._tracker.frame
 
     @property
+    def stale_samples(self) -> int:
+        """Telemetry samples dropped as older than the newest of their type (`gcs.vehicle.freshness`)."""
+        return self._tracker.freshness.stale
+
+    def sample_age_s(self, now_s: float) -> float:
+        """How long ago (our clock) the latest position was measured; 0 until the clock is synced."""
+        stamp = self.telemetry.pos_time_s
+        if stamp is None or not self.clock_sync.synced:
+            return 0.0
+        return max(0.0, now_s - self.clock_sync.to_local_s(stamp))
+
+    @property
     def active(self) -> bool:
         """Still flying its part: not DONE, LOST or FAILED (the summary's "who finished")."""
         return not self.phase.terminal
@@ -108,9 +125,12 @@ class Vehicle:
         self._attitude_sp = (q, float(thrust))  # type: ignore[assignment]
 
     def request_land(self) -> None:
-        """Land from any flying phase (and from FAILED while armed); no-op when terminal."""
+        """Land from any flying phase (and from FAILED while armed); no-op when terminal. A
+        vehicle never heard from ends UNSEEN: reporting it DONE would claim it flew and landed."""
         armed = self.telemetry.armed
-        if self.phase in (Phase.DISCOVER, Phase.CONFIGURE) and not armed:
+        if self.phase is Phase.DISCOVER and self.telemetry.last_heartbeat_s is None:
+            self._fail(VehicleUnseen(self.name, self._clock.now_s() - self._phase_since_s))
+        elif self.phase in (Phase.DISCOVER, Phase.CONFIGURE) and not armed:
             self._enter(Phase.DONE)
         elif not self.phase.terminal and self.phase is not Phase.LANDING:
             self._enter(Phase.LANDING)
@@ -139,7 +159,8 @@ class Vehicle:
             self._tracker.set_sysid(frame.sysid)
         if frame.sysid != self.sysid:
             return []
-        self._tracker.apply(frame.msg_type, frame.msg, self._clock.now_s())
+        self._last_frame_s = self._clock.now_s()
+        self._tracker.apply(frame.msg_type, frame.msg, self._last_frame_s)
         if frame.msg_type == "COMMAND_ACK":
             self._on_ack(frame.msg)
         elif frame.msg_type == "TIMESYNC":
@@ -154,6 +175,9 @@ class Vehicle:
         if now_s - self._last_gcs_heartbeat_s >= self.config.gcs_heartbeat_period_s:
             self._last_gcs_heartbeat_s = now_s
             out.append(self._enc.heartbeat())
+        if now_s - self._last_timesync_s >= self.config.timesync_period_s:
+            self._last_timesync_s = now_s
+            out.append(self._enc.timesync(0, self.clock_sync.request(now_s)))
         if self.phase is Phase.FAILED:
             return out  # keep our heartbeat going so the autopilot keeps its GCS link
         try:
@@ -169,8 +193,9 @@ class Vehicle:
 
     def _timesync(self, frame: Frame) -> list[bytes]:
         msg = frame.msg
-        if msg.tc1 != 0:
-            return []  # an answer to someone's request; we send none
+        if msg.tc1 != 0:  # an answer: to our request (the clock sync), or to someone else's
+            self.clock_sync.on_answer(msg.tc1, msg.ts1, self._clock.now_s())
+            return []
         if self.config.lockstep:
             # PX4 (and the mock) also stream TIMESYNC requests at 10 Hz; one that repeats a
             # period already reported is not a new period end, so it must not tick us twice.
@@ -217,11 +242,16 @@ class Vehicle:
             self._disarm_sent = False
 
     def _fail(self, err: VehicleError) -> None:
-        log.error("%s (in %s)", err, self.phase.name)
+        # The flight names every aircraft never heard from in one line (gcs.flight.discovery),
+        # so one error per vehicle would only repeat it.
+        unseen = isinstance(err, VehicleUnseen)
+        log.log(logging.INFO if unseen else logging.ERROR, "%s (in %s)", err, self.phase.name)
         self.error = err
         self._queue.clear()
         self._pending = None
-        if isinstance(err, VehicleLost):
+        if unseen:
+            self.phase = Phase.UNSEEN
+        elif isinstance(err, VehicleLost):
             self.phase = Phase.LOST
         else:
             self.phase = Phase.FAILED
@@ -232,9 +262,11 @@ class Vehicle:
         if last is None:
             limit = self.config.discover_timeout_s
             if limit is not None and now_s - self._phase_since_s > limit:
-                raise VehicleLost(self.name, now_s - self._phase_since_s)
-        elif now_s - last > self.config.heartbeat_timeout_s:
-            raise VehicleLost(self.name, now_s - last)
+                raise VehicleUnseen(self.name, now_s - self._phase_since_s)
+        elif now_s - (self._last_frame_s or last) > self.config.lost_after_s:
+            # Any frame shows the link is up (PX4 and QGroundControl count every frame): on a
+            # lossy link a 1 Hz HEARTBEAT can be missing for seconds while telemetry flows.
+            raise VehicleLost(self.name, now_s - (self._last_frame_s or last))
         if self.phase in (Phase.READY, Phase.MISSION) and tel.px4_main_mode != ids.PX4_MAIN_MODE_OFFBOARD:
             # A failsafe (PX4: offboard loss -> AUTO_RTL) or a pilot has the vehicle now.
             raise AutopilotTookOver(self.name, tel.px4_main_mode, tel.px4_sub_mode)

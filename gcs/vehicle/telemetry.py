@@ -6,6 +6,10 @@ origin and the site are known its position is None. Attitude q rotates NED into 
 frames' rotation, ~1e-5 rad across a field, is not applied). Times: `*_time_s` are the
 vehicle's own stamps (time_boot_ms / 1000: each vehicle's own boot clock, so stamps of two
 vehicles are not comparable); `last_heartbeat_s` is ground-station Clock time.
+
+Order: a stamped sample (`SAMPLE_STAMPS`) older than, or as old as, the newest of its type
+already applied is dropped and counted in `TelemetryTracker.freshness.stale`; a large step back
+after a silence is a reboot and is applied (the rule: `gcs.vehicle.freshness`).
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from typing import Any
 from flightmath.geodesy import GeoPoint
 from gcs.mavlink import ids
 from gcs.vehicle.frames import SiteReference, VehicleFrame
+from gcs.vehicle.freshness import SampleFreshness, Verdict
 from gcs.vehicle.velocity import VelocityBiasObserver
 
 log = logging.getLogger(__name__)
@@ -192,6 +197,14 @@ HANDLERS: dict[str, Handler] = {
     },
 }  # fmt: skip
 
+# The samples judged by their own stamp (vehicle time, s): the streamed state, stamped when it
+# was measured. GPS_GLOBAL_ORIGIN and HOME_POSITION carry the time their value was set and are
+# repeated unchanged with it, so a repeat is no news but no fault either: they are not judged.
+SAMPLE_STAMPS: dict[str, Callable[[Any], float]] = {
+    "LOCAL_POSITION_NED": lambda msg: msg.time_boot_ms / 1000.0,
+    "ATTITUDE_QUATERNION": lambda msg: msg.time_boot_ms / 1000.0,
+}
+
 
 class TelemetryTracker:
     """Applies inbound messages through `HANDLERS`; counts, and logs once, unknown types.
@@ -210,6 +223,7 @@ class TelemetryTracker:
         self.home_local_ned_m: Vec3 | None = None
         self.now_s = 0.0
         self.unhandled: dict[str, int] = {}
+        self.freshness = SampleFreshness()
 
     def apply(self, msg_type: str, msg: Any, now_s: float) -> VehicleTelemetry:
         handler = HANDLERS.get(msg_type)
@@ -219,6 +233,16 @@ class TelemetryTracker:
             self.unhandled[msg_type] = self.unhandled.get(msg_type, 0) + 1
             return self.telemetry
         self.now_s = now_s
+        stamp = SAMPLE_STAMPS.get(msg_type)
+        if stamp is not None:
+            t_s = stamp(msg)
+            verdict = self.freshness.judge(msg_type, t_s, now_s)
+            if verdict is Verdict.STALE:
+                return self.telemetry
+            if verdict is Verdict.REBOOT:
+                log.warning("vehicle %d: %s stamp went back to %.3f s: taken as a reboot",
+                            self.telemetry.sysid, msg_type, t_s)  # fmt: skip
+                self.telemetry = _with(self.telemetry, time_s=None)  # the old boot's stamps are void
         self.telemetry = handler(self.telemetry, msg, self)
         return self.telemetry
 

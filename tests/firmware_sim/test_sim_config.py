@@ -11,10 +11,13 @@ from pathlib import Path
 import pytest
 from sim_mav_client import Client
 from sim_testkit import free_port_block
+from typer.testing import CliRunner
 
+from firmware_sim import cli
 from firmware_sim.cli import build_config
-from firmware_sim.config import ClockConfig, ImpairmentConfig, NetworkConfig
+from firmware_sim.config import ClockConfig, ImpairmentConfig, LinkImpairment, NetworkConfig
 from firmware_sim.config_toml import ConfigError, load
+from firmware_sim.impairment_config import link_impairment
 
 GOOD = """
 seed = 3
@@ -71,11 +74,77 @@ def test_config_errors_name_file_key_and_expectation(tmp_path: Path, text: str,
 
 def test_cli_options_override_the_file(tmp_path: Path) -> None:
     impairment = ImpairmentConfig(loss_prob=0.2)
-    config = build_config(4, _write(tmp_path, GOOD), NetworkConfig(), ClockConfig(), None,
-                          impairment)
+    config = build_config(
+        4, _write(tmp_path, GOOD), NetworkConfig(), ClockConfig(), None, LinkImpairment(impairment, "down")
+    )
     assert len(config.vehicles) == 4 and config.seed == 3
     assert config.vehicles[3].spawn_ned_m == (0.0, 6.0, 0.0) and config.vehicles[3].mass_kg == 0.5
     assert all(v.impairment == impairment for v in config.vehicles)
+    assert all(v.uplink_impairment == ImpairmentConfig() for v in config.vehicles)
+
+
+UPLINK = """
+[defaults.uplink_impairment]
+loss_prob = 0.2
+burst_len = 4
+[[vehicles]]
+[vehicles.uplink_impairment]
+outages_s = [[10.0, 11.5]]
+"""
+
+
+def test_uplink_impairments_are_read_from_the_file_and_merged_over_the_defaults(tmp_path: Path) -> None:
+    loaded = load(_write(tmp_path, UPLINK))
+    up = loaded.vehicles[0].uplink_impairment
+    assert up == ImpairmentConfig(loss_prob=0.2, burst_len=4.0, outages_s=((10.0, 11.5),))
+    assert loaded.vehicles[0].impairment == ImpairmentConfig()
+    assert loaded.default_vehicle(1).uplink_impairment == ImpairmentConfig(loss_prob=0.2, burst_len=4.0)
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        (
+            "[[vehicles]]\n[vehicles.uplink_impairment]\nloss_prob = 1.0\n",
+            r"vehicles\[0\]\.uplink_impairment\.loss_prob: expected a probability in \[0, 1\), got 1\.0",
+        ),
+        (
+            "[defaults.impairment]\nloss_prob = 0.9\nburst_len = 2\n",
+            r"defaults\.impairment\.burst_len: expected 1 or at least",
+        ),
+        (
+            "[defaults.uplink_impairment]\noutages_s = [1, 2]\n",
+            r"defaults\.uplink_impairment\.outages_s: expected a list of \[start_s, end_s\] pairs",
+        ),
+    ],
+)
+def test_bad_impairment_values_in_the_file_name_the_key(tmp_path: Path, text: str, expected: str) -> None:
+    with pytest.raises(ConfigError, match=expected) as err:
+        load(_write(tmp_path, text)).default_vehicle(0)
+    assert "vehicles.toml" in str(err.value)
+
+
+def test_direction_up_impairs_only_what_the_vehicles_receive() -> None:
+    link = link_impairment("up", loss=0.1, burst_len=3.0, default_direction="down")
+    config = build_config(2, None, NetworkConfig(), ClockConfig(), None, link)
+    lossy = ImpairmentConfig(loss_prob=0.1, burst_len=3.0)
+    assert all(v.uplink_impairment == lossy and v.impairment == ImpairmentConfig() for v in config.vehicles)
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["--loss", "1.5"], "--loss: expected a probability in [0, 1), got 1.5"),
+        (["--latency-ms", "-1", "--direction", "up"], "--latency-ms: expected a finite delay ≥ 0 ms"),
+        (["--reorder", "0.1", "--direction", "sideways"], "--direction: expected both, down or up"),
+    ],
+)
+def test_bad_impairment_options_exit_2_naming_the_option(
+    args: list[str], expected: str, caplog: pytest.LogCaptureFixture
+) -> None:
+    result = CliRunner().invoke(cli.app, args)
+    assert result.exit_code == 2
+    assert expected in caplog.text
 
 
 @pytest.mark.timeout(30)

@@ -239,6 +239,7 @@ def test_only_a_delayed_frame_wakes_the_emission_loop() -> None:
     fleet.vehicles[0].send(fleet.vehicles[0].api_link, statustext)
     assert fleet._next_emission_us > 0 and transports[0].sent  # sent at once, no wake
     fleet.vehicles[1].send(fleet.vehicles[1].api_link, statustext)
-    assert fleet._next_emission_us == 0  # held 3 ms: the loop must look at every step
     api = fleet.vehicles[1].api_link
     assert api.outbox.next_release_us == fleet.sim_time_us + 3000
+    # Held 3 ms, as the first streams are: the loop looks then (a wake only when it would be late).
+    assert fleet._next_emission_us <= api.outbox.next_release_us

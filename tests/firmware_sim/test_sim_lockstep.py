@@ -107,3 +107,24 @@ def test_a_killed_vehicle_leaves_the_wait_set_without_costing_a_timeout() -> Non
         assert time.monotonic() - start < 2.0  # not a single 2 s timeout
         assert fleet.fleet.lockstep.wait_set == {0}
         assert fleet.fleet.lockstep.timeouts == 0
+
+
+def test_held_at_start_the_fleet_waits_for_a_late_client_and_shows_it_t_0_first() -> None:
+    clock = ClockConfig(
+        mode="lockstep", lockstep_period_ms=PERIOD_MS, lockstep_timeout_ms=200, lockstep_hold_at_start=True
+    )
+    config = fleet_config(2, clock)
+    with FleetThread(config) as fleet:
+        time.sleep(0.5)  # no client yet: its first requests go nowhere
+        assert fleet.sim_time_s() == 0.0
+        client = LockstepClient(config.network.api_remote_base_port, 2, lambda i, t: [])
+        try:
+            client.run_until(1.0)
+        finally:
+            client.close()
+        assert fleet.fleet.lockstep.timeouts == 0 and fleet.fleet.lockstep.wait_set == {0, 1}
+    parser = M.MAVLink(None)
+    for received in client.received:
+        first = parser.parse_buffer(received[0])[0]
+        assert first.get_type() == "TIMESYNC" and (first.tc1, first.ts1) == (0, 0)
+        assert len(received) > 50  # then the telemetry, from t = 0 on

@@ -6,6 +6,7 @@ from gcs.control.graph import (
     GraphError,
     augmented_laplacian,
     check_nonsingular_m_matrix,
+    cut_off_nodes,
     laplacian,
     lemma22_weights,
 )
@@ -35,6 +36,15 @@ def test_disconnected_graph_is_rejected_by_name():
     edges = EdgeList.undirected(3, [(0, 1, 1.0)])  # node 2 alone
     with pytest.raises(GraphError, match="cluster of leader l9"):
         check_nonsingular_m_matrix(augmented_laplacian(edges, np.array([1.0, 0, 0])), "cluster of leader l9")
+    with pytest.raises(GraphError, match=r"smallest eigenvalue 0\): .*\(f3 has none;"):
+        lbar = augmented_laplacian(edges, np.array([1.0, 0, 0]))
+        check_nonsingular_m_matrix(lbar, "cluster of leader l9", ["f1", "f2", "f3"])
+
+
+def test_cut_off_nodes_are_those_without_a_path_to_a_pinned_one():
+    edges = EdgeList.undirected(5, [(0, 1, 1.0), (1, 2, 0.5), (3, 4, 2.0)])
+    assert cut_off_nodes(augmented_laplacian(edges, np.array([0, 0, 1.0, 0, 0]))) == [3, 4]
+    assert cut_off_nodes(augmented_laplacian(edges, np.array([0, 0, 1.0, 0, 1.0]))) == []
 
 
 def test_unpinned_graph_is_rejected():

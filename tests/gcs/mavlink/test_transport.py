@@ -1,6 +1,7 @@
 """The UDP link on loopback (ephemeral ports only) and the channel's counters and tap."""
 
 import asyncio
+import re
 
 import pytest
 
@@ -20,6 +21,22 @@ def test_url_parsing():
     for bad in ("tcp://1.2.3.4:5", "udpin://0.0.0.0", "14540"):
         with pytest.raises(ValueError, match="bad link URL"):
             LinkUrl.parse(bad)
+    assert LinkUrl.parse("udpin://127.0.0.1:0").port == 0  # bind anywhere (a test's server)
+
+
+@pytest.mark.parametrize(
+    ("url", "problem"),
+    [
+        ("udpin://0.0.0.0:65536", "port 65536 out of range"),
+        ("udp://h:-1", "port '-1' is not a number"),
+        ("udp://h:1:2", "port '1:2' is not a number"),
+        ("udpin://[::1]", "no port"),
+        ("udpout://10.0.0.2:0", "cannot send to port 0"),
+    ],
+)
+def test_bad_url_errors_name_the_url_and_the_problem(url, problem):
+    with pytest.raises(ValueError, match=rf"bad link URL '{re.escape(url)}': {re.escape(problem)}"):
+        LinkUrl.parse(url)
 
 
 async def _wait_for(pred, timeout_s=2.0):
@@ -117,3 +134,26 @@ async def _fake_link_loss_is_seeded_and_latency_delays():
     a.send(b"x")
     assert got == []
     await _wait_for(lambda: got, timeout_s=1.0)
+
+
+def test_channel_counts_loss_reordering_and_duplication_per_sender():
+    """Frames on the wire, delivered late and twice: every frame is handed on, in arrival
+    order, and each sender's numbers are judged on their own (two components of one system
+    interleaving their numbers are no loss)."""
+    gcs_end, vehicle_end = FakeLink.pair()
+    frames = []
+    channel = MavlinkChannel(gcs_end, SimClock(), on_frame=frames.append)
+    autopilot, camera, other = Encoder(sysid=3, compid=1), Encoder(sysid=3, compid=100), Encoder(sysid=7)
+    sent = [autopilot.heartbeat() for _ in range(300)]  # 0..255, 0..43: across the wrap
+    camera_frames = [camera.heartbeat() for _ in range(300)]
+    order = [1, 0, 2, 3, 3, 5, 4, 8, 7, *range(9, 300)]  # 6 lost, 0/1, 4/5, 7/8 swapped, 3 twice
+    for i in order:
+        vehicle_end.send(sent[i])
+        vehicle_end.send(camera_frames[i])
+    vehicle_end.send(other.heartbeat())
+    c = channel.counters()
+    assert c.frames_received == 2 * len(order) + 1 == len(frames)
+    assert [f.seq for f in frames[:6:2]] == [1, 0, 2]
+    assert c.of(3).lost == 2 and c.of(3).reordered == 6 and c.of(3).duplicated == 2
+    assert c.lost_by_sysid == {3: 2, 7: 0} and c.of(42).lost == 0
+    assert (c.frames_lost, c.frames_reordered, c.frames_duplicated) == (2, 6, 2)

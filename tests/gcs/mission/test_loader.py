@@ -4,7 +4,6 @@ from pathlib import Path
 import pytest
 
 from gcs.control.graph import GraphError
-from gcs.control.hierarchy import build_hierarchy
 from gcs.mission import MissionConfigError, load_mission, resolve_mission_path
 
 TRIANGLE = resolve_mission_path("triangle")
@@ -50,10 +49,19 @@ def test_edge_to_unknown_follower(tmp_path):
         load_mission(variant(tmp_path, 'edges = [["f1", "f2"]]', 'edges = [["f1", "f9"]]'))
 
 
-def test_disconnected_cluster_is_rejected_naming_it(tmp_path):
+def test_disconnected_cluster_is_rejected_naming_file_and_cluster(tmp_path):
     path = variant(tmp_path, 'edges = [["f5", "f6"], ["f6", "f7"]]', 'edges = [["f5", "f6"]]')
-    with pytest.raises(GraphError, match="cluster of leader l3"):
-        build_hierarchy(load_mission(path))
+    with pytest.raises(
+        MissionConfigError, match=r"m\.toml: cluster of leader l3: .*path to its leader"
+    ) as err:
+        load_mission(path)
+    assert isinstance(err.value.__cause__, GraphError)
+
+
+def test_leader_graph_without_a_path_to_l0_is_rejected(tmp_path):
+    path = variant(tmp_path, "b = 1.0", "b = 0.0")
+    with pytest.raises(MissionConfigError, match=r"m\.toml: leader graph \(L \+ B\)"):
+        load_mission(path)
 
 
 def test_unknown_mission_name_lists_known():

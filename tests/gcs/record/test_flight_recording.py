@@ -78,6 +78,18 @@ def test_a_bad_message_fails_its_schema(decoded):
         jsonschema.validate({**obj, "q_wxyz": [1.0, 0.0, 0.0]}, schema)
 
 
+def test_the_summary_records_every_link_counter_of_every_vehicle(flight, decoded):
+    _, result = flight
+    [(_, _, schema, summary)] = [d for d in decoded if d[0] == "/flight/summary"]
+    assert summary["messages"] == result.messages and set(summary["messages"]) == set(MISSION.agent_names)
+    for counts in summary["messages"].values():
+        assert set(counts) == {"sent", "received", "lost", "reordered", "duplicated", "stale"}
+    l1 = summary["messages"]["l1"]
+    for broken in ({k: v for k, v in l1.items() if k != "stale"}, {**l1, "reordered": -1}):
+        with pytest.raises(jsonschema.ValidationError):
+            jsonschema.validate({**summary, "messages": {"l1": broken}}, schema)
+
+
 def test_every_tick_records_each_agents_inputs_outputs_and_setpoint(flight, decoded):
     _, result = flight
     ticks = len(result.trace.t_s)

@@ -49,11 +49,9 @@ def test_the_summary_has_the_numbers_of_the_flight_summary(flight, report):
     for key in ("settle_time_s", "steady_formation_error_m", "follower_velocity_error_m_s",
                 "min_separation_m", "min_beta", "messages", "phases", "saturated_follower_ticks",
                 "limited_setpoint_ticks"):  # fmt: skip
-        got, want = recorded[key], live[key]
-        if key == "messages":  # the link's loss count is not in the raw frames
-            got = {n: {k: v for k, v in m.items() if k != "lost"} for n, m in got.items()}
-            want = {n: {k: v for k, v in m.items() if k != "lost"} for n, m in want.items()}
-        assert got == want, key
+        # messages: sent and received counted from the raw frames, the link's and the
+        # telemetry's judgement (lost, reordered, duplicated, stale) from the recorded summary
+        assert recorded[key] == live[key], key
     text = (report / "summary.md").read_text()
     settle = live["settle_time_s"][str(MISSION.objectives.settle_threshold_m)]
     assert f"{settle:.4g} s" in text

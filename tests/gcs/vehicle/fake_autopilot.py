@@ -26,6 +26,7 @@ class FakeAutopilot:
     auto_disarm_s: float | None = 1.0
     speed_m_s: float = 3.0
     silent: bool = False  # stops sending everything (a vehicle gone)
+    heartbeat_lost: bool = False  # its HEARTBEATs lost on the link, the rest arrives
     origin_offset_ned_m: tuple[float, float, float] = (0.6, -0.4, 0.2)
     sends_origin: bool = True  # GPS_GLOBAL_ORIGIN once its stream is configured
     refuse: dict[int, int] = field(default_factory=dict)  # command -> MAV_RESULT
@@ -65,7 +66,7 @@ class FakeAutopilot:
         if self.silent:
             return []
         out = []
-        if self.t_s - self._last_hb_s >= 1.0:
+        if self.t_s - self._last_hb_s >= 1.0 and not self.heartbeat_lost:
             self._last_hb_s = self.t_s
             base = 1 | (128 if self.armed else 0)
             custom = self.main_mode << 16 | self.sub_mode << 24

@@ -7,7 +7,7 @@ from fake_autopilot import FAKE_SITE, FakeAutopilot
 from harness import Flight, config, fly_to_ready
 
 from flightmath.geodesy import FrameTransform
-from gcs.vehicle.commands import CommandRefused, CommandTimeout, PhaseTimeout, VehicleLost
+from gcs.vehicle.commands import CommandRefused, CommandTimeout, PhaseTimeout, VehicleLost, VehicleUnseen
 from gcs.vehicle.config import Phase
 from gcs.vehicle.frames import SiteReference
 
@@ -115,7 +115,7 @@ def test_unacknowledged_command_is_retried_then_times_out():
 
 def test_silent_vehicle_is_lost_and_the_others_fly_on():
     aps = [FakeAutopilot(sysid=1), FakeAutopilot(sysid=2)]
-    flight = Flight.make([config("a", 1, heartbeat_timeout_s=2.0), config("b", 2)], aps)
+    flight = Flight.make([config("a", 1, lost_after_s=2.0), config("b", 2)], aps)
     fly_to_ready(flight)
     aps[0].silent = True
     flight.run(400, lambda t: flight.vehicles[0].phase is Phase.LOST)
@@ -127,6 +127,15 @@ def test_silent_vehicle_is_lost_and_the_others_fly_on():
     lost.request_land()  # no-op: a lost vehicle is left to its failsafe
     flight.run(1500, lambda t: other.phase is Phase.DONE)
     assert other.phase is Phase.DONE and lost.phase is Phase.LOST
+
+
+def test_telemetry_without_heartbeats_keeps_a_vehicle():
+    ap = FakeAutopilot(sysid=1)
+    flight = Flight.make([config("a", 1, lost_after_s=2.0)], [ap])
+    fly_to_ready(flight)
+    ap.heartbeat_lost = True  # a lossy link can miss a 1 Hz HEARTBEAT for seconds
+    flight.run(250, lambda t: False)  # 5 s
+    assert flight.vehicles[0].phase is Phase.READY
 
 
 def test_disarms_itself_when_the_autopilot_does_not():
@@ -147,11 +156,30 @@ def test_sysid_is_adopted_from_the_first_autopilot_heartbeat():
 
 
 def test_land_before_arming_is_just_done():
-    ap = FakeAutopilot(sysid=1, silent=True)
-    flight = Flight.make([config()], [ap])
+    flight = Flight.make([config()], [FakeAutopilot(sysid=1)])
     vehicle = flight.vehicles[0]
+    flight.run(50, lambda t: vehicle.phase is Phase.CONFIGURE)
     vehicle.request_land()
-    assert vehicle.phase is Phase.DONE
+    assert vehicle.phase is Phase.DONE and vehicle.error is None
+
+
+def test_land_before_the_first_heartbeat_is_unseen_not_done():
+    flight = Flight.make([config()], [FakeAutopilot(sysid=1, silent=True)])
+    vehicle = flight.vehicles[0]
+    vehicle.request_land()  # e.g. Ctrl-C while discovering: it never flew, so it is not DONE
+    assert vehicle.phase is Phase.UNSEEN and vehicle.phase.terminal
+    assert isinstance(vehicle.error, VehicleUnseen)
+
+
+def test_a_vehicle_never_heard_from_is_unseen_after_the_discovery_timeout():
+    aps = [FakeAutopilot(sysid=1, silent=True), FakeAutopilot(sysid=2)]  # b's periods drive time
+    flight = Flight.make([config("a", 1, discover_timeout_s=2.0), config("b", 2)], aps)
+    flight.run(400, lambda t: flight.vehicles[0].phase is not Phase.DISCOVER)
+    unseen, heard = flight.vehicles
+    assert unseen.phase is Phase.UNSEEN and isinstance(unseen.error, VehicleUnseen)
+    assert 2.0 < unseen.error.waited_s <= 2.0 + 0.021  # on the flight's (simulated) clock
+    assert str(unseen.error).startswith("vehicle a: never heard: no heartbeat in 2.0")
+    assert heard.phase not in (Phase.DISCOVER, Phase.UNSEEN)
 
 
 def test_mission_only_from_ready():

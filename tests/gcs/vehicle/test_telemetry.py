@@ -125,3 +125,55 @@ def test_the_per_frame_copy_is_dataclasses_replace():
     changes = {"pos_ned_m": (1.0, 2.0, 3.0), "time_s": 4.0, "armed": False}
     assert _with(tel, **changes) == dataclasses.replace(tel, **changes)
     assert tel.pos_ned_m is None  # the original is untouched
+
+
+def _placed_tracker() -> TelemetryTracker:
+    """A tracker whose own EKF origin is the mission's site, so positions read back as sent."""
+    tracker = TelemetryTracker(1)
+    origin = mav.MAVLink_gps_global_origin_message(473977420, 85455940, 488000)
+    tracker.apply("GPS_GLOBAL_ORIGIN", origin, 0.0)
+    return tracker
+
+
+def _position(t_ms: int, north_m: float):
+    return mav.MAVLink_local_position_ned_message(t_ms, north_m, 0.0, -1.0, 1.0, 0.0, 0.0)
+
+
+def test_a_position_older_than_the_newest_is_not_applied():
+    tracker = _placed_tracker()
+    tracker.apply("LOCAL_POSITION_NED", _position(1020, 2.0), 0.0)
+    tel = tracker.apply("LOCAL_POSITION_NED", _position(1000, 1.0), 0.0)  # sent first, arrived late
+    assert tel.pos_ned_m == pytest.approx((2.0, 0.0, -1.0), abs=1e-6)
+    assert tel.pos_time_s == tel.time_s == 1.02
+    assert tracker.freshness.stale == 1
+    tel = tracker.apply("LOCAL_POSITION_NED", _position(1020, 2.0), 0.0)  # a duplicate
+    assert tracker.freshness.stale == 2
+    assert tracker.apply("LOCAL_POSITION_NED", _position(1040, 3.0), 0.0).pos_ned_m[0] == pytest.approx(3.0)
+
+
+def test_a_late_attitude_is_dropped_and_does_not_hold_back_positions():
+    tracker = _placed_tracker()
+    q = mav.MAVLink_attitude_quaternion_message
+    tracker.apply("ATTITUDE_QUATERNION", q(2000, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), 0.0)
+    tel = tracker.apply("ATTITUDE_QUATERNION", q(1900, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0), 0.0)
+    assert tel.q_wxyz == (1.0, 0.0, 0.0, 0.0) and tel.att_time_s == 2.0
+    tel = tracker.apply("LOCAL_POSITION_NED", _position(1950, 1.0), 0.0)  # older, but of its own kind
+    assert tel.pos_time_s == 1.95 and tel.time_s == 2.0
+
+
+def test_a_reboot_restarts_the_stamps():
+    tracker = _placed_tracker()
+    tracker.apply("LOCAL_POSITION_NED", _position(60_000, 2.0), 10.0)
+    tel = tracker.apply("LOCAL_POSITION_NED", _position(1_500, 5.0), 13.0)  # 3 s silent, booted again
+    assert tel.pos_ned_m[0] == pytest.approx(5.0) and tel.pos_time_s == tel.time_s == 1.5
+    assert (tracker.freshness.reboots, tracker.freshness.stale) == (1, 0)
+
+
+def test_the_vehicle_counts_its_stale_samples():
+    ap = FakeAutopilot(sysid=1)
+    vehicle = Vehicle(VehicleConfig("v", (0, 0, -1), sysid=1), SimClock())
+    first, second = frames_from(ap), frames_from(ap)
+    for f in second + second + first:  # a period repeated, then the one before it late
+        vehicle.on_message(f)
+    assert vehicle.telemetry.pos_time_s == pytest.approx(0.04)
+    assert vehicle.stale_samples == 4  # position and attitude of each of the two

@@ -1,0 +1,18 @@
+"""The summary table `gcs fly` prints: every link counter of every vehicle."""
+
+from rich.console import Console
+
+from gcs.flight.session import _table
+
+
+def test_the_table_shows_each_vehicles_link_and_telemetry_counts():
+    counts = {"sent": 12, "received": 34, "lost": 1, "reordered": 2, "duplicated": 3, "stale": 4}
+    summary = {
+        "real_time_factor": 2.0, "saturated_follower_ticks": 0, "phases": {"l0": "done"},
+        "messages": {"l0": counts},
+    }  # fmt: skip
+    console = Console(width=200, record=True)
+    console.print(_table("triangle", {"finite-time": summary}))
+    row = next(line for line in console.export_text().splitlines() if "l0:" in line)
+    assert "sent / received / lost / reordered / duplicated / stale" in row
+    assert "12 / 34 / 1 / 2 / 3 / 4" in row

@@ -18,8 +18,8 @@ def _losses(rows: list[dict[str, Any]]) -> list[float]:
     return sorted({r["loss"] for r in rows})
 
 
-def _cm(value: float | None) -> str:
-    return "—" if value is None else f"{100 * value:.2g}"
+def _mm(value: float | None) -> str:
+    return "—" if value is None else f"{1000 * value:.2g}"
 
 
 def _settle(row: dict[str, Any], threshold: str = "0.05") -> str:
@@ -28,7 +28,7 @@ def _settle(row: dict[str, Any], threshold: str = "0.05") -> str:
 
 
 def heat_maps(rows: list[dict[str, Any]], folder: Path) -> list[Path]:
-    """One figure: steady formation error per cell (colour, log scale), annotated with it in cm
+    """One figure: steady formation error per cell (colour, log scale), annotated with it in mm
     and the settle time at 5 cm; a panel per law and compensation setting."""
     import matplotlib
 
@@ -39,7 +39,7 @@ def heat_maps(rows: list[dict[str, Any]], folder: Path) -> list[Path]:
 
     panels = sorted({(r["law"], r["compensation"]) for r in rows}, key=lambda p: (p[0], not p[1]))
     columns, losses = _columns(rows), _losses(rows)
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.0 * len(panels), 3.8), squeeze=False)
     norm = LogNorm(vmin=1e-4, vmax=3.0)
     image = None
     for ax, (law, comp) in zip(axes[0], panels, strict=True):
@@ -50,13 +50,15 @@ def heat_maps(rows: list[dict[str, Any]], folder: Path) -> list[Path]:
             i, j = losses.index(r["loss"]), columns.index((r["latency_ms"], r["jitter_ms"]))
             grid[i, j] = max(r["steady_formation_error_m"] or math.nan, 1e-4)
             lost = " lost" if r["vehicles_lost"] else ""
-            ax.text(j, i, f"{_cm(r['steady_formation_error_m'])} cm\n{_settle(r)}{lost}", ha="center",
-                    va="center", fontsize=7)  # fmt: skip
+            steady_mm = 1000 * (r["steady_formation_error_m"] or math.nan)
+            ax.text(j, i, f"{steady_mm:.2g} mm\n{_settle(r)} s{lost}", ha="center", va="center",
+                    fontsize=6.5)  # fmt: skip
         image = ax.imshow(grid, norm=norm, cmap="viridis_r", aspect="auto")
         ax.set_xticks(range(len(columns)), [f"{a:g}+{b:g}" for a, b in columns], fontsize=7)
         ax.set_yticks(range(len(losses)), [f"{100 * x:g} %" for x in losses], fontsize=7)
         ax.set_xlabel("latency + jitter, ms")
-        ax.set_ylabel("loss, both ways")
+        if ax is axes[0][0]:
+            ax.set_ylabel("loss, both ways")
         ax.set_title(f"{law}, compensation {'on' if comp else 'off'}", fontsize=9)
     fig.colorbar(image, ax=axes[0].tolist(), label="steady formation error, m")
     folder.mkdir(parents=True, exist_ok=True)
@@ -74,7 +76,7 @@ def markdown_table(report: dict[str, Any]) -> str:
         f"{len(report['cells'])} lockstep flights in {report['wall_s'] / 60:.0f} min.",
         "",
         "| law | compensation | loss | latency + jitter, ms | settle 5 cm, s | settle 1 cm, s "
-        "| steady error, cm | follower vel. error, m/s | min separation, m | lost "
+        "| steady error, mm | follower vel. error, m/s | min separation, m | lost "
         "| frames lost / reordered / duplicated | objectives |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
@@ -83,7 +85,7 @@ def markdown_table(report: dict[str, Any]) -> str:
         lines.append(
             f"| {r['law']} | {'on' if r['compensation'] else 'off'} | {100 * r['loss']:g} % "
             f"| {r['latency_ms']:g} + {r['jitter_ms']:g} | {_settle(r)} | {_settle(r, '0.01')} "
-            f"| {_cm(r['steady_formation_error_m'])} | {r['follower_velocity_error_m_s']:.3f} "
+            f"| {_mm(r['steady_formation_error_m'])} | {r['follower_velocity_error_m_s']:.3f} "
             f"| {r['min_separation_m']:.3f} | {', '.join(r['vehicles_lost']) or 'none'} "
             f"| {f['lost']} / {f['reordered']} / {f['duplicated']} "
             f"| {'held' if not r['objectives_failed'] else r['objectives_failed'][0]} |"

@@ -30,7 +30,8 @@ class StatePredictor:
         self._horizon = np.asarray(config.horizon_paper_s, dtype=np.float64)
         self._drag = drag_1_s
         self._max_age_s = config.max_sample_age_s if config.latency else 0.0
-        self._history = CommandHistory(names, float(self._horizon.max()) + 2 * self._max_age_s)
+        self._align_max_s = config.max_sample_age_s  # the figures of merit's, with or without
+        self._history = CommandHistory(names, float(self._horizon.max()) + 2 * self._align_max_s)
 
     def predict(
         self,
@@ -63,10 +64,10 @@ class StatePredictor:
         """Each measurement carried from when it was taken to now (no actuation horizon): where
         the aircraft are at this tick, for the figures of merit, which compare aircraft at one
         instant (a sample lost on the link leaves an aircraft's latest one a period or more old)."""
-        if not own or not self._history or self._max_age_s <= 0:
+        if not own or not self._history or self._align_max_s <= 0:
             return own
         names = list(own)
-        ages = np.minimum([sample_age_s.get(n, 0.0) for n in names], self._max_age_s)
+        ages = np.minimum([sample_age_s.get(n, 0.0) for n in names], self._align_max_s)
         if not ages.any():
             return own
         weights = window_weights(self._history.sent_s(), now_s, np.zeros(3), self._drag, ages)

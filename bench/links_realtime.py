@@ -3,8 +3,8 @@ process of its own (the paper's model, impaired both ways), as a user flies an e
 
     .venv/bin/python -m bench.links_realtime [--json F]
 
-Cells: the clean link, 20 % loss + 50 ms + 10 ms jitter, 5 % + 20 ms + 5 ms, 10 ms jitter alone;
-each 25 s of mission on the wall clock (about 80 s with take-off and landing).
+With the latency compensation on. Cells: the clean link, 20 % loss + 50 ms + 10 ms jitter,
+5 % + 20 ms + 5 ms, 10 ms jitter alone; each 25 s of mission on the wall clock (about 80 s with take-off and landing).
 """
 
 from __future__ import annotations
@@ -52,7 +52,9 @@ def fly_cell(impairment: tuple[float, float, float]) -> dict[str, Any]:
     proc.start()
     try:
         urls = tuple(f"udpin://127.0.0.1:{api + i}" for i in range(11))
-        opts = FlyOptions(mission, duration_s=DURATION_S, connect=urls, lockstep=False)
+        opts = FlyOptions(
+            mission, duration_s=DURATION_S, connect=urls, lockstep=False, latency_compensation=True
+        )
         result = asyncio.run(fly(opts))
     finally:
         stop.set()

@@ -157,8 +157,11 @@ def fly_command(
         bool, typer.Option(help="Compensate unmodelled accelerations (mission [disturbance_observer]).")
     ] = True,
     latency_compensation: Annotated[
-        bool, typer.Option(help="Predict each sample from when it was taken (mission [prediction] latency).")
-    ] = True,
+        bool | None,
+        typer.Option(
+            help="Predict each sample from when it was taken (default: the mission's prediction.latency)."
+        ),
+    ] = None,
     ideal_mock: Annotated[
         bool, typer.Option(help="The mock as the paper's model: no actuation delay, no estimator error.")
     ] = False,

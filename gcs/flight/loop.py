@@ -63,7 +63,8 @@ class FlightLoop:
         self.flog = FlightLog(opts.recorder, mission, hierarchy)
         self.last_u: dict[str, np.ndarray] = {}
         p = mission.prediction
-        p = dataclasses.replace(p, latency=p.latency and opts.latency_compensation)
+        if opts.latency_compensation is not None:  # the command line's, over the mission's
+            p = dataclasses.replace(p, latency=opts.latency_compensation)
         use = p.enabled and opts.prediction and (max(p.horizon_paper_s) > 0 or p.latency)
         drag = mission.vehicle.drag_per_mass_1_s
         self.predictor = StatePredictor(mission.agent_names, p, drag) if use else None

@@ -56,7 +56,7 @@ class FlyOptions:
     lockstep: bool = True
     prediction: bool = True  # False: the mission's prediction stage off (measure its benefit)
     disturbance_observer: bool = True  # False: its disturbance-compensation stage off
-    latency_compensation: bool = True  # False: predict from now, not from when samples were taken
+    latency_compensation: bool | None = None  # None: the mission's [prediction] latency
     duration_s: float | None = None
     connect: tuple[str, ...] = ()  # empty: start the vehicles of `autopilot`
     autopilot: AutopilotKind = "mock"  # the in-process mock fleet, or PX4 SIH processes

@@ -52,7 +52,7 @@ class FlySettings:
     px4_sih_dir: Path | None = None
     prediction: bool = True  # the mission's prediction stage (off: measure what it brings)
     disturbance_observer: bool = True
-    latency_compensation: bool = True  # the prediction from when each sample was taken
+    latency_compensation: bool | None = None  # None: the mission's [prediction] latency
     ideal_mock: bool = False
     discovery_timeout_s: float = 30.0  # on the flight's clock; lockstep's first period: wall time
     link_impairment: LinkImpairment | None = None  # the mock fleet's impaired links (--link-*)

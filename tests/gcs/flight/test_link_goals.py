@@ -50,7 +50,10 @@ def test_five_percent_20_ms_5_ms_keeps_the_error_under_a_centimetre():
     assert s["steady_formation_error_m"] <= 0.01
 
 
-@pytest.mark.xfail(strict=True, reason="measured 0.113 m against 0.147 m unimpaired (goal: -2 cm); docs/links.md")
+MISSED = "measured 0.113 m against 0.147 m unimpaired (goal: -2 cm); docs/links.md"
+
+
+@pytest.mark.xfail(strict=True, reason=MISSED)
 def test_five_percent_20_ms_5_ms_keeps_the_separation_within_2_cm(clean):
     s = _fly(0.05, 20.0, 5.0)
     assert s["min_separation_m"] >= clean["min_separation_m"] - 0.02

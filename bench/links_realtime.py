@@ -4,7 +4,8 @@ process of its own (the paper's model, impaired both ways), as a user flies an e
     .venv/bin/python -m bench.links_realtime [--json F]
 
 With the latency compensation on. Cells: the clean link, 20 % loss + 50 ms + 10 ms jitter,
-5 % + 20 ms + 5 ms, 10 ms jitter alone; each 25 s of mission on the wall clock (about 80 s with take-off and landing).
+5 % + 20 ms + 5 ms, 10 ms jitter alone; each 25 s of mission on the wall clock (about 80 s
+with take-off and landing).
 """
 
 from __future__ import annotations

@@ -135,9 +135,9 @@ class Prediction:
     vertical_s: float = 0.05
     # Carry each sample from when it was measured (its age through the link's clock sync), not
     # from now; ages above the cap are taken as the cap (a link that late is not predicted over).
-    # Off by default: PX4 SIH's position stamps lag its TIMESYNC clock by ~0.12 s on loopback,
-    # which the actuation horizon above (measured on PX4 SIH) already absorbs; compensating that
-    # too doubled the triangle's settle time there (docs/links.md). On for a slow link.
+    # Off by default: on PX4 SIH over loopback the horizon above (measured there without it)
+    # already covers a sample's usual age, and with it the triangle settled later (docs/links.md).
+    # On for a slow link.
     latency: bool = False
     max_sample_age_s: float = 0.3
 

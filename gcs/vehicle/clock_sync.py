@@ -4,8 +4,10 @@ We send TIMESYNC(tc1 = 0, ts1 = our time T1); the autopilot answers with tc1 = i
 and ts1 = T1, and the answer arrives at T2. With the two legs of the trip equal, the vehicle's
 clock is ahead of ours by Tv − (T1 + T2) / 2 and a frame takes (T2 − T1) / 2 to arrive. Jitter and
 queueing make legs unequal; the round trip with the least delay is the one least distorted
-(NTP's clock filter), so the clock offset is that sample's, over the last `window` answers; the
-latency a frame usually sees is half the median round trip. A
+(NTP's clock filter). Clocks also run at different rates (PX4 SIH's ran 2.3 % slower than the
+wall clock here: 0.19 s over a window of answers), so the offset is a line through the answers
+whose round trip is within `rtt_slack_s` of the fastest, over the last `window`, evaluated now;
+the latency a frame usually sees is half the median round trip. A
 vehicle's clock does not jump without a reboot, so a sample whose offset disagrees with the
 estimate by more than `reset_s` over `reset_after` answers in a row is a new clock, not noise.
 """
@@ -20,13 +22,19 @@ from dataclasses import dataclass
 class ClockSample:
     round_trip_s: float
     offset_s: float  # vehicle clock minus ours
+    at_s: float  # our clock, mid-trip
 
 
 class ClockSync:
     """Estimates `offset_s` (vehicle − ground station) and `latency_s` (one way) from round trips."""
 
-    def __init__(self, window: int = 16, reset_s: float = 1.0, reset_after: int = 3) -> None:
+    def __init__(
+        self, window: int = 16, reset_s: float = 1.0, reset_after: int = 3, rtt_slack_s: float = 0.002
+    ) -> None:
         self._samples: deque[ClockSample] = deque(maxlen=window)
+        self._rtt_slack_s = rtt_slack_s
+        self._fit: tuple[float, float] = (0.0, 0.0)  # offset = a + b (t − t_ref), t_ref below
+        self._t_ref = 0.0
         self._outstanding: deque[int] = deque(maxlen=8)  # our T1s not yet answered, ns
         self._reset_s = reset_s
         self._reset_after = reset_after
@@ -49,8 +57,9 @@ class ClockSync:
             return False
         self._outstanding.remove(ts1_ns)
         sent_s = ts1_ns / 1e9
-        sample = ClockSample(now_s - sent_s, tc1_ns / 1e9 - (sent_s + now_s) / 2.0)
-        if self._samples and abs(sample.offset_s - self.offset_s) > self._reset_s:
+        mid_s = (sent_s + now_s) / 2.0
+        sample = ClockSample(now_s - sent_s, tc1_ns / 1e9 - mid_s, mid_s)
+        if self._samples and abs(sample.offset_s - self.offset_at(mid_s)) > self._reset_s:
             self._disagreeing += 1
             if self._disagreeing < self._reset_after:
                 return True
@@ -58,15 +67,36 @@ class ClockSync:
         self._disagreeing = 0
         self._samples.append(sample)
         self.answers += 1
+        self._refit()
         return True
 
-    @property
-    def _best(self) -> ClockSample:
-        return min(self._samples, key=lambda s: s.round_trip_s)
+    def _refit(self) -> None:
+        fastest = min(s.round_trip_s for s in self._samples)
+        good = [s for s in self._samples if s.round_trip_s <= fastest + self._rtt_slack_s]
+        self._t_ref = good[-1].at_s
+        if len(good) < 3 or good[-1].at_s - good[0].at_s < 1.0:
+            best = min(good, key=lambda s: s.round_trip_s)
+            self._fit = (best.offset_s, 0.0)
+            self._t_ref = best.at_s
+            return
+        t = [s.at_s - self._t_ref for s in good]
+        y = [s.offset_s for s in good]
+        n, st, sy = len(t), sum(t), sum(y)
+        stt, sty = sum(x * x for x in t), sum(x * v for x, v in zip(t, y, strict=True))
+        rate = (n * sty - st * sy) / (n * stt - st * st)
+        self._fit = ((sy - rate * st) / n, rate)
+
+    def offset_at(self, t_s: float) -> float:
+        """The vehicle's clock minus ours at our time t."""
+        if not self._samples:
+            return 0.0
+        a, b = self._fit
+        return a + b * (t_s - self._t_ref)
 
     @property
     def offset_s(self) -> float:
-        return self._best.offset_s if self._samples else 0.0
+        """At the latest answer."""
+        return self.offset_at(self._samples[-1].at_s) if self._samples else 0.0
 
     @property
     def latency_s(self) -> float:
@@ -77,5 +107,6 @@ class ClockSync:
         return trips[len(trips) // 2] / 2.0
 
     def to_local_s(self, vehicle_stamp_s: float) -> float:
-        """A vehicle stamp on our clock."""
-        return vehicle_stamp_s - self.offset_s
+        """A vehicle stamp on our clock (the offset taken where the stamp falls)."""
+        guess = vehicle_stamp_s - self.offset_s
+        return vehicle_stamp_s - self.offset_at(guess)

@@ -51,3 +51,16 @@ def test_a_reboot_is_a_new_clock_after_three_answers_that_agree():
     assert sync.offset_s == pytest.approx(50.0, abs=1e-6)
     exchange(sync, 12.0, -9.0, 0.01, 0.01)
     assert sync.offset_s == pytest.approx(-9.0, abs=1e-6)
+
+
+def test_a_clock_that_runs_slow_is_followed_not_averaged():
+    # PX4 SIH's clock ran 2.3 % slower than the wall clock: 0.18 s over 16 answers at 2 Hz
+    rng = np.random.default_rng(5)
+    sync, rate, t = ClockSync(), 1.0 - 0.023, 100.0
+    for _ in range(16):
+        up, down = 0.001 + rng.uniform(0, 0.003), 0.001 + rng.uniform(0, 0.003)
+        ts1 = sync.request(t)
+        sync.on_answer(round(((t + up) * rate + 7.0) * 1e9), ts1, t + up + down)
+        t += 0.5
+    stamp_now = t * rate + 7.0  # a sample the vehicle stamps now
+    assert sync.to_local_s(stamp_now) == pytest.approx(t, abs=0.005)

@@ -84,10 +84,12 @@ async def formation_tick(
     """
     measured = _kinematics(vehicles, flying, frame)
     d_hat = None if compensator is None else compensator.update(measured, stamp_s)
-    ages = {n: vehicles[n].sample_age_s(stamp_s) for n in measured}
-    uplink = {n: vehicles[n].clock_sync.latency_s for n in measured}
-    own = measured if predictor is None else predictor.predict(measured, stamp_s, ages, uplink)
-    at_tick = None if predictor is None else predictor.to_tick(measured, stamp_s, ages)
+    own, ages, at_tick = measured, None, None
+    if predictor is not None:
+        ages = {n: vehicles[n].sample_age_s(stamp_s) for n in measured}
+        uplink = {n: vehicles[n].clock_sync.latency_s for n in measured}
+        own = predictor.predict(measured, stamp_s, ages, uplink)
+        at_tick = predictor.to_tick(measured, stamp_s, ages)
     outputs: dict[str, AgentOutput] = {}
     seen: dict[str, dict[str, NeighbourState]] = {}
     for name in own:

@@ -51,12 +51,7 @@ class StatePredictor:
             if uplink_s:
                 up = np.minimum([uplink_s.get(n, 0.0) for n in names], self._max_age_s)
                 horizon = self._horizon[None, :] + up[:, None]
-        weights = window_weights(self._history.sent_s(), now_s, horizon, self._drag, ages)
-        u_hist = self._history.commands([self._history.index[n] for n in names])
-        pos = np.stack([own[n].pos_m for n in names])
-        vel = np.stack([own[n].vel_m_s for n in names])
-        p_hat, v_hat = predict(pos, vel, u_hist, weights)
-        return {n: Kinematics(p_hat[i], v_hat[i]) for i, n in enumerate(names)}
+        return self._carry(own, names, now_s, horizon, ages)
 
     def to_tick(
         self, own: dict[str, Kinematics], now_s: float, sample_age_s: dict[str, float]
@@ -70,12 +65,17 @@ class StatePredictor:
         ages = np.minimum([sample_age_s.get(n, 0.0) for n in names], self._align_max_s)
         if not ages.any():
             return own
-        weights = window_weights(self._history.sent_s(), now_s, np.zeros(3), self._drag, ages)
+        return self._carry(own, names, now_s, np.zeros(3), ages)
+
+    def _carry(
+        self, own: dict[str, Kinematics], names: list[str], now_s: float, horizon: F64, ages: F64 | None
+    ) -> dict[str, Kinematics]:
+        weights = window_weights(self._history.sent_s(), now_s, horizon, self._drag, ages)
         u_hist = self._history.commands([self._history.index[n] for n in names])
         pos = np.stack([own[n].pos_m for n in names])
         vel = np.stack([own[n].vel_m_s for n in names])
-        p_now, v_now = predict(pos, vel, u_hist, weights)
-        return {n: Kinematics(p_now[i], v_now[i]) for i, n in enumerate(names)}
+        p_hat, v_hat = predict(pos, vel, u_hist, weights)
+        return {n: Kinematics(p_hat[i], v_hat[i]) for i, n in enumerate(names)}
 
     def record(self, sent_s: float, u_m_s2: dict[str, F64]) -> None:
         """This tick's commands, about to be sent."""

@@ -35,6 +35,7 @@ class ClockSync:
         self._rtt_slack_s = rtt_slack_s
         self._fit: tuple[float, float] = (0.0, 0.0)  # offset = a + b (t − t_ref), t_ref below
         self._t_ref = 0.0
+        self._latency_s = 0.0
         self._outstanding: deque[int] = deque(maxlen=8)  # our T1s not yet answered, ns
         self._reset_s = reset_s
         self._reset_after = reset_after
@@ -71,6 +72,8 @@ class ClockSync:
         return True
 
     def _refit(self) -> None:
+        trips = sorted(s.round_trip_s for s in self._samples)
+        self._latency_s = trips[len(trips) // 2] / 2.0  # read every tick: computed per answer
         fastest = min(s.round_trip_s for s in self._samples)
         good = [s for s in self._samples if s.round_trip_s <= fastest + self._rtt_slack_s]
         self._t_ref = good[-1].at_s
@@ -101,10 +104,7 @@ class ClockSync:
     @property
     def latency_s(self) -> float:
         """One way, as a frame usually takes it: half the median round trip (jitter included)."""
-        if not self._samples:
-            return 0.0
-        trips = sorted(s.round_trip_s for s in self._samples)
-        return trips[len(trips) // 2] / 2.0
+        return self._latency_s
 
     def to_local_s(self, vehicle_stamp_s: float) -> float:
         """A vehicle stamp on our clock (the offset taken where the stamp falls)."""

@@ -87,6 +87,11 @@ class ClockSync:
         n, st, sy = len(t), sum(t), sum(y)
         stt, sty = sum(x * x for x in t), sum(x * v for x, v in zip(t, y, strict=True))
         rate = (n * sty - st * sy) / (n * stt - st * st)
+        if abs(rate) * (t[-1] - t[0]) < fastest + self._rtt_slack_s:
+            # A drift smaller than one answer can resolve is noise: fitting it would extrapolate it.
+            best = min(good, key=lambda s: s.round_trip_s)
+            self._fit, self._t_ref = (best.offset_s, 0.0), best.at_s
+            return
         self._fit = ((sy - rate * st) / n, rate)
 
     def offset_at(self, t_s: float) -> float:

@@ -8,7 +8,8 @@ Every cell is one lockstep flight of the triangle on the mock flown as the paper
 seeded impairment on what every vehicle sends and receives: loss {0, 5, 20 %} × latency
 {0, 20, 50 ms} × jitter {0, 10 ms}, both laws, with the latency compensation on and off. Per
 cell: settle times, steady error, follower velocity error, minimum separation, vehicles lost,
-the link counters, and whether the mission's objectives held. `--quick` flies the finite-time
+the link counters, and whether the mission's objectives held. The separation guard flies as
+`gcs fly` flies it by default (mission [safety]). `--quick` flies the finite-time
 law only, with the compensation on and off.
 """
 
@@ -73,6 +74,8 @@ def fly_cell(cell: Cell, seed: int = 0) -> dict[str, Any]:
         "steady_formation_error_m": summary.get("steady_formation_error_m"),
         "follower_velocity_error_m_s": summary.get("follower_velocity_error_m_s"),
         "min_separation_m": summary.get("min_separation_m"),
+        "closest_pair_whole_flight_m": (summary.get("closest_pair") or {}).get("distance_m"),
+        "guard_intervention_ticks": summary["separation_guard"].get("intervention_ticks"),
         "vehicles_lost": sorted(n for n, p in summary["phases"].items() if p == "lost"),
         "frames": counts,
         "objectives_failed": failed,

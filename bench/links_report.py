@@ -76,9 +76,9 @@ def markdown_table(report: dict[str, Any]) -> str:
         f"{len(report['cells'])} lockstep flights in {report['wall_s'] / 60:.0f} min.",
         "",
         "| law | compensation | loss | latency + jitter, ms | settle 5 cm, s | settle 1 cm, s "
-        "| steady error, mm | follower vel. error, m/s | min separation, m | lost "
-        "| frames lost / reordered / duplicated | objectives |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| steady error, mm | follower vel. error, m/s | min separation, m | closest, whole flight, m "
+        "| guard ticks | lost | frames lost / reordered / duplicated | objectives |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in report["cells"]:
         f = r["frames"]
@@ -86,12 +86,17 @@ def markdown_table(report: dict[str, Any]) -> str:
             f"| {r['law']} | {'on' if r['compensation'] else 'off'} | {100 * r['loss']:g} % "
             f"| {r['latency_ms']:g} + {r['jitter_ms']:g} | {_settle(r)} | {_settle(r, '0.01')} "
             f"| {_mm(r['steady_formation_error_m'])} | {r['follower_velocity_error_m_s']:.3f} "
-            f"| {r['min_separation_m']:.3f} | {', '.join(r['vehicles_lost']) or 'none'} "
+            f"| {r['min_separation_m']:.3f} | {_m(r.get('closest_pair_whole_flight_m'))} "
+            f"| {r.get('guard_intervention_ticks', '-')} | {', '.join(r['vehicles_lost']) or 'none'} "
             f"| {f['lost']} / {f['reordered']} / {f['duplicated']} "
             f"| {'held' if not r['objectives_failed'] else r['objectives_failed'][0]} |"
         )
     lines.append(END)
     return "\n".join(lines)
+
+
+def _m(value: float | None) -> str:
+    return "-" if value is None else f"{value:.3f}"
 
 
 def rewrite_page(path: Path, table: str) -> None:

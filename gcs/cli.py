@@ -162,6 +162,12 @@ def fly_command(
             help="Predict each sample from when it was taken (default: the mission's prediction.latency)."
         ),
     ] = None,
+    separation_guard: Annotated[
+        bool,
+        typer.Option(
+            help="Keep the mission's [safety] min_separation_m between aircraft (off: the paper's law)."
+        ),
+    ] = True,
     ideal_mock: Annotated[
         bool, typer.Option(help="The mock as the paper's model: no actuation delay, no estimator error.")
     ] = False,
@@ -230,6 +236,7 @@ def fly_command(
         disturbance_observer=disturbance_observer, ideal_mock=ideal_mock,
         discovery_timeout_s=discovery_timeout,
         latency_compensation=latency_compensation, link_impairment=link,
+        separation_guard=separation_guard,
     )  # fmt: skip
     raise typer.Exit(run_fly(console, m, settings))
 

@@ -206,8 +206,10 @@ class Commander:
         self.mode = mode
         if self._view is None:
             return
-        if mode in (FlightMode.LOITER, FlightMode.POSCTL, FlightMode.ALTCTL):
-            self.nav.hold_at(self._view.pos_ned_m, self._view.yaw_rad)  # PX4 keeps the heading
+        if mode in (FlightMode.LOITER, FlightMode.POSCTL, FlightMode.ALTCTL, FlightMode.LAND):
+            # PX4 keeps the heading, and lands where it is (Navigator's Land: the current
+            # position), not at the last place it held
+            self.nav.hold_at(self._view.pos_ned_m, self._view.yaw_rad)
         elif mode == FlightMode.RTL:
             home = self.home_ned_m or self._view.pos_ned_m
             self.nav.start_rtl(self._view, home, -self.params["RTL_RETURN_ALT"] + home[2])

@@ -14,6 +14,7 @@ from gcs.agents.kinematics import Kinematics, MissionFrame, NeighbourState
 from gcs.control.setpoint import attitude_setpoint
 from gcs.flight.disturbance_stage import DisturbanceCompensator
 from gcs.flight.prediction_stage import StatePredictor
+from gcs.flight.separation_stage import SeparationGuard
 from gcs.vehicle.state_machine import Vehicle
 
 F64 = NDArray[np.float64]
@@ -41,6 +42,7 @@ class TickResult:
     compensation: dict[str, F64] | None = None  # d̂ of the disturbance stage: u − d̂ was sent
     sample_age_s: dict[str, float] | None = None  # how old each measurement was (our clock)
     at_tick: dict[str, Kinematics] | None = None  # the measurements carried to this tick
+    guard: dict[str, F64] | None = None  # Δu of the separation guard: u + Δu was flown
 
     @property
     def kinematics(self) -> dict[str, Kinematics]:
@@ -75,6 +77,7 @@ async def formation_tick(
     last_u: dict[str, F64],
     predictor: StatePredictor | None = None,
     compensator: DisturbanceCompensator | None = None,
+    guard: SeparationGuard | None = None,
 ) -> TickResult:
     """Publish, gather, compute and hand each flying vehicle its attitude setpoint.
 
@@ -106,13 +109,17 @@ async def formation_tick(
     outputs.update(agent_commands(others, t_mission_s, own, seen))  # leaders, followers: one call each
     outputs = {name: outputs[name] for name in own if name in outputs}  # fleet order, as before
     for name, out in outputs.items():
-        last_u[name] = out.u_m_s2
+        last_u[name] = out.u_m_s2  # the law's: l0's is the leaders' feedforward
+    flown = {name: out.u_m_s2 for name, out in outputs.items()}
+    delta = None if guard is None else guard.apply(own, flown)
+    if delta:
+        flown = {name: u + delta[name] for name, u in flown.items()}
     if predictor is not None:
-        predictor.record(stamp_s, {name: out.u_m_s2 for name, out in outputs.items()})
+        predictor.record(stamp_s, flown)
     thrust, limited, quats = {}, {}, {}
     if outputs:
         names = list(outputs)
-        u_sent = np.stack([outputs[n].u_m_s2 for n in names])
+        u_sent = np.stack([flown[n] for n in names])
         if d_hat is not None:
             u_sent = u_sent - np.stack([d_hat[n] for n in names])
             compensator.record(stamp_s, dict(zip(names, u_sent, strict=True)))  # type: ignore[union-attr]
@@ -132,4 +139,5 @@ async def formation_tick(
         compensation,
         ages,
         at_tick,
+        delta,
     )

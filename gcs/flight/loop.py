@@ -21,10 +21,13 @@ from gcs.control.setpoint import thrust_limits
 from gcs.flight.discovery import DiscoveryWatch
 from gcs.flight.disturbance_stage import DisturbanceCompensator
 from gcs.flight.formation_step import StateExchange, TickResult, formation_tick
+from gcs.flight.landing_spots import landing_spots
 from gcs.flight.link_watch import LinkWatch
 from gcs.flight.lost_leaders import dependents
 from gcs.flight.prediction_stage import StatePredictor
 from gcs.flight.result import FlightResult, ProgressFn
+from gcs.flight.separation_stage import SeparationGuard
+from gcs.flight.separation_watch import SeparationWatch
 from gcs.flight.trace_builder import TraceBuilder
 from gcs.mission.model import Mission, Prediction
 from gcs.record.flight_log import FlightLog
@@ -74,6 +77,10 @@ class FlightLoop:
             if dob.enabled and opts.disturbance_observer
             else None
         )
+        use_guard = mission.safety.separation_guard and opts.separation_guard
+        upsilon = mission.follower_gains.upsilon
+        self.guard = SeparationGuard(mission.safety, drag, upsilon) if use_guard else None
+        self.separation = SeparationWatch()
         self.state = _FlightState()
         self._names = list(vehicles)
         self.link_watch = LinkWatch(driver.links, mission.link, self.flog)
@@ -106,6 +113,7 @@ class FlightLoop:
             tick = await self._mission_tick(t) if s.mission_start_s is not None and not s.landing else None
             self.driver.finish_period(t)
             self.link_watch.check(t)
+            self.separation.check(t, self.vehicles)
             self.discovery.check(t, self.vehicles)  # after the ticks: they give up on the silent
             if timing:
                 timing.period(started, timing.now_s(), tick is not None)
@@ -133,6 +141,8 @@ class FlightLoop:
             link=self.link_watch.summary(),
             saturated_ticks=s.saturated_ticks,
             limited_ticks=s.limited_ticks,
+            closest_pair=None if self.separation.closest is None else self.separation.closest.as_summary(),
+            separation_guard=None if self.guard is None else self.guard.counts.as_summary(self.guard.config),
         )
 
     def _start_or_abort(self, t: float, phases: dict[str, Phase]) -> None:
@@ -186,6 +196,7 @@ class FlightLoop:
         tick = await formation_tick(
             tau, t, self.agents, self.vehicles, flying, self.frame, self.exchange, self.limits,
             self.mission.yaw_ned_rad, self.last_u, self.predictor, self.compensator,
+            self.guard,
         )  # fmt: skip
         self._land_who_steers_by_the_lost(t)
         if tau >= self.duration_s or not flying:
@@ -213,13 +224,32 @@ class FlightLoop:
             if steer_by:
                 log.warning("%s lost: landing %s, which steer by it", name, ", ".join(steer_by))
                 self.flog.event(t, "land", None, f"{name} lost: its dependents land", vehicles=steer_by)
+                spots = self._spots(steer_by)
                 for n in steer_by:
-                    self.vehicles[n].request_land()
+                    self.vehicles[n].request_land(spots.get(n))
 
     def _land_all(self) -> None:
-        for v in self.vehicles.values():
-            v.request_land()
+        spots = self._spots(list(self.vehicles))
+        for name, v in self.vehicles.items():
+            v.request_land(spots.get(name))
         self.state.landing = True
+
+    def _spots(self, landing: list[str]) -> dict[str, tuple[float, float, float]]:
+        """`gcs.flight.landing_spots`: where those of `landing` that fly in OFFBOARD and would
+        land on top of another go first (common frame, at their height); the others land below."""
+        up = {n: v for n, v in self.vehicles.items()
+              if v.telemetry.pos_ned_m is not None and not v.phase.terminal}  # fmt: skip
+        if len(up) < 2:
+            return {}
+        names = list(up)
+        pos = np.array([up[n].telemetry.pos_ned_m for n in names])
+        moving = np.array([n in landing and up[n].phase in (Phase.READY, Phase.MISSION) for n in names])
+        # a spot counts as reached within the clearing tolerance: the spots are that much further apart
+        tolerance = max(v.config.clearing_tolerance_m for v in up.values())
+        spots = landing_spots(pos, self.mission.safety.barrier_m + tolerance, fixed=~moving)
+        moved = np.linalg.norm(spots - pos[:, :2], axis=1) > 0.01
+        return {n: (float(spots[i, 0]), float(spots[i, 1]), float(pos[i, 2]))
+                for i, n in enumerate(names) if moved[i]}  # fmt: skip
 
 
 def _why(vehicle: Vehicle) -> str:

@@ -33,6 +33,8 @@ def flight_summary(
         saturated_follower_ticks=result.saturated_ticks,
         limited_setpoint_ticks=result.limited_ticks,
         autopilot=autopilot,
+        separation_guard=result.separation_guard or {"on": False},
+        closest_pair=result.closest_pair,
     )
     return summary
 
@@ -71,6 +73,16 @@ def failed_objectives(mission: Mission, summary: dict[str, Any]) -> list[str]:
             f"follower velocity error {summary['follower_velocity_error_m_s']:.3g} m/s > "
             f"{o.follower_velocity_error_max_m_s} m/s"
         )
-    if summary["min_separation_m"] < o.min_separation_m:
-        out.append(f"minimum separation {summary['min_separation_m']:.3g} m < {o.min_separation_m} m")
+    # With the guard on, the separation it keeps is the objective.
+    required = summary.get("separation_guard", {}).get("min_separation_m", o.min_separation_m)
+    if summary["min_separation_m"] < required:
+        out.append(f"minimum separation {summary['min_separation_m']:.3g} m < {required} m")
+    closest = summary.get("closest_pair")
+    guarded = summary.get("separation_guard", {}).get("on", False)
+    if guarded and closest is not None and closest["distance_m"] < required:  # take-off and landing too
+        a, b = closest["pair"]
+        out.append(
+            f"{a} and {b} came {closest['distance_m']:.3g} m apart ({closest['phases'][0]}, "
+            f"t = {closest['t_s']:.1f} s) < {required} m"
+        )
     return out

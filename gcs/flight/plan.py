@@ -8,6 +8,7 @@ import numpy as np
 
 from gcs.agents.kinematics import MissionFrame
 from gcs.control.hierarchy import build_hierarchy
+from gcs.flight.landing_spots import landing_spots
 from gcs.mission.model import Mission
 
 Vec3 = tuple[float, float, float]
@@ -18,11 +19,13 @@ class AircraftPlan:
     name: str
     sysid: int  # PX4 SITL convention: vehicle i has sysid i + 1
     start_ned_m: Vec3  # start point, in the air
-    spawn_ned_m: Vec3  # on the ground below it (for the mock fleet)
+    spawn_ned_m: Vec3  # on the ground below it, or beside it (for the mock fleet and PX4 SIH)
 
 
 def flight_plan(mission: Mission) -> tuple[AircraftPlan, ...]:
-    """Start points: l0 and the leaders at their initial positions, followers at their slots."""
+    """Start points: l0 and the leaders at their initial positions, followers at their slots;
+    spawn points below them, or beside them where one would be below another
+    (`gcs.flight.landing_spots`, the mission's [safety] barrier apart)."""
     h = build_hierarchy(mission)
     frame = MissionFrame(mission.formation_origin_alt_m)
     leaders = np.array([l.initial_position_m for l in mission.leaders])
@@ -33,8 +36,10 @@ def flight_plan(mission: Mission) -> tuple[AircraftPlan, ...]:
             leaders[h.leader_of_follower] + h.slot_offsets_m,
         ]
     )
-    plans = []
-    for i, (name, start) in enumerate(zip(mission.agent_names, starts, strict=True)):
-        ned = frame.to_ned(start)
-        plans.append(AircraftPlan(name, i + 1, tuple(map(float, ned)), (float(ned[0]), float(ned[1]), 0.0)))
-    return tuple(plans)
+    ned = np.array([frame.to_ned(s) for s in starts])
+    # Take-off climbs straight up: no aircraft starts below another's start point
+    spawns = landing_spots(ned, mission.safety.barrier_m)
+    return tuple(
+        AircraftPlan(name, i + 1, tuple(map(float, ned[i])), (float(spawns[i, 0]), float(spawns[i, 1]), 0.0))
+        for i, name in enumerate(mission.agent_names)
+    )

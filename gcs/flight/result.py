@@ -21,6 +21,8 @@ class FlightResult:
     end_clock_s: float = 0.0  # the flight clock at the end (what recordings are stamped with)
     limited_ticks: int = 0
     link: dict[str, dict[str, float | None]] = field(default_factory=dict)  # gcs.flight.link_watch
+    closest_pair: dict[str, object] | None = None  # gcs.flight.separation_watch, whole flight
+    separation_guard: dict[str, object] | None = None  # gcs.flight.separation_stage; None: off
 
 
 ProgressFn = Callable[[str, float, float | None], None]

@@ -56,6 +56,7 @@ class FlyOptions:
     lockstep: bool = True
     prediction: bool = True  # False: the mission's prediction stage off (measure its benefit)
     disturbance_observer: bool = True  # False: its disturbance-compensation stage off
+    separation_guard: bool = True  # False: the mission's [safety] guard off (the paper's law untouched)
     latency_compensation: bool | None = None  # None: the mission's [prediction] latency
     duration_s: float | None = None
     connect: tuple[str, ...] = ()  # empty: start the vehicles of `autopilot`

@@ -53,6 +53,7 @@ class FlySettings:
     prediction: bool = True  # the mission's prediction stage (off: measure what it brings)
     disturbance_observer: bool = True
     latency_compensation: bool | None = None  # None: the mission's [prediction] latency
+    separation_guard: bool = True  # False: the paper's law untouched, whatever [safety] says
     ideal_mock: bool = False
     discovery_timeout_s: float = 30.0  # on the flight's clock; lockstep's first period: wall time
     link_impairment: LinkImpairment | None = None  # the mock fleet's impaired links (--link-*)
@@ -73,7 +74,7 @@ class FlySettings:
             mission, law=law, lockstep=self.lockstep, duration_s=self.duration_s,  # type: ignore[arg-type]
             connect=self.connect, autopilot=self.autopilot, px4_sih_dir=self.px4_sih_dir,
             prediction=self.prediction, disturbance_observer=self.disturbance_observer,
-            latency_compensation=self.latency_compensation,
+            latency_compensation=self.latency_compensation, separation_guard=self.separation_guard,
             ideal_mock=self.ideal_mock,
             autopilot_log_dir=px4_logs, api_base_port=self.api_base_port,
             fleet_base_port=self.fleet_base_port or self.api_base_port + 40, gcs_link=self.qgc_link,
@@ -191,6 +192,9 @@ def _table(mission: str, summaries: dict[str, dict[str, Any]]) -> Table:
     table.add_row(
         "follower ticks saturated", *(str(s["saturated_follower_ticks"]) for s in summaries.values())
     )
+    table.add_row("separation guard: ticks changed", *(_guard(s) for s in summaries.values()))
+    closest = (_closest(s.get("closest_pair")) for s in summaries.values())
+    table.add_row("closest pair, whole flight", *closest)
     for name in first["messages"]:
         cells = []
         for s in summaries.values():
@@ -199,6 +203,20 @@ def _table(mission: str, summaries: dict[str, dict[str, Any]]) -> Table:
         table.add_row(f"{name}: {' / '.join(MESSAGE_COUNTS)}", *cells)
     table.add_row("final phases", *(_phases(s["phases"]) for s in summaries.values()))
     return table
+
+
+def _guard(summary: dict[str, Any]) -> str:
+    g = summary.get("separation_guard") or {"on": False}
+    if not g["on"]:
+        return "off"
+    return f"{g['intervention_ticks']} (at {g['min_separation_m']} m)"
+
+
+def _closest(pair: dict[str, Any] | None) -> str:
+    if pair is None:
+        return "-"
+    a, b = pair["pair"]
+    return f"{pair['distance_m']:.3g} m, {a}/{b} ({pair['phases'][0]})"
 
 
 def _factor(real_time_factor: float | None) -> str:

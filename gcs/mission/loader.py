@@ -21,6 +21,7 @@ from gcs.mission.model import (
     Objectives,
     Prediction,
     Reference,
+    SafetyConfig,
     Site,
     TelemetryConfig,
     VehicleParams,
@@ -87,6 +88,7 @@ def _mission(root: Table, path: Path) -> Mission:
         telemetry=_finished(_telemetry, root.table("telemetry", {})),
         link=_finished(_link, root.table("link", {})),
         disturbance_observer=_finished(_disturbance_observer, root.table("disturbance_observer", {})),
+        safety=_finished(_safety, root.table("safety", {})),
         autopilot_objectives=autopilot_objectives,
     )
     top.finish()
@@ -225,6 +227,25 @@ def _disturbance_observer(t: Table) -> DisturbanceObserverConfig:
         tau_s=t.number("tau_s", d.tau_s, positive=True),
         limit_m_s2=t.number("limit_m_s2", d.limit_m_s2, positive=True),
     )
+
+
+def _safety(t: Table) -> SafetyConfig:
+    d = SafetyConfig()
+    return SafetyConfig(
+        separation_guard=t.boolean("separation_guard", d.separation_guard),
+        min_separation_m=t.number("min_separation_m", d.min_separation_m, positive=True),
+        margin_m=_at_least_zero(t, "margin_m", d.margin_m),
+        brake_m_s2=t.number("brake_m_s2", d.brake_m_s2, positive=True),
+        gamma_1_s=t.number("gamma_1_s", d.gamma_1_s, positive=True),
+        range_m=t.number("range_m", d.range_m, positive=True),
+    )
+
+
+def _at_least_zero(t: Table, key: str, default: float) -> float:
+    value = t.number(key, default)
+    if value < 0:
+        raise t.error(key, "a distance in metres >= 0", value)
+    return value
 
 
 def _telemetry(t: Table) -> TelemetryConfig:

@@ -161,6 +161,24 @@ class LinkConfig:
 
 
 @dataclass(frozen=True)
+class SafetyConfig:
+    """The separation guard (gcs.control.separation): what the flight keeps between aircraft."""
+
+    separation_guard: bool = True
+    min_separation_m: float = 0.5  # centre to centre; also the flight's separation objective
+    # The barrier sits this much further out: the commands act an actuation delay late and are
+    # held for a period, so the guard aims outside the distance it must keep.
+    margin_m: float = 0.05
+    brake_m_s2: float = 2.0  # what each aircraft of a pair may spend braking (α)
+    gamma_1_s: float = 2.0  # how fast a pair may approach its barrier (ḣ ≥ −γ h)
+    range_m: float = 5.0  # aircraft further apart do not constrain each other
+
+    @property
+    def barrier_m(self) -> float:
+        return self.min_separation_m + self.margin_m
+
+
+@dataclass(frozen=True)
 class DisturbanceObserverConfig:
     """Compensation of the acceleration the vehicle model leaves unexplained (gcs.control.disturbance)."""
 
@@ -210,6 +228,7 @@ class Mission:
     telemetry: TelemetryConfig = TelemetryConfig()
     link: LinkConfig = LinkConfig()
     disturbance_observer: DisturbanceObserverConfig = DisturbanceObserverConfig()
+    safety: SafetyConfig = SafetyConfig()
     # [objectives.<autopilot>]: what an autopilot is honestly held to where it differs
     autopilot_objectives: tuple[tuple[str, Objectives], ...] = ()
 

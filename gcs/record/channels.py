@@ -36,10 +36,10 @@ def plain(value: Any) -> Any:
     return value
 
 
-# A tick as the loop ships it: per agent (name, internals' layout: (key, array shape or None),
-# internals' other values in order, received (sender, stamp_s, stale)s, has a setpoint, thrust,
-# limited, sample age or None), and every float array of the tick, in the order
-# `tick_messages` takes them, as one float64 buffer.
+# A tick as the loop ships it: per agent (name, predicted, compensated, guarded, internals'
+# layout: (key, array shape or None), internals' other values in order, received (sender,
+# stamp_s, stale)s, has a setpoint, thrust, limited, sample age or None), and every float
+# array of the tick, in the order `tick_messages` takes them, as one float64 buffer.
 PackedTick = tuple[list[tuple[Any, ...]], bytes]
 
 
@@ -55,11 +55,14 @@ def pack_tick(tick: Any) -> PackedTick:
         own = tick.own[name]
         predicted = tick.measured is not None
         compensated = tick.compensation is not None
+        guarded = tick.guard is not None
         if predicted:  # the vehicle's measurement first, then what the law acted on
             measured = tick.measured[name]
             arrays += (measured.pos_m, measured.vel_m_s)
         if compensated:
             arrays.append(tick.compensation[name])
+        if guarded:
+            arrays.append(tick.guard[name])
         arrays += (own.pos_m, own.vel_m_s, out.u_m_s2)
         layout, scalars = [], []
         for key, value in out.internals.items():
@@ -77,8 +80,9 @@ def pack_tick(tick: Any) -> PackedTick:
         if q is not None:
             arrays.append(q)
         agents.append(
-            (name, predicted, compensated, layout, scalars, received, q is not None, tick.thrust.get(name),
-             tick.limited.get(name), None if tick.sample_age_s is None else tick.sample_age_s.get(name))
+            (name, predicted, compensated, guarded, layout, scalars, received, q is not None,
+             tick.thrust.get(name), tick.limited.get(name),
+             None if tick.sample_age_s is None else tick.sample_age_s.get(name))
         )  # fmt: skip
     flat = np.concatenate(arrays, dtype=np.float64) if arrays else np.empty(0)
     return agents, flat.tobytes()
@@ -97,9 +101,11 @@ def tick_messages(t_s: float, tau_s: float, packed: PackedTick) -> Iterator[Json
 
     batch_size = len(agents)  # the rows of this tick's attitude_setpoint call, in order
     for index, agent in enumerate(agents):
-        name, predicted, compensated, layout, scalars, received, has_setpoint, thrust, limited, age = agent
+        name, predicted, compensated, guarded, layout, scalars, received, has_setpoint, thrust = agent[:9]
+        limited, age = agent[9:]
         measured = (take(3), take(3)) if predicted else None
         compensation = take(3) if compensated else None
+        guard = take(3) if guarded else None
         pos, vel, u = take(3), take(3), take(3)
         internals: dict[str, Any] = {}
         others = iter(scalars)
@@ -119,6 +125,8 @@ def tick_messages(t_s: float, tau_s: float, packed: PackedTick) -> Iterator[Json
                         "predicted_vel_m_s": vel}  # fmt: skip
         if compensation is not None:  # u − d̂ went to the attitude mapping
             control["disturbance_m_s2"] = compensation
+        if guard is not None:  # u + Δu was flown (the separation guard's Δu, zero if untouched)
+            control["guard_m_s2"] = guard
         if age is not None:  # the prediction carried the measurement from this long ago
             control["sample_age_s"] = age
         yield f"/agent/{name}/control", "gcs.AgentControl", schemas.AGENT_CONTROL, t_s, control

@@ -40,6 +40,7 @@ AGENT_CONTROL = _obj(
         "saturated": {"type": "boolean"},
         "predicted_pos_m": VEC3, "predicted_vel_m_s": VEC3,  # with the prediction stage: the law's input
         "disturbance_m_s2": VEC3,  # with the disturbance stage: d̂, and u − d̂ was sent
+        "guard_m_s2": VEC3,  # with the separation guard: its Δu, and u + Δu was flown
         "sample_age_s": NUM,  # how old the measurement was when the prediction carried it
         "internals": _obj(
             {},

@@ -18,7 +18,9 @@ import numpy as np
 from flightmath.thrust_attitude import ThrustLimits
 from gcs.agents.controllers import agent_commands, build_agents
 from gcs.control.hierarchy import build_hierarchy
+from gcs.control.separation import GuardParams
 from gcs.control.setpoint import attitude_setpoint, thrust_limits
+from gcs.flight.separation_stage import SeparationGuard, guard_tick
 from gcs.record.reader import RecordingTruncated
 from gcs.replay.recorded import RecordedFlight, ReplayError, open_recording, with_gains
 from gcs.replay.ticks import RecordedTick, read_ticks
@@ -78,11 +80,13 @@ def replay(path: Path, law: str | None = None, gains: dict[str, float] | None = 
     mission = with_gains(flight.mission, gains)
     agents = build_agents(mission, build_hierarchy(mission), law)  # type: ignore[arg-type]
     limits = thrust_limits(mission.vehicle)
+    drag, upsilon = mission.vehicle.drag_per_mass_1_s, mission.follower_gains.upsilon
+    guard = SeparationGuard(mission.safety, drag, upsilon).params
     diffs: dict[str, VehicleDiff] = {name: VehicleDiff() for name in agents}
     count, last_tau, truncated = 0, None, None
     try:
         for tick in read_ticks(path):
-            _replay_tick(tick, agents, mission.yaw_ned_rad, limits, diffs)
+            _replay_tick(tick, agents, mission.yaw_ned_rad, limits, guard, diffs)
             count, last_tau = count + 1, tick.tau_s
     except RecordingTruncated as exc:
         truncated = str(exc)
@@ -98,7 +102,7 @@ def replay(path: Path, law: str | None = None, gains: dict[str, float] | None = 
 
 def _replay_tick(
     tick: RecordedTick, agents: dict[str, Any], yaw_ned_rad: float, limits: ThrustLimits,
-    diffs: dict[str, VehicleDiff],
+    guard: GuardParams, diffs: dict[str, VehicleDiff],
 ) -> None:  # fmt: skip
     own = {a.name: a.own for a in tick.agents}
     seen = {a.name: a.seen for a in tick.agents}
@@ -107,8 +111,10 @@ def _replay_tick(
     outputs = agent_commands([agents[a.name] for a in tick.agents], tick.tau_s, own, seen)
     u = np.stack([outputs[a.name].u_m_s2 for a in tick.agents])
     u_sent = u
+    if all(a.guard_m_s2 is not None for a in tick.agents):  # the flight flew u + Δu
+        u_sent = u + guard_tick(guard, own, {a.name: u[i] for i, a in enumerate(tick.agents)}).delta_m_s2
     if all(a.disturbance_m_s2 is not None for a in tick.agents):  # the flight sent u − d̂
-        u_sent = u - np.stack([a.disturbance_m_s2 for a in tick.agents])  # type: ignore[misc]
+        u_sent = u_sent - np.stack([a.disturbance_m_s2 for a in tick.agents])  # type: ignore[misc]
     q, thrust, _ = attitude_setpoint(u_sent, yaw_ned_rad, limits)
     for i, a in enumerate(tick.agents):
         dq = float(min(np.abs(q[i] - a.q_wxyz).max(), np.abs(q[i] + a.q_wxyz).max()))

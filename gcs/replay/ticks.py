@@ -36,6 +36,7 @@ class AgentTick:
     limited: bool
     measured: Kinematics | None = None  # the vehicle's, when the law acted on a prediction
     disturbance_m_s2: F64 | None = None  # d̂, when u − d̂ was sent
+    guard_m_s2: F64 | None = None  # the separation guard's Δu, when u + Δu was flown
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,9 @@ class RecordedTick:
             measured={a.name: a.measured for a in self.agents} if predicted else None,  # type: ignore[misc]
             compensation={a.name: a.disturbance_m_s2 for a in self.agents}  # type: ignore[misc]
             if all(a.disturbance_m_s2 is not None for a in self.agents)
+            else None,
+            guard={a.name: a.guard_m_s2 for a in self.agents}  # type: ignore[misc]
+            if all(a.guard_m_s2 is not None for a in self.agents)
             else None,
         )
 
@@ -78,6 +82,7 @@ def _agent(name: str, parts: dict[str, dict[str, Any]]) -> tuple[int, int, Agent
     tick = AgentTick(
         name, own, seen, _vec(c["u_m_s2"]), c.get("internals", {}), _vec(s["q_wxyz"]), s["thrust"],
         s["limited"], measured_kin, _vec(c["disturbance_m_s2"]) if "disturbance_m_s2" in c else None,
+        _vec(c["guard_m_s2"]) if "guard_m_s2" in c else None,
     )  # fmt: skip
     return s["batch_index"], s["batch_size"], tick
 

@@ -18,6 +18,7 @@ class Phase(enum.Enum):
     GOTO_START = "goto_start"  # pre-stream position setpoints, OFFBOARD, fly to start
     READY = "ready"  # holding the start point in OFFBOARD
     MISSION = "mission"  # the orchestrator's attitude + thrust each tick
+    CLEARING = "clearing"  # sideways, at its height, to a landing spot clear of the others
     LANDING = "landing"  # NAV_LAND, then landed and disarmed
     DONE = "done"
     LOST = "lost"  # no heartbeat: left to its own failsafe
@@ -54,4 +55,6 @@ class VehicleConfig:
     goto_start_timeout_s: float = 60.0
     disarm_grace_s: float = 3.0  # landed but still armed this long: disarm ourselves
     landing_timeout_s: float = 60.0
+    clearing_tolerance_m: float = 0.1  # this close to the landing spot (horizontally): land
+    clearing_timeout_s: float = 20.0  # not there by then: land where it is
     landed_height_m: float = 0.15  # above home: landed, when the autopilot reports no landed state

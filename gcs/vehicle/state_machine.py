@@ -77,6 +77,7 @@ class Vehicle:
         self._arm_sent = False  # ARM: the arm command is out (or was accepted)
         self._origin_asked_s = float("-inf")  # CONFIGURE: last REQUEST_MESSAGE for the origin
         self._landed_armed_since_s: float | None = None
+        self._land_spot_ned: Vec3 | None = None  # CLEARING: where to descend from (common frame)
         self._disarm_sent = False
         self._attitude_sp: tuple[Quat, float] | None = None
         self._period_ts1_ns: int | None = None  # the request to answer
@@ -124,15 +125,21 @@ class Vehicle:
         q = tuple(float(x) for x in q_wxyz)
         self._attitude_sp = (q, float(thrust))  # type: ignore[assignment]
 
-    def request_land(self) -> None:
+    def request_land(self, spot_ned_m: Vec3 | None = None) -> None:
         """Land from any flying phase (and from FAILED while armed); no-op when terminal. A
-        vehicle never heard from ends UNSEEN: reporting it DONE would claim it flew and landed."""
+        vehicle never heard from ends UNSEEN: reporting it DONE would claim it flew and landed.
+        `spot_ned_m`: the common frame's point to descend from (gcs.flight.landing_spots); a
+        vehicle in OFFBOARD (READY, MISSION) flies there first at its height, CLEARING."""
         armed = self.telemetry.armed
+        if spot_ned_m is not None and self.phase in (Phase.READY, Phase.MISSION):
+            self._land_spot_ned = spot_ned_m
+            self._enter(Phase.CLEARING)
+            return
         if self.phase is Phase.DISCOVER and self.telemetry.last_heartbeat_s is None:
             self._fail(VehicleUnseen(self.name, self._clock.now_s() - self._phase_since_s))
         elif self.phase in (Phase.DISCOVER, Phase.CONFIGURE) and not armed:
             self._enter(Phase.DONE)
-        elif not self.phase.terminal and self.phase is not Phase.LANDING:
+        elif not self.phase.terminal and self.phase not in (Phase.LANDING, Phase.CLEARING):
             self._enter(Phase.LANDING)
         elif self.phase is Phase.FAILED and armed:
             self._enter(Phase.LANDING)  # keeps `error`: the flight still failed
@@ -420,6 +427,24 @@ class Vehicle:
         q, thrust = self._attitude_sp
         return [self._enc.set_attitude_target(int(now_s * 1000), self.sysid, q, thrust)]
 
+    def _clearing(self, now_s: float) -> list[bytes]:
+        spot = self._land_spot_ned
+        tel = self.telemetry
+        assert spot is not None and self.sysid is not None and self.frame.to_local is not None
+        local = self.frame.to_local.position(spot)
+        out = [self._enc.set_position_target_local_ned(int(now_s * 1000), self.sysid, local, (0.0, 0.0, 0.0),
+                                                       self.config.start_yaw_ned_rad)]  # fmt: skip
+        if tel.pos_ned_m is not None and tel.speed_m_s is not None:
+            off = ((tel.pos_ned_m[0] - spot[0]) ** 2 + (tel.pos_ned_m[1] - spot[1]) ** 2) ** 0.5
+            if off <= self.config.clearing_tolerance_m and tel.speed_m_s <= self.config.start_speed_m_s:
+                self._enter(Phase.LANDING)
+                return out
+        if now_s - self._phase_since_s > self.config.clearing_timeout_s:
+            log.warning("%s: not at its landing spot after %g s: landing where it is", self.name,
+                        self.config.clearing_timeout_s)  # fmt: skip
+            self._enter(Phase.LANDING)
+        return out
+
     def _landing(self, now_s: float) -> list[bytes]:
         done, out = self._commands(now_s)
         if not done:
@@ -456,5 +481,6 @@ class Vehicle:
         Phase.GOTO_START: _goto_start,
         Phase.READY: _ready,
         Phase.MISSION: _mission,
+        Phase.CLEARING: _clearing,
         Phase.LANDING: _landing,
     }

@@ -45,18 +45,20 @@ def test_without_the_latency_compensation_the_same_link_misses_it():
     assert s["steady_formation_error_m"] > 0.015
 
 
-def test_five_percent_20_ms_5_ms_keeps_the_error_under_a_centimetre():
-    s = _fly(0.05, 20.0, 5.0)
-    assert s["steady_formation_error_m"] <= 0.01
+@pytest.fixture(scope="module")
+def five_20_5():
+    return _fly(0.05, 20.0, 5.0)
 
 
-MISSED = "measured 0.113 m against 0.147 m unimpaired (goal: -2 cm); docs/links.md"
+def test_five_percent_20_ms_5_ms_keeps_the_error_under_a_centimetre(five_20_5):
+    assert five_20_5["steady_formation_error_m"] <= 0.01
 
 
-@pytest.mark.xfail(strict=True, reason=MISSED)
-def test_five_percent_20_ms_5_ms_keeps_the_separation_within_2_cm(clean):
-    s = _fly(0.05, 20.0, 5.0)
-    assert s["min_separation_m"] >= clean["min_separation_m"] - 0.02
+def test_five_percent_20_ms_5_ms_keeps_the_separation_within_2_cm(clean, five_20_5):
+    # With the separation guard (the default): without it the paper's l1/l3 crossing moves
+    # with any impairment (0.113 m against 0.147 m unimpaired; docs/links.md).
+    assert clean["separation_guard"]["on"] and five_20_5["separation_guard"]["on"]
+    assert five_20_5["min_separation_m"] >= clean["min_separation_m"] - 0.02
 
 
 def test_reordering_alone_loses_nothing():

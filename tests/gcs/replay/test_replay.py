@@ -73,3 +73,11 @@ def test_unknown_gains_name_the_known_ones():
     with pytest.raises(ReplayError, match=r"unknown gain 'k9' \(known: .*k1"):
         with_gains(MISSION, {"k9": 1.0})
     assert with_gains(MISSION, {"follower.upsilon": 2.5}).follower_gains.upsilon == 2.5
+
+
+def test_the_recorded_flight_had_the_separation_guard_acting_so_its_exactness_covers_the_guard(recording):
+    from gcs.replay.ticks import read_ticks
+
+    deltas = [a.guard_m_s2 for t in read_ticks(recording) for a in t.agents]
+    assert all(d is not None for d in deltas)
+    assert sum(bool(d.any()) for d in deltas) > 10

@@ -1,0 +1,89 @@
+"""The separation guard (safety barrier certificates) on its own: identity when nothing is near,
+every half-space kept, the nearest safe command, and a closed loop that never crosses D_s."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gcs.control.separation import GuardParams, guard_commands, pair_rows
+
+P = GuardParams(barrier_m=0.55, brake_m_s2=2.0, gamma_1_s=2.0, range_m=5.0, drag_1_s=0.2137, u_max_m_s2=2.0)
+
+coords = st.floats(-3.0, 3.0, allow_nan=False)
+speeds = st.floats(-1.5, 1.5, allow_nan=False)
+
+
+def _fleet(draw, n):
+    pos = np.array([[draw(coords) for _ in range(3)] for _ in range(n)])
+    vel = np.array([[draw(speeds) for _ in range(3)] for _ in range(n)])
+    u = np.array([[draw(st.floats(-2.0, 2.0)) for _ in range(3)] for _ in range(n)])
+    return pos, vel, u
+
+
+@st.composite
+def fleets(draw):
+    return _fleet(draw, draw(st.integers(2, 6)))
+
+
+def test_far_apart_the_guard_is_the_identity_bit_for_bit():
+    pos = np.array([[0.0, 0, 0], [3.0, 0, 0], [0, 3.0, 0]])
+    vel = np.zeros((3, 3))
+    u = np.array([[0.3, -0.2, 0.1], [1.9, 0.0, -1.0], [0.0, 0.5, 0.0]])
+    result = guard_commands(pos, vel, u, P)
+    assert not result.guarded.any()
+    assert np.array_equal(result.u_m_s2, u) and not result.delta_m_s2.any()
+
+
+def test_out_of_range_pairs_are_not_considered():
+    pos = np.array([[0.0, 0, 0], [6.0, 0, 0]])
+    assert len(pair_rows(pos, np.zeros((2, 3)), P).b) == 0
+
+
+@settings(max_examples=150, deadline=None)
+@given(fleets())
+def test_guarded_commands_keep_every_half_space(fleet):
+    pos, vel, u = fleet
+    result = guard_commands(pos, vel, u, P)
+    rows = pair_rows(pos, vel, P)
+    slack = np.einsum("ij,ij->i", rows.a, result.u_m_s2[rows.agent]) - rows.b
+    assert (slack <= 1e-5).all(), slack.max()
+    untouched = ~result.guarded
+    assert np.array_equal(result.u_m_s2[untouched], u[untouched])
+    feasible = result.guarded & ~result.infeasible
+    assert (np.abs(result.u_m_s2[feasible]) <= np.maximum(P.u_max_m_s2, np.abs(u[feasible])) + 1e-6).all()
+
+
+def test_one_constraint_gives_the_projection_onto_its_half_space():
+    pos = np.array([[0.0, 0, 0], [1.0, 0, 0]])
+    vel = np.array([[0.8, 0, 0], [-0.8, 0, 0]])  # closing at 1.6 m/s, 1 m apart
+    u = np.array([[0.5, 0.3, 0.0], [-0.5, -0.3, 0.0]])
+    result = guard_commands(pos, vel, u, P)
+    rows = pair_rows(pos, vel, P)
+    for k in range(2):
+        a, b, i = rows.a[k], rows.b[k], rows.agent[k]
+        expected = u[i] - max(0.0, a @ u[i] - b) / (a @ a) * a
+        assert np.allclose(result.u_m_s2[i], expected, atol=1e-6)
+    assert result.guarded.all() and not result.infeasible.any()
+
+
+def _closed_loop(guarded: bool) -> float:
+    """Four aircraft swap corners through the middle at 50 Hz commands, 1 ms steps, with the
+    guard's delay-free barrier: the closest any pair comes."""
+    corners = np.array([[1.5, 0, 0], [-1.5, 0, 0], [0, 1.5, 0.05], [0, -1.5, -0.05]])
+    pos, vel, goal = corners.copy(), np.zeros((4, 3)), -corners
+    closest = np.inf
+    for step in range(6000):
+        if step % 20 == 0:
+            u = np.clip(1.5 * (goal - pos) - 2.0 * vel, -2.0, 2.0)
+            if guarded:
+                u = guard_commands(pos, vel, u, P).u_m_s2
+        vel += 0.001 * (u - P.drag_1_s * vel)
+        pos += 0.001 * vel
+        i, j = np.triu_indices(4, k=1)
+        closest = min(closest, float(np.linalg.norm(pos[i] - pos[j], axis=1).min()))
+    return closest
+
+
+def test_in_closed_loop_no_pair_crosses_the_barrier_and_without_it_they_would():
+    assert _closed_loop(guarded=False) < 0.2  # the test can fail: unguarded, they meet
+    assert _closed_loop(guarded=True) >= P.barrier_m - 0.02

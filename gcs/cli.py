@@ -226,7 +226,11 @@ def fly_command(
             check_connect_urls(connect, m.agent_names)
         except ConnectError as exc:
             _fail(f"{m.source}: {exc}")
-    bus = BusConfig(listen=tuple(zenoh_listen or BusConfig().listen), connect=tuple(zenoh_connect or ()))
+    bus = BusConfig(listen=tuple(zenoh_listen or [_ctl_endpoint()]), connect=tuple(zenoh_connect or ()))
+    logging.getLogger("gcs.flight").info(
+        "operator commands: gcs ctl hold|resume|land|abort --mission %s --zenoh-connect %s",
+        m.name, bus.listen[0].replace("0.0.0.0", "127.0.0.1"),
+    )  # fmt: skip
     settings = FlySettings(
         laws=("finite-time", "pd") if compare else (law,), lockstep=clock == "lockstep",
         duration_s=duration, connect=tuple(connect or ()), record=record, summary_json=summary_json,
@@ -239,6 +243,54 @@ def fly_command(
         separation_guard=separation_guard,
     )  # fmt: skip
     raise typer.Exit(run_fly(console, m, settings))
+
+
+CTL_PORT = 7447  # zenoh's own default port: `gcs ctl` finds a flight here unless told otherwise
+
+
+def _ctl_endpoint() -> str:
+    """The flight's zenoh endpoint: 127.0.0.1:7447 when free, else any free port (logged)."""
+    import socket
+
+    with socket.socket() as s:
+        try:
+            s.bind(("127.0.0.1", CTL_PORT))
+            return f"tcp/127.0.0.1:{CTL_PORT}"
+        except OSError:
+            s.bind(("127.0.0.1", 0))
+            return f"tcp/127.0.0.1:{s.getsockname()[1]}"
+
+
+@app.command("ctl")
+def ctl_command(
+    command: Annotated[str, typer.Argument(help="hold, resume, land or abort.")],
+    mission: Annotated[str, typer.Option(help="The flying mission's name.")] = "triangle",
+    zenoh_connect: Annotated[
+        list[str] | None, typer.Option(help="The flight's zenoh endpoint (gcs fly logs it).")
+    ] = None,
+    timeout: Annotated[float, typer.Option(help="Seconds to wait for the flight's answer.")] = 10.0,
+) -> None:
+    """Send an operator command to a flight over the zenoh bus; print its acknowledgement."""
+    from gcs.bus.operator_channel import send_command
+    from gcs.bus.zenoh_bus import BusConfig
+    from gcs.flight.operator import Command
+
+    if command not in {c.value for c in Command}:
+        _fail(f"unknown command {command!r}: hold, resume, land or abort")
+    endpoints = tuple(zenoh_connect or [f"tcp/127.0.0.1:{CTL_PORT}"])
+    config = BusConfig(listen=(), connect=endpoints)
+    try:
+        ack = send_command(config, mission, command, timeout)
+    except ValueError as exc:
+        _fail(str(exc))
+    if ack is None:
+        err_console.print(f"no flight of mission {mission!r} answered on {', '.join(endpoints)}")
+        raise typer.Exit(3)
+    tau = "" if ack.get("tau_s") is None else f" (mission time {ack['tau_s']:.2f} s)"
+    if not ack["accepted"]:
+        err_console.print(f"refused: {ack['detail']}{tau}")
+        raise typer.Exit(1)
+    console.print(f"{command}: {ack['detail']}{tau}")
 
 
 LINK_OPTIONS = {

@@ -29,7 +29,7 @@ from gcs.control.follower_law import (
 from gcs.control.graph import EdgeList
 from gcs.control.hierarchy import Hierarchy
 from gcs.control.leader_law import leader_formation_input
-from gcs.control.reference import ReferenceCurve, tracking_input
+from gcs.control.reference import HoldableReference, ReferenceCurve, tracking_input
 from gcs.mission.model import LeaderLaw, Mission
 
 F64 = NDArray[np.float64]
@@ -62,10 +62,10 @@ class ExogenousLeaderAgent:
         self.name = mission.exogenous.name
         self.neighbours: tuple[str, ...] = ()
         self._mission = mission
-        self._curve = ReferenceCurve(mission.reference)
+        self.reference = HoldableReference(ReferenceCurve(mission.reference))  # the operator holds it
 
     def command(self, t_s: float, own: Kinematics, _: dict[str, NeighbourState]) -> AgentOutput:
-        ref = self._curve.at(t_s)
+        ref = self.reference.at(t_s)
         kmv = self._mission.vehicle.drag_per_mass_1_s
         u = tracking_input(own.pos_m, own.vel_m_s, ref, self._mission.exogenous, kmv)
         return AgentOutput(u, {"ref_pos_m": ref.pos_m, "tracking_error_m": own.pos_m - ref.pos_m})

@@ -88,6 +88,11 @@ class ZenohSession:
     def peers(self) -> int:
         return len(list(self._session.info.peers_zid()))
 
+    @property
+    def zenoh(self) -> zenoh.Session:
+        """The zenoh session itself, for the bus's other channels (`gcs.bus.operator_channel`)."""
+        return self._session
+
     def close(self) -> None:
         for bus in list(self._buses):
             bus.close()
@@ -174,6 +179,11 @@ class ZenohBus(InboxBus):
         for name in names:
             self._inbox.subscribed.add(check_agent_name(name))
             self._owner._listen(name, self)
+
+    @property
+    def zenoh(self) -> zenoh.Session:
+        """The zenoh session itself, for the bus's other channels (`gcs.bus.operator_channel`)."""
+        return self._session
 
     def close(self) -> None:
         self._owner._unlisten(self)

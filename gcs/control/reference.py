@@ -61,3 +61,37 @@ def tracking_input(
         - leader.tracker_kp_1_s2 * (pos_m - ref.pos_m)
         - leader.tracker_kd_1_s * (vel_m_s - ref.vel_m_s)
     )
+
+
+class HoldableReference:
+    """The reference with the operator's hold (`gcs ctl hold`, `resume`): held at mission time
+    τ, it stays at p_d of that instant with ṗ_d = p̈_d = 0, so l0, and the formation with it,
+    holds still; resumed, it goes on from there (its time lags τ by the time held). Never held,
+    it is the curve, bit for bit."""
+
+    def __init__(self, curve: ReferenceCurve) -> None:
+        self._curve = curve
+        self._paused_s = 0.0
+        self._held_since_tau_s: float | None = None
+        self._held: ReferenceSample | None = None
+
+    @property
+    def held(self) -> bool:
+        return self._held is not None
+
+    def hold(self, tau_s: float) -> None:
+        if self._held is None:
+            at = self._curve.at(tau_s - self._paused_s)
+            self._held_since_tau_s = tau_s
+            self._held = ReferenceSample(at.pos_m, np.zeros(3), np.zeros(3))
+
+    def resume(self, tau_s: float) -> None:
+        if self._held is not None:
+            assert self._held_since_tau_s is not None
+            self._paused_s += tau_s - self._held_since_tau_s
+            self._held = self._held_since_tau_s = None
+
+    def at(self, tau_s: float) -> ReferenceSample:
+        if self._held is not None:
+            return self._held
+        return self._curve.at(tau_s - self._paused_s) if self._paused_s else self._curve.at(tau_s)

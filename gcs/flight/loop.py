@@ -24,6 +24,7 @@ from gcs.flight.formation_step import StateExchange, TickResult, formation_tick
 from gcs.flight.landing_spots import landing_spots
 from gcs.flight.link_watch import LinkWatch
 from gcs.flight.lost_leaders import dependents
+from gcs.flight.operator import Ack, Command, OperatorInbox, parse
 from gcs.flight.prediction_stage import StatePredictor
 from gcs.flight.result import FlightResult, ProgressFn
 from gcs.flight.separation_stage import SeparationGuard
@@ -81,6 +82,8 @@ class FlightLoop:
         upsilon = mission.follower_gains.upsilon
         self.guard = SeparationGuard(mission.safety, drag, upsilon) if use_guard else None
         self.separation = SeparationWatch()
+        self.operator = opts.operator or OperatorInbox()
+        self._scripted = sorted(opts.operator_at_s)  # tests: submitted when their mission time comes
         self.state = _FlightState()
         self._names = list(vehicles)
         self.link_watch = LinkWatch(driver.links, mission.link, self.flog)
@@ -110,6 +113,7 @@ class FlightLoop:
             if s.mission_start_s is None and not s.landing:
                 self._start_or_abort(t, phases)
             self._stop_if_asked(t)
+            self._operator_commands(t)
             tick = await self._mission_tick(t) if s.mission_start_s is not None and not s.landing else None
             self.driver.finish_period(t)
             self.link_watch.check(t)
@@ -181,6 +185,48 @@ class FlightLoop:
             log.warning("stop requested: landing the fleet")
             self.flog.event(t, "land", None, "stop requested")
             self._land_all()
+
+    def _operator_commands(self, t: float) -> None:
+        """`gcs.flight.operator`: each command applied, answered and recorded, before the tick."""
+        s = self.state
+        tau = None if s.mission_start_s is None else t - s.mission_start_s
+        while self._scripted and tau is not None and tau >= self._scripted[0][0]:
+            self.operator.submit(self._scripted.pop(0)[1])
+        for pending in self.operator.take():
+            ack = self._apply(pending.text, t, tau)
+            (log.warning if ack.accepted else log.error)("operator %s: %s", pending.text, ack.detail)
+            pending.answer(ack)
+            self.flog.event(t, "operator", None, f"{pending.text}: {ack.detail}", command=ack.command,
+                            accepted=ack.accepted, tau_s=tau)  # fmt: skip
+
+    def _apply(self, text: str, t: float, tau: float | None) -> Ack:
+        command = parse(text)
+        if command is None:
+            names = ", ".join(c.value for c in Command)
+            return Ack(text, False, f"unknown command (one of {names})", t, tau)
+        s = self.state
+        if command in (Command.HOLD, Command.RESUME):
+            if tau is None or s.landing:
+                return Ack(text, False, "no mission flying", t, tau)
+            reference = self.agents[self.mission.exogenous.name].reference
+            if command is Command.HOLD:
+                detail = "already held" if reference.held else "reference held"
+                reference.hold(tau)
+            else:
+                detail = "reference resumed" if reference.held else "not held"
+                reference.resume(tau)
+            return Ack(text, True, detail, t, tau)
+        if command is Command.LAND:
+            if s.landing:
+                return Ack(text, True, "already landing", t, tau)
+            self.flog.event(t, "land", None, "operator: land")
+            self._land_all()
+            return Ack(text, True, "every aircraft lands where it is", t, tau)
+        self.flog.event(t, "land", None, "operator: abort")
+        for v in self.vehicles.values():
+            v.abort()
+        s.landing = True
+        return Ack(text, True, "every aircraft lands now and disarms on the ground", t, tau)
 
     async def _mission_tick(self, t: float) -> TickResult:
         s = self.state

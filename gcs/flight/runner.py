@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import dataclasses
 import logging
 import time
 from dataclasses import dataclass, field
@@ -18,6 +19,7 @@ from gcs.clock import SimClock, WallClock
 from gcs.control.hierarchy import build_hierarchy
 from gcs.flight.formation_step import StateExchange
 from gcs.flight.loop import FlightLoop
+from gcs.flight.operator import OperatorInbox
 from gcs.flight.plan import AircraftPlan, flight_plan
 from gcs.flight.result import FlightResult, ProgressFn
 from gcs.flight.timing import TickTiming, compose_taps
@@ -56,6 +58,8 @@ class FlyOptions:
     lockstep: bool = True
     prediction: bool = True  # False: the mission's prediction stage off (measure its benefit)
     disturbance_observer: bool = True  # False: its disturbance-compensation stage off
+    operator: OperatorInbox | None = None  # operator commands (gcs ctl); None: the loop's own
+    operator_at_s: tuple[tuple[float, str], ...] = ()  # tests: (mission time, command) to submit
     separation_guard: bool = True  # False: the mission's [safety] guard off (the paper's law untouched)
     latency_compensation: bool | None = None  # None: the mission's [prediction] latency
     duration_s: float | None = None
@@ -125,6 +129,11 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
 
             neighbours = {n: a.neighbours for n, a in agents.items()}
             exchange = await open_zenoh_exchange(stack, neighbours, opts.lockstep, opts.bus)
+            from gcs.bus.operator_channel import CommandServer
+
+            inbox = opts.operator or OperatorInbox()
+            opts = dataclasses.replace(opts, operator=inbox)
+            stack.callback(CommandServer(exchange.session, mission.name, inbox).close)
         flight = FlightLoop(opts, hierarchy, agents, duration, driver, vehicles, exchange, fleet, progress)
         result = await flight.run()
         for lk in links:  # the fleet still talks until it stops: what is counted is what is recorded

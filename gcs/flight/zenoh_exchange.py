@@ -28,6 +28,10 @@ class ZenohExchange:
         for name, nbrs in neighbours.items():
             self._buses[name].subscribe(nbrs)
 
+    @property
+    def session(self) -> ZenohSession:
+        return self._session
+
     def publish(self, name: str, stamp_s: float, state: NeighbourState) -> None:
         self._buses[name].publish(AgentState.of(name, stamp_s, state.pos_m, state.vel_m_s, state.u_m_s2))
 

@@ -8,6 +8,8 @@ order as in flight, so a lockstep recording replays bit for bit.
 
 from __future__ import annotations
 
+import contextlib
+import json
 import logging
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,7 +23,7 @@ from gcs.control.hierarchy import build_hierarchy
 from gcs.control.separation import GuardParams
 from gcs.control.setpoint import attitude_setpoint, thrust_limits
 from gcs.flight.separation_stage import SeparationGuard, guard_tick
-from gcs.record.reader import RecordingTruncated
+from gcs.record.reader import RecordingTruncated, read_messages
 from gcs.replay.recorded import RecordedFlight, ReplayError, open_recording, with_gains
 from gcs.replay.ticks import RecordedTick, read_ticks
 
@@ -84,8 +86,13 @@ def replay(path: Path, law: str | None = None, gains: dict[str, float] | None = 
     guard = SeparationGuard(mission.safety, drag, upsilon).params
     diffs: dict[str, VehicleDiff] = {name: VehicleDiff() for name in agents}
     count, last_tau, truncated = 0, None, None
+    holds = _reference_holds(path)
+    reference = agents[mission.exogenous.name].reference
     try:
         for tick in read_ticks(path):
+            while holds and holds[0][0] <= tick.tau_s:  # applied before the tick, as in flight
+                tau, command = holds.pop(0)
+                getattr(reference, command)(tau)  # hold or resume
             _replay_tick(tick, agents, mission.yaw_ned_rad, limits, guard, diffs)
             count, last_tau = count + 1, tick.tau_s
     except RecordingTruncated as exc:
@@ -98,6 +105,19 @@ def replay(path: Path, law: str | None = None, gains: dict[str, float] | None = 
         )
     vehicles = {n: d for n, d in diffs.items() if d.ticks}
     return ReplayResult(flight, law, gains, count, vehicles, truncated, last_tau)
+
+
+def _reference_holds(path: Path) -> list[tuple[float, str]]:
+    """The operator's accepted holds and resumes (`gcs.flight.operator`), by mission time."""
+    out = []
+    with contextlib.suppress(RecordingTruncated):
+        for msg in read_messages(path):
+            if msg.topic == "/events":
+                e = json.loads(msg.data)
+                d = e.get("data", {})
+                if e["kind"] == "operator" and d.get("accepted") and d.get("command") in ("hold", "resume"):
+                    out.append((float(d["tau_s"]), d["command"]))
+    return out
 
 
 def _replay_tick(

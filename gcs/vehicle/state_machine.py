@@ -78,6 +78,7 @@ class Vehicle:
         self._origin_asked_s = float("-inf")  # CONFIGURE: last REQUEST_MESSAGE for the origin
         self._landed_armed_since_s: float | None = None
         self._land_spot_ned: Vec3 | None = None  # CLEARING: where to descend from (common frame)
+        self._disarm_on_touchdown = False  # the operator's abort: no grace once on the ground
         self._disarm_sent = False
         self._attitude_sp: tuple[Quat, float] | None = None
         self._period_ts1_ns: int | None = None  # the request to answer
@@ -143,6 +144,14 @@ class Vehicle:
             self._enter(Phase.LANDING)
         elif self.phase is Phase.FAILED and armed:
             self._enter(Phase.LANDING)  # keeps `error`: the flight still failed
+
+    def abort(self) -> None:
+        """The operator's abort: land now, straight down, and disarm the moment it is down."""
+        self._disarm_on_touchdown = True
+        if self.phase is Phase.CLEARING:
+            self._enter(Phase.LANDING)
+        else:
+            self.request_land()
 
     def take_period_response(self) -> bytes | None:
         """Lockstep: the TIMESYNC answer for `pending_period_s`, to send after this tick's
@@ -457,7 +466,8 @@ class Vehicle:
             if self._landed_armed_since_s is None:
                 self._landed_armed_since_s = now_s
             waited = now_s - self._landed_armed_since_s
-            if not self._disarm_sent and waited >= self.config.disarm_grace_s:
+            grace = 0.0 if self._disarm_on_touchdown else self.config.disarm_grace_s
+            if not self._disarm_sent and waited >= grace:
                 self._disarm_sent = True  # PX4 normally auto-disarms; this is the fallback
                 self._queue.append(arm_params(False))
                 out += self._commands(now_s)[1]

@@ -35,10 +35,15 @@ import osqp
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from gcs.control.barrier import BarrierRows
+from gcs.control.geofence import Fence, fence_rows
+
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
+
 _CLOSE_M = 1e-4  # d − D_s below this is taken as this: the braking term's √ stays finite
-_TOLERANCE_M_S2 = 1e-9  # a nominal command this close to a constraint is inside it
+_TOLERANCE_M_S2 = 1e-9
+_SLACK_WEIGHT = 1e4  # a nominal command this close to a constraint is inside it
 
 
 @dataclass(frozen=True)
@@ -49,17 +54,8 @@ class GuardParams:
     range_m: float  # pairs further apart are not considered
     drag_1_s: float  # k = K/m
     u_max_m_s2: float  # the box per axis (the followers' saturation Υ)
-
-
-@dataclass(frozen=True)
-class PairRows:
-    """One half-space a_k ᵀ u_{agent_k} ≤ b_k per aircraft and pair within range."""
-
-    agent: I64
-    other: I64
-    a: F64  # (M, 3)
-    b: F64  # (M,)
-    h: F64  # (M,) the pair's barrier value
+    separation: bool = True  # False: no pair rows (a flight with the fence's rows only)
+    fence: Fence | None = None  # its rows join the pairs' in each aircraft's QP (gcs.control.geofence)
 
 
 @dataclass(frozen=True)
@@ -71,7 +67,7 @@ class GuardResult:
     min_h_m_s: float  # the smallest barrier value of the tick (inf with no pair in range)
 
 
-def pair_rows(pos_m: F64, vel_m_s: F64, p: GuardParams) -> PairRows:
+def pair_rows(pos_m: F64, vel_m_s: F64, p: GuardParams) -> BarrierRows:
     """Both halves of every pair's constraint, for pairs within `p.range_m`."""
     i, j = np.triu_indices(len(pos_m), k=1)
     dp = pos_m[i] - pos_m[j]
@@ -88,7 +84,7 @@ def pair_rows(pos_m: F64, vel_m_s: F64, p: GuardParams) -> PairRows:
     tangential = (np.einsum("ij,ij->i", dv, dv) - s**2) / d
     b_pair = p.gamma_1_s * h + brake + tangential - p.drag_1_s * s
     half = 0.5 * b_pair
-    return PairRows(
+    return BarrierRows(
         agent=np.concatenate([i, j]),
         other=np.concatenate([j, i]),
         a=np.concatenate([-r, r]),
@@ -100,7 +96,10 @@ def pair_rows(pos_m: F64, vel_m_s: F64, p: GuardParams) -> PairRows:
 def guard_commands(pos_m: F64, vel_m_s: F64, u_nom_m_s2: F64, p: GuardParams) -> GuardResult:
     """The guarded commands of N aircraft (paper frame, one row each)."""
     n = len(u_nom_m_s2)
-    rows = pair_rows(pos_m, vel_m_s, p)
+    parts = [pair_rows(pos_m, vel_m_s, p)] if p.separation else []
+    if p.fence is not None:
+        parts.append(fence_rows(pos_m, vel_m_s, p.fence))
+    rows = _joined(parts)
     min_h = float(rows.h.min()) if len(rows.h) else float("inf")
     excess = np.einsum("ij,ij->i", rows.a, u_nom_m_s2[rows.agent]) - rows.b
     guarded = np.zeros(n, dtype=bool)
@@ -109,27 +108,53 @@ def guard_commands(pos_m: F64, vel_m_s: F64, u_nom_m_s2: F64, p: GuardParams) ->
     infeasible = np.zeros(n, dtype=bool)
     for i in np.flatnonzero(guarded):
         mine = rows.agent == i
-        u[i], infeasible[i] = _solve(rows.a[mine], rows.b[mine], u_nom_m_s2[i], p.u_max_m_s2)
+        soft = rows.other[mine] >= 0
+        u[i], infeasible[i] = _solve(rows.a[mine], rows.b[mine], soft, u_nom_m_s2[i], p.u_max_m_s2)
     return GuardResult(u, u - u_nom_m_s2, guarded, infeasible, min_h)
 
 
-def _solve(a: F64, b: F64, u_nom: F64, u_max: float) -> tuple[F64, bool]:
-    """min |u − u_nom|² in one aircraft's half-spaces a u ≤ b and its box."""
-    half = sp.csc_matrix(a)
+def _joined(parts: list[BarrierRows]) -> BarrierRows:
+    if len(parts) == 1:
+        return parts[0]
+    if not parts:
+        empty = np.zeros(0, dtype=np.int64)
+        return BarrierRows(empty, empty, np.zeros((0, 3)), np.zeros(0), np.zeros(0))
+    fields = ("agent", "other", "a", "b", "h")
+    return BarrierRows(*(np.concatenate([getattr(r, f) for r in parts]) for f in fields))
+
+
+def _solve(a: F64, b: F64, soft: NDArray[np.bool_], u_nom: F64, u_max: float) -> tuple[F64, bool]:
+    """min |u − u_nom|² in one aircraft's half-spaces a u ≤ b and its box. When that set is
+    empty, the fence's rows and the pairs' win over the box, and the fence's over the pairs':
+    the pairs' rows (`soft`) may then be exceeded, at a cost 10⁴ times a command's."""
+    m = len(b)
     box = np.maximum(u_max, np.abs(u_nom))
-    x, ok = _osqp(u_nom, sp.vstack([half, sp.eye(3)], format="csc"), np.r_[np.full(len(b), -np.inf), -box],
-                  np.r_[b, box])  # fmt: skip
+    free = np.full(m, -np.inf)
+    in_box = sp.vstack([sp.csc_matrix(a), sp.eye(3)], format="csc")
+    x, ok = _osqp(u_nom, in_box, np.r_[free, -box], np.r_[b, box])
     if ok:
         return x, False
-    # braking for every pair needs more than the box: the pairs come first
-    x, _ = _osqp(u_nom, half, np.full(len(b), -np.inf), b)
-    return x, True
+    x, ok = _osqp(u_nom, sp.csc_matrix(a), free, b)
+    if ok or not soft.any():
+        return x, True
+    # one slack per pair row: a u − s ≤ b, s ≥ 0
+    k = int(soft.sum())
+    slack = sp.csc_matrix((-np.ones(k), (np.flatnonzero(soft), np.arange(k))), shape=(m, k))
+    rows = sp.vstack([sp.hstack([sp.csc_matrix(a), slack]), sp.hstack([sp.csc_matrix((k, 3)), sp.eye(k)])])
+    weight = np.r_[np.ones(3), np.full(k, _SLACK_WEIGHT)]
+    lower, upper = np.r_[free, np.zeros(k)], np.r_[b, np.full(k, np.inf)]
+    x, _ = _osqp(np.r_[u_nom, np.zeros(k)], rows.tocsc(), lower, upper, weight)
+    return x[:3], True
 
 
-def _osqp(u_nom: F64, a: sp.csc_matrix, lower: F64, upper: F64) -> tuple[F64, bool]:
+def _osqp(
+    target: F64, a: sp.csc_matrix, lower: F64, upper: F64, weight: F64 | None = None
+) -> tuple[F64, bool]:
+    """min Σ w (x − target)² s.t. lower ≤ a x ≤ upper (w = 1 unless given)."""
+    w = np.ones(len(target)) if weight is None else weight
     solver = osqp.OSQP()
-    solver.setup(sp.eye(len(u_nom), format="csc"), -u_nom, a, lower, upper, verbose=False,
+    solver.setup(sp.diags(w, format="csc"), -w * target, a, lower, upper, verbose=False,
                  eps_abs=1e-8, eps_rel=1e-8, polishing=True, max_iter=20000)  # fmt: skip
     res = solver.solve(raise_error=False)
     ok = res.info.status in ("solved", "solved inaccurate")
-    return (np.asarray(res.x, dtype=np.float64) if ok else u_nom.copy()), ok
+    return (np.asarray(res.x, dtype=np.float64) if ok else target.copy()), ok

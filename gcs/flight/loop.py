@@ -20,6 +20,7 @@ from gcs.control.hierarchy import Hierarchy
 from gcs.control.setpoint import thrust_limits
 from gcs.flight.discovery import DiscoveryWatch
 from gcs.flight.disturbance_stage import DisturbanceCompensator
+from gcs.flight.fence_watch import FenceWatch, mission_fence
 from gcs.flight.formation_step import StateExchange, TickResult, formation_tick
 from gcs.flight.landing_spots import landing_spots
 from gcs.flight.link_watch import LinkWatch
@@ -80,7 +81,14 @@ class FlightLoop:
         )
         use_guard = mission.safety.separation_guard and opts.separation_guard
         upsilon = mission.follower_gains.upsilon
-        self.guard = SeparationGuard(mission.safety, drag, upsilon) if use_guard else None
+        fence = mission_fence(mission)
+        bend = fence if fence is not None and mission.geofence.bend else None
+        self.guard = (
+            SeparationGuard(mission.safety, drag, upsilon, bend, separation=use_guard)
+            if use_guard or bend is not None
+            else None
+        )
+        self.fence_watch = None if fence is None else FenceWatch(fence, self.frame)
         self.separation = SeparationWatch()
         self.operator = opts.operator or OperatorInbox()
         self._scripted = sorted(opts.operator_at_s)  # tests: submitted when their mission time comes
@@ -118,6 +126,9 @@ class FlightLoop:
             self.driver.finish_period(t)
             self.link_watch.check(t)
             self.separation.check(t, self.vehicles)
+            if self.fence_watch is not None:
+                for name in self.fence_watch.check(t, self.vehicles):
+                    self._breached(t, name)
             self.discovery.check(t, self.vehicles)  # after the ticks: they give up on the silent
             if timing:
                 timing.period(started, timing.now_s(), tick is not None)
@@ -146,7 +157,10 @@ class FlightLoop:
             saturated_ticks=s.saturated_ticks,
             limited_ticks=s.limited_ticks,
             closest_pair=None if self.separation.closest is None else self.separation.closest.as_summary(),
-            separation_guard=None if self.guard is None else self.guard.counts.as_summary(self.guard.config),
+            separation_guard=None if self.guard is None else self.guard.counts.as_summary(
+                self.guard.config, self.guard.params.separation, self.guard.params.fence is not None
+            ),
+            geofence_breaches=None if self.fence_watch is None else dict(self.fence_watch.breached),
         )
 
     def _start_or_abort(self, t: float, phases: dict[str, Phase]) -> None:
@@ -258,6 +272,23 @@ class FlightLoop:
         self.state.saturated_ticks += sum(bool(o.internals.get("saturated")) for o in tick.outputs.values())
         self.state.limited_ticks += sum(tick.limited.values())
         self.flog.tick(t, tau, tick)
+
+    def _breached(self, t: float, name: str) -> None:
+        """`gcs.flight.fence_watch`: land the aircraft beyond the fence and who steers by it, or all."""
+        self.flog.event(t, "geofence_breach", name, "crossed the geofence",
+                        position_paper_m=self.fence_watch.breached[name][1])  # type: ignore[union-attr]  # fmt: skip
+        if self.mission.geofence.breach_action == "land_all" or name == self.mission.exogenous.name:
+            log.error("%s crossed the geofence: landing the fleet", name)
+            self.flog.event(t, "land", None, f"{name} crossed the geofence")
+            self._land_all()
+            return
+        landing = [name, *(n for n in dependents(name, self.mission.exogenous.name, self._hierarchy)
+                           if not self.vehicles[n].phase.terminal)]  # fmt: skip
+        log.error("%s crossed the geofence: landing %s", name, ", ".join(landing))
+        self.flog.event(t, "land", None, f"{name} crossed the geofence", vehicles=landing)
+        spots = self._spots(landing)
+        for n in landing:
+            self.vehicles[n].request_land(spots.get(n))
 
     def _land_who_steers_by_the_lost(self, t: float) -> None:
         """`gcs.flight.lost_leaders`: an aircraft lost in the mission lands those that steer by it."""

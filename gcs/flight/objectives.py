@@ -35,6 +35,7 @@ def flight_summary(
         autopilot=autopilot,
         separation_guard=result.separation_guard or {"on": False},
         closest_pair=result.closest_pair,
+        geofence_breaches=result.geofence_breaches,
     )
     return summary
 
@@ -74,12 +75,15 @@ def failed_objectives(mission: Mission, summary: dict[str, Any]) -> list[str]:
             f"{o.follower_velocity_error_max_m_s} m/s"
         )
     # With the guard on, the separation it keeps is the objective.
-    required = summary.get("separation_guard", {}).get("min_separation_m", o.min_separation_m)
+    guard = summary.get("separation_guard") or {}
+    required = guard["min_separation_m"] if guard.get("on") else o.min_separation_m
     if summary["min_separation_m"] < required:
         out.append(f"minimum separation {summary['min_separation_m']:.3g} m < {required} m")
+    for name in summary.get("geofence_breaches") or {}:
+        out.append(f"{name} crossed the geofence")
     closest = summary.get("closest_pair")
-    guarded = summary.get("separation_guard", {}).get("on", False)
-    if guarded and closest is not None and closest["distance_m"] < required:  # take-off and landing too
+    # take-off and landing too
+    if guard.get("on") and closest is not None and closest["distance_m"] < required:
         a, b = closest["pair"]
         out.append(
             f"{a} and {b} came {closest['distance_m']:.3g} m apart ({closest['phases'][0]}, "

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gcs.agents.kinematics import Kinematics
+from gcs.control.geofence import Fence
 from gcs.control.separation import GuardParams, GuardResult, guard_commands
 from gcs.mission.model import SafetyConfig
 
@@ -32,9 +33,10 @@ class GuardCounts:
     max_delta_m_s2: float = 0.0
     min_barrier_m_s: float = float("inf")
 
-    def as_summary(self, config: SafetyConfig) -> dict[str, object]:
+    def as_summary(self, config: SafetyConfig, separation: bool, fence: bool) -> dict[str, object]:
         return {
-            "on": True,
+            "on": separation,  # the pairs' rows; with the fence's only, the counts are the fence's
+            "fence": fence,
             "min_separation_m": config.min_separation_m,
             "barrier_m": config.barrier_m,
             "intervention_ticks": self.ticks,
@@ -45,11 +47,17 @@ class GuardCounts:
 
 
 class SeparationGuard:
-    def __init__(self, config: SafetyConfig, drag_1_s: float, u_max_m_s2: float) -> None:
+    def __init__(
+        self, config: SafetyConfig, drag_1_s: float, u_max_m_s2: float, fence: Fence | None = None,
+        separation: bool = True,
+    ) -> None:  # fmt: skip
+        """`fence`: its rows join each aircraft's QP (predicted breaches bent inward);
+        `separation` False: the fence's rows only."""
         self.config = config
         self.params = GuardParams(
             barrier_m=config.barrier_m, brake_m_s2=config.brake_m_s2, gamma_1_s=config.gamma_1_s,
-            range_m=config.range_m, drag_1_s=drag_1_s, u_max_m_s2=u_max_m_s2,
+            range_m=config.range_m, drag_1_s=drag_1_s, u_max_m_s2=u_max_m_s2, separation=separation,
+            fence=fence,
         )  # fmt: skip
         self.counts = GuardCounts()
 

@@ -145,6 +145,7 @@ async def _one_flight(console: Console, mission: Mission, law: str, settings: Fl
         "software_version": _version(), "seed": str(settings.seed),
         "autopilot": settings.autopilot_name,
         "link_impairment": settings.link_impairment.describe() if settings.link_impairment else "none",
+        "separation_guard": "on" if settings.separation_guard and mission.safety.separation_guard else "off",
     }  # fmt: skip
     recorder = FlightRecorder(path, metadata, {"mission.toml": Path(mission.source).read_text()})
     stop = asyncio.Event()

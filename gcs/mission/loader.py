@@ -14,6 +14,7 @@ from gcs.mission.model import (
     ExogenousLeader,
     FollowerGains,
     FollowerSpec,
+    GeofenceConfig,
     LeaderGains,
     LeaderSpec,
     LinkConfig,
@@ -89,6 +90,7 @@ def _mission(root: Table, path: Path) -> Mission:
         link=_finished(_link, root.table("link", {})),
         disturbance_observer=_finished(_disturbance_observer, root.table("disturbance_observer", {})),
         safety=_finished(_safety, root.table("safety", {})),
+        geofence=_finished(_geofence, root.table("geofence", {})),
         autopilot_objectives=autopilot_objectives,
     )
     top.finish()
@@ -239,6 +241,23 @@ def _safety(t: Table) -> SafetyConfig:
         gamma_1_s=t.number("gamma_1_s", d.gamma_1_s, positive=True),
         range_m=t.number("range_m", d.range_m, positive=True),
     )
+
+
+def _geofence(t: Table) -> GeofenceConfig:
+    d = GeofenceConfig()
+    fence = GeofenceConfig(
+        enabled=t.boolean("enabled", d.enabled),
+        floor_m=t.number("floor_m", d.floor_m),
+        ceiling_m=t.number("ceiling_m", d.ceiling_m, positive=True),
+        radius_m=t.number("radius_m", d.radius_m, positive=True),
+        margin_m=_at_least_zero(t, "margin_m", d.margin_m),
+        bend=t.boolean("bend", d.bend),
+        breach_action=t.string("breach_action", d.breach_action, ("land", "land_all")),
+    )
+    lowest = fence.floor_m + 2 * fence.margin_m
+    if fence.ceiling_m <= lowest:
+        raise t.error("ceiling_m", f"a height above floor_m + 2 margin_m ({lowest:g})", fence.ceiling_m)
+    return fence
 
 
 def _at_least_zero(t: Table, key: str, default: float) -> float:

@@ -179,6 +179,19 @@ class SafetyConfig:
 
 
 @dataclass(frozen=True)
+class GeofenceConfig:
+    """The mission's fence (gcs.control.geofence, gcs.flight.fence_watch); heights above the site."""
+
+    enabled: bool = False
+    floor_m: float = 2.0
+    ceiling_m: float = 40.0
+    radius_m: float = 30.0  # around the site, horizontally
+    margin_m: float = 1.0  # predicted breaches are bent inward from this far inside
+    bend: bool = True  # False: no bending, only the breach action (to test it)
+    breach_action: str = "land"  # "land": the aircraft (and who steers by it); "land_all"
+
+
+@dataclass(frozen=True)
 class DisturbanceObserverConfig:
     """Compensation of the acceleration the vehicle model leaves unexplained (gcs.control.disturbance)."""
 
@@ -229,6 +242,7 @@ class Mission:
     link: LinkConfig = LinkConfig()
     disturbance_observer: DisturbanceObserverConfig = DisturbanceObserverConfig()
     safety: SafetyConfig = SafetyConfig()
+    geofence: GeofenceConfig = GeofenceConfig()
     # [objectives.<autopilot>]: what an autopilot is honestly held to where it differs
     autopilot_objectives: tuple[tuple[str, Objectives], ...] = ()
 

@@ -22,6 +22,7 @@ from gcs.agents.controllers import agent_commands, build_agents
 from gcs.control.hierarchy import build_hierarchy
 from gcs.control.separation import GuardParams
 from gcs.control.setpoint import attitude_setpoint, thrust_limits
+from gcs.flight.fence_watch import mission_fence
 from gcs.flight.separation_stage import SeparationGuard, guard_tick
 from gcs.record.reader import RecordingTruncated, read_messages
 from gcs.replay.recorded import RecordedFlight, ReplayError, open_recording, with_gains
@@ -83,7 +84,10 @@ def replay(path: Path, law: str | None = None, gains: dict[str, float] | None = 
     agents = build_agents(mission, build_hierarchy(mission), law)  # type: ignore[arg-type]
     limits = thrust_limits(mission.vehicle)
     drag, upsilon = mission.vehicle.drag_per_mass_1_s, mission.follower_gains.upsilon
-    guard = SeparationGuard(mission.safety, drag, upsilon).params
+    # the pairs' rows as flown (metadata; older files: the mission's), the fence's if it bent
+    pairs = flight.metadata.get("separation_guard", "on" if mission.safety.separation_guard else "off")
+    fence = mission_fence(mission) if mission.geofence.bend else None
+    guard = SeparationGuard(mission.safety, drag, upsilon, fence, separation=pairs == "on").params
     diffs: dict[str, VehicleDiff] = {name: VehicleDiff() for name in agents}
     count, last_tau, truncated = 0, None, None
     holds = _reference_holds(path)

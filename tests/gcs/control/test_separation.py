@@ -46,7 +46,9 @@ def test_guarded_commands_keep_every_half_space(fleet):
     result = guard_commands(pos, vel, u, P)
     rows = pair_rows(pos, vel, P)
     slack = np.einsum("ij,ij->i", rows.a, result.u_m_s2[rows.agent]) - rows.b
-    assert (slack <= 1e-5).all(), slack.max()
+    kept = ~result.infeasible[rows.agent]  # e.g. two aircraft in one place: no safe command exists
+    assert (slack[kept] <= 1e-5).all(), slack[kept].max()
+    assert np.isfinite(result.u_m_s2).all()
     untouched = ~result.guarded
     assert np.array_equal(result.u_m_s2[untouched], u[untouched])
     feasible = result.guarded & ~result.infeasible
@@ -87,3 +89,17 @@ def _closed_loop(guarded: bool) -> float:
 def test_in_closed_loop_no_pair_crosses_the_barrier_and_without_it_they_would():
     assert _closed_loop(guarded=False) < 0.2  # the test can fail: unguarded, they meet
     assert _closed_loop(guarded=True) >= P.barrier_m - 0.02
+
+
+def test_pinned_between_the_ceiling_and_a_climbing_neighbour_the_fence_wins():
+    from gcs.control.geofence import Fence, fence_rows
+
+    fence = Fence(floor_m=-8.0, ceiling_m=4.0, radius_m=20.0, margin_m=1.0, gamma_1_s=2.0, drag_1_s=0.2137)
+    pos = np.array([[0.0, 0.0, 3.1], [0.0, 0.0, 2.45]])  # above the barrier, a climbing one below
+    vel = np.array([[0.0, 0.0, 0.2], [0.0, 0.0, 0.3]])
+    params = GuardParams(**{**P.__dict__, "fence": fence})
+    result = guard_commands(pos, vel, np.array([[0.0, 0.0, 0.8], [0.0, 0.0, 0.8]]), params)
+    rows = fence_rows(pos, vel, fence)
+    slack = np.einsum("ij,ij->i", rows.a, result.u_m_s2[rows.agent]) - rows.b
+    assert (slack <= 1e-5).all()  # every fence row kept, the pair's given up where it must be
+    assert result.u_m_s2[0, 2] < 0 and result.infeasible[0]

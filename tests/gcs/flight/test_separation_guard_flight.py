@@ -33,7 +33,7 @@ def guarded():
 
 
 def test_unguarded_the_paper_law_brings_two_aircraft_closer_than_the_guard_allows(unguarded):
-    assert unguarded["separation_guard"] == {"on": False}
+    assert unguarded["separation_guard"]["on"] is False  # the fence's rows only
     assert unguarded["min_separation_m"] < MISSION.safety.min_separation_m
     assert failed_objectives(MISSION, unguarded) == []  # held to [objectives] min_separation_m
 

@@ -223,6 +223,10 @@ class SimVehicle:
             home_ned_m=None if home is None else to_local.position(home),
             thrust=c.last_thrust,
             hover_thrust=float(self._physical.hover_thrust[i]),
+            battery_remaining=c.battery.remaining,
+            battery_cell_v=c.battery.cell_voltage_v(self.params),
+            battery_cells=int(self.params["BAT1_N_CELLS"]),
+            battery_level=int(c.battery.level(self.params)),
         )
 
     def reset_origin(self, origin: GeoPoint) -> None:

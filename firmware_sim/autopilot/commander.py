@@ -12,6 +12,7 @@ from collections.abc import Callable
 from enum import IntEnum
 
 from firmware_sim.autopilot import navigator
+from firmware_sim.autopilot.battery import LOW_BATTERY_ACTIONS, WARNINGS, BatteryLevel, BatterySimulator
 from firmware_sim.autopilot.land_detector import LandDetector
 from firmware_sim.autopilot.modes import DISARM_ACTION, OFFBOARD_LOSS_ACTION, FlightMode
 from firmware_sim.autopilot.params import ParamStore
@@ -86,6 +87,8 @@ class Commander:
         self._view: VehicleView | None = None
         self.clock = clock
         self.events: list[tuple[int, str]] = []  # (sim time us, text): what STATUSTEXT said
+        self.battery = BatterySimulator()
+        self._battery_level = BatteryLevel.OK
 
     # ---- state readers -------------------------------------------------------------------
     @property
@@ -236,6 +239,7 @@ class Commander:
         elif not was_landed:
             self._landed_since_us = now_us
         self._note_prearm(now_us)
+        self._battery(now_us)
         self._auto_disarm(now_us)
         if now_us % FAILSAFE_CYCLE_US < 20_000:  # the control tick that starts a failsafe cycle
             self._check_offboard_loss(now_us)
@@ -246,6 +250,21 @@ class Commander:
                 self.user_mode = FlightMode.LOITER
         request = self._request(now_us, view)
         return request
+
+    def _battery(self, now_us: int) -> None:
+        """`firmware_sim.autopilot.battery`: PX4's battery simulator, its warnings and failsafe."""
+        self.battery.update(now_us, self.armed, self.params)
+        level = self.battery.level(self.params)
+        if level <= self._battery_level:
+            self._battery_level = level if not self.armed else self._battery_level
+            return
+        self._battery_level = level
+        severity = 4 if level == BatteryLevel.LOW else 2  # MAV_SEVERITY_WARNING, _CRITICAL
+        self._say(severity, f"{WARNINGS[level]}, {self.battery.remaining:.0%} left")
+        action = LOW_BATTERY_ACTIONS.get(int(self.params["COM_LOW_BAT_ACT"]), {}).get(level)
+        if action is not None and self.armed and not self.landed:
+            self.failsafe = True
+            self._enter(FlightMode.LAND if action == "land" else FlightMode.RTL)
 
     def _note_prearm(self, now_us: int) -> None:
         """PX4 says why it is not ready: SIH's heading estimate for a second or so after boot."""

@@ -49,6 +49,15 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("SIM_WIND_E", 0.0, REAL32, "constant wind, east, m/s"),
     ParamSpec("SIM_WIND_D", 0.0, REAL32, "constant wind, down, m/s"),
     ParamSpec("SIM_DIST_EN", 0, INT32, "1: apply the paper's disturbance d(t)"),
+    ParamSpec("SIM_BAT_DRAIN", 60.0, REAL32, "simulated battery: armed, 100 % to empty in this, s"),
+    ParamSpec("SIM_BAT_MIN_PCT", 50.0, REAL32, "simulated battery: it stops draining here, %"),
+    ParamSpec("BAT1_N_CELLS", 4, INT32, "cells in series"),
+    ParamSpec("BAT1_V_EMPTY", 3.6, REAL32, "cell voltage when empty, V"),
+    ParamSpec("BAT1_V_CHARGED", 4.05, REAL32, "cell voltage when full, V"),
+    ParamSpec("BAT_LOW_THR", 0.15, REAL32, "low battery warning below this fraction"),
+    ParamSpec("BAT_CRIT_THR", 0.07, REAL32, "critical level below this fraction"),
+    ParamSpec("BAT_EMERGEN_THR", 0.05, REAL32, "emergency level below this fraction"),
+    ParamSpec("COM_LOW_BAT_ACT", 0, INT32, "0 warn, 2 land, 3 return at critical and land at emergency"),
 )
 _BY_NAME = {spec.name: spec for spec in SPECS}
 

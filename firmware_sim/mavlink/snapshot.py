@@ -29,6 +29,10 @@ class VehicleSnapshot(NamedTuple):
     home_ned_m: tuple[float, float, float] | None  # home, own frame (set at boot and on arming)
     thrust: float = 0.0  # the last normalised thrust commanded to the motors
     hover_thrust: float = 0.5
+    battery_remaining: float = 1.0  # 0..1 (firmware_sim.autopilot.battery)
+    battery_cell_v: float = 4.05
+    battery_cells: int = 4
+    battery_level: int = 1  # MAV_BATTERY_CHARGE_STATE
 
     @property
     def time_boot_ms(self) -> int:

@@ -96,9 +96,9 @@ def sys_status(s: VehicleSnapshot) -> mavlink.MAVLink_message:
         onboard_control_sensors_enabled=SENSORS | PREARM,
         onboard_control_sensors_health=health,
         load=200,
-        voltage_battery=16200,
+        voltage_battery=round(1000 * s.battery_cell_v * s.battery_cells),
         current_battery=-1,
-        battery_remaining=100,
+        battery_remaining=round(100 * s.battery_remaining),
         drop_rate_comm=0,
         errors_comm=0,
         errors_count1=0,
@@ -163,19 +163,20 @@ def odometry(s: VehicleSnapshot) -> mavlink.MAVLink_message:
 
 
 def battery_status(s: VehicleSnapshot) -> mavlink.MAVLink_message:
-    """A full 4S pack that never drains (the mock has no energy model)."""
+    """PX4's simulated pack (firmware_sim.autopilot.battery): no current sensor, as in SITL."""
+    cells = min(s.battery_cells, 10)
     return mavlink.MAVLink_battery_status_message(
         id=0,
         battery_function=mavlink.MAV_BATTERY_FUNCTION_ALL,
         type=mavlink.MAV_BATTERY_TYPE_LIPO,
         temperature=32767,
-        voltages=[4050] * 4 + [65535] * 6,
+        voltages=[round(1000 * s.battery_cell_v)] * cells + [65535] * (10 - cells),
         current_battery=-1,
         current_consumed=-1,
         energy_consumed=-1,
-        battery_remaining=100,
+        battery_remaining=round(100 * s.battery_remaining),
         time_remaining=0,
-        charge_state=mavlink.MAV_BATTERY_CHARGE_STATE_OK,
+        charge_state=s.battery_level,
         voltages_ext=[0] * 4,
         mode=0,
         fault_bitmask=0,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 from firmware_sim.config import (
     ClockConfig,
@@ -23,7 +23,8 @@ IDEAL_AIRFRAME = {"att_delay_s": 0.0, "motor_tau_s": 0.0, "velocity_error_m_s": 
 
 
 def fleet_vehicles(
-    mission: Mission, plan: Sequence[AircraftPlan], refuse_arm: Sequence[str] = (), ideal: bool = False
+    mission: Mission, plan: Sequence[AircraftPlan], refuse_arm: Sequence[str] = (), ideal: bool = False,
+    params: Mapping[str, Mapping[str, float]] | None = None,
 ) -> tuple[VehicleConfig, ...]:
     """The mission's airframe per aircraft, spawned on the ground below its start point; as PX4
     SIH measures, or (`ideal`) as the paper models it."""
@@ -36,6 +37,7 @@ def fleet_vehicles(
             hover_thrust=v.hover_thrust,
             paper_disturbance=mission.disturbance.enabled,
             prearm_ok=p.name not in refuse_arm,
+            params=tuple((params or {}).get(p.name, {}).items()),
             **(IDEAL_AIRFRAME if ideal else {}),  # type: ignore[arg-type]
         )
         for p in plan
@@ -88,14 +90,16 @@ def mission_fleet(
     refuse_arm: Sequence[str] = (),
     ideal: bool = False,
     link_impairment: LinkImpairment | None = None,
+    params: Mapping[str, Mapping[str, float]] | None = None,
 ) -> Fleet:
     """One simulated PX4 per aircraft, spawned on the ground below its start point.
 
     `refuse_arm` names aircraft whose pre-arm checks fail (to test a refused arm); `ideal`
     flies the paper's model instead of PX4 SIH's measured airframe and estimator;
-    `link_impairment` impairs every aircraft's links, seeded by `seed`.
+    `link_impairment` impairs every aircraft's links, seeded by `seed`; `params`: per aircraft,
+    PX4 parameters as if stored in its flash (a test's low battery, say).
     """
-    vehicles = fleet_vehicles(mission, plan, refuse_arm, ideal)
+    vehicles = fleet_vehicles(mission, plan, refuse_arm, ideal, params)
     if link_impairment is not None:
         vehicles = tuple(link_impairment.applied_to(v) for v in vehicles)
     period_ms = round(1000 / mission.control_rate_hz)

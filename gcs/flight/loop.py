@@ -18,6 +18,7 @@ import numpy as np
 from gcs.agents.kinematics import MissionFrame
 from gcs.control.hierarchy import Hierarchy
 from gcs.control.setpoint import thrust_limits
+from gcs.flight.battery_watch import BatteryWatch
 from gcs.flight.discovery import DiscoveryWatch
 from gcs.flight.disturbance_stage import DisturbanceCompensator
 from gcs.flight.fence_watch import FenceWatch, mission_fence
@@ -89,6 +90,8 @@ class FlightLoop:
             else None
         )
         self.fence_watch = None if fence is None else FenceWatch(fence, self.frame)
+        low = mission.safety.land_below_battery
+        self.battery_watch = BatteryWatch(low) if low > 0 else None
         self.separation = SeparationWatch()
         self.operator = opts.operator or OperatorInbox()
         self._scripted = sorted(opts.operator_at_s)  # tests: submitted when their mission time comes
@@ -129,6 +132,9 @@ class FlightLoop:
             if self.fence_watch is not None:
                 for name in self.fence_watch.check(t, self.vehicles):
                     self._breached(t, name)
+            if self.battery_watch is not None:
+                for name in self.battery_watch.check(t, self.vehicles):
+                    self._low_battery(t, name)
             self.discovery.check(t, self.vehicles)  # after the ticks: they give up on the silent
             if timing:
                 timing.period(started, timing.now_s(), tick is not None)
@@ -161,6 +167,7 @@ class FlightLoop:
                 self.guard.config, self.guard.params.separation, self.guard.params.fence is not None
             ),
             geofence_breaches=None if self.fence_watch is None else dict(self.fence_watch.breached),
+            battery_landed=None if self.battery_watch is None else dict(self.battery_watch.landed),
         )
 
     def _start_or_abort(self, t: float, phases: dict[str, Phase]) -> None:
@@ -273,22 +280,36 @@ class FlightLoop:
         self.state.limited_ticks += sum(tick.limited.values())
         self.flog.tick(t, tau, tick)
 
-    def _breached(self, t: float, name: str) -> None:
-        """`gcs.flight.fence_watch`: land the aircraft beyond the fence and who steers by it, or all."""
-        self.flog.event(t, "geofence_breach", name, "crossed the geofence",
-                        position_paper_m=self.fence_watch.breached[name][1])  # type: ignore[union-attr]  # fmt: skip
-        if self.mission.geofence.breach_action == "land_all" or name == self.mission.exogenous.name:
-            log.error("%s crossed the geofence: landing the fleet", name)
-            self.flog.event(t, "land", None, f"{name} crossed the geofence")
+    def _low_battery(self, t: float, name: str) -> None:
+        """`gcs.flight.battery_watch`: it lands with whoever steers by it; the others fly on."""
+        charge = self.battery_watch.landed[name][1]  # type: ignore[union-attr]
+        self.flog.event(t, "battery_low", name, f"battery at {charge:.0%}", remaining=charge)
+        self._land_with_dependents(t, name, f"{name}'s battery is low")
+
+    def _land_with_dependents(self, t: float, name: str, why: str) -> None:
+        if name == self.mission.exogenous.name:
+            log.warning("%s: landing the fleet", why)
+            self.flog.event(t, "land", None, why)
             self._land_all()
             return
         landing = [name, *(n for n in dependents(name, self.mission.exogenous.name, self._hierarchy)
                            if not self.vehicles[n].phase.terminal)]  # fmt: skip
-        log.error("%s crossed the geofence: landing %s", name, ", ".join(landing))
-        self.flog.event(t, "land", None, f"{name} crossed the geofence", vehicles=landing)
+        log.warning("%s: landing %s", why, ", ".join(landing))
+        self.flog.event(t, "land", None, why, vehicles=landing)
         spots = self._spots(landing)
         for n in landing:
             self.vehicles[n].request_land(spots.get(n))
+
+    def _breached(self, t: float, name: str) -> None:
+        """`gcs.flight.fence_watch`: land the aircraft beyond the fence and who steers by it, or all."""
+        self.flog.event(t, "geofence_breach", name, "crossed the geofence",
+                        position_paper_m=self.fence_watch.breached[name][1])  # type: ignore[union-attr]  # fmt: skip
+        if self.mission.geofence.breach_action == "land_all":
+            log.error("%s crossed the geofence: landing the fleet", name)
+            self.flog.event(t, "land", None, f"{name} crossed the geofence")
+            self._land_all()
+            return
+        self._land_with_dependents(t, name, f"{name} crossed the geofence")
 
     def _land_who_steers_by_the_lost(self, t: float) -> None:
         """`gcs.flight.lost_leaders`: an aircraft lost in the mission lands those that steer by it."""

@@ -36,6 +36,7 @@ def flight_summary(
         separation_guard=result.separation_guard or {"on": False},
         closest_pair=result.closest_pair,
         geofence_breaches=result.geofence_breaches,
+        battery_landed=result.battery_landed,
     )
     return summary
 

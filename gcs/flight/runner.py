@@ -76,6 +76,7 @@ class FlyOptions:
     bus: BusConfig | None = None  # zenoh endpoints; None: loopback peer, scouting off
     seed: int = 0
     refuse_arm: tuple[str, ...] = ()  # mock fleet: these aircraft fail pre-arm checks
+    mock_params: dict[str, dict[str, float]] = field(default_factory=dict)  # mock fleet: PX4 params
     kill_at_s: dict[str, float] = field(default_factory=dict)  # mock fleet: power loss
     discovery_timeout_s: float = 30.0  # an aircraft never heard from this long: UNSEEN, flight over
     link_impairment: LinkImpairment | None = None  # mock fleet: its links impaired (firmware_sim)
@@ -166,7 +167,7 @@ def autopilots_for(opts: FlyOptions, plan: tuple[AircraftPlan, ...]) -> Autopilo
 
     fleet = mission_fleet(
         mission, plan, opts.lockstep, opts.api_base_port, opts.fleet_base_port, qgc, opts.seed,
-        opts.refuse_arm, opts.ideal_mock, opts.link_impairment,
+        opts.refuse_arm, opts.ideal_mock, opts.link_impairment, opts.mock_params,
     )  # fmt: skip
     return MockFleet(fleet, opts.api_base_port)
 

@@ -240,6 +240,7 @@ def _safety(t: Table) -> SafetyConfig:
         brake_m_s2=t.number("brake_m_s2", d.brake_m_s2, positive=True),
         gamma_1_s=t.number("gamma_1_s", d.gamma_1_s, positive=True),
         range_m=t.number("range_m", d.range_m, positive=True),
+        land_below_battery=_fraction(t, "land_below_battery", d.land_below_battery),
     )
 
 
@@ -258,6 +259,13 @@ def _geofence(t: Table) -> GeofenceConfig:
     if fence.ceiling_m <= lowest:
         raise t.error("ceiling_m", f"a height above floor_m + 2 margin_m ({lowest:g})", fence.ceiling_m)
     return fence
+
+
+def _fraction(t: Table, key: str, default: float) -> float:
+    value = t.number(key, default)
+    if not 0.0 <= value < 1.0:
+        raise t.error(key, "a fraction in [0, 1)", value)
+    return value
 
 
 def _at_least_zero(t: Table, key: str, default: float) -> float:

@@ -172,6 +172,9 @@ class SafetyConfig:
     brake_m_s2: float = 2.0  # what each aircraft of a pair may spend braking (α)
     gamma_1_s: float = 2.0  # how fast a pair may approach its barrier (ḣ ≥ −γ h)
     range_m: float = 5.0  # aircraft further apart do not constrain each other
+    # An aircraft reporting less charge than this (SYS_STATUS) lands, with whoever steers by it;
+    # the formation goes on without it. 0: off (the autopilot's own failsafe only).
+    land_below_battery: float = 0.25
 
     @property
     def barrier_m(self) -> float:

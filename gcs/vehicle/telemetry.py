@@ -49,6 +49,7 @@ class VehicleTelemetry:
     origin_lat_lon_alt: Vec3 | None = None  # GPS_GLOBAL_ORIGIN: degrees, degrees, m AMSL
     home_ned_m: Vec3 | None = None  # HOME_POSITION, in the common frame
     prearm_ok: bool | None = None  # SYS_STATUS health of MAV_SYS_STATUS_PREARM_CHECK
+    battery_remaining: float | None = None  # SYS_STATUS, 0..1; None: not reported (-1)
     preflight_text: str = ""  # the autopilot's last "Preflight Fail" / "Arming denied" text
     system_status: int = 0
     last_heartbeat_s: float | None = None
@@ -147,6 +148,9 @@ def _home_position(tel: VehicleTelemetry, msg: Any, tr: TelemetryTracker) -> Veh
 
 
 def _sys_status(tel: VehicleTelemetry, msg: Any, _tr: TelemetryTracker) -> VehicleTelemetry:
+    battery = None if msg.battery_remaining < 0 else msg.battery_remaining / 100.0
+    if battery != tel.battery_remaining:
+        tel = _with(tel, battery_remaining=battery)
     prearm = ids.MAV_SYS_STATUS_PREARM_CHECK
     if not msg.onboard_control_sensors_present & prearm:
         return tel if tel.prearm_ok is None else _with(tel, prearm_ok=None)

@@ -227,6 +227,7 @@ class SimVehicle:
             battery_cell_v=c.battery.cell_voltage_v(self.params),
             battery_cells=int(self.params["BAT1_N_CELLS"]),
             battery_level=int(c.battery.level(self.params)),
+            gps_glitch=bool(self.params["SIM_GPS_GLITCH"]),
         )
 
     def reset_origin(self, origin: GeoPoint) -> None:

@@ -162,6 +162,9 @@ def fly_command(
             help="Predict each sample from when it was taken (default: the mission's prediction.latency)."
         ),
     ] = None,
+    preflight_gate: Annotated[
+        bool, typer.Option(help="Arm nobody unless every pre-flight check passes for every aircraft.")
+    ] = True,
     separation_guard: Annotated[
         bool,
         typer.Option(
@@ -240,7 +243,7 @@ def fly_command(
         disturbance_observer=disturbance_observer, ideal_mock=ideal_mock,
         discovery_timeout_s=discovery_timeout,
         latency_compensation=latency_compensation, link_impairment=link,
-        separation_guard=separation_guard,
+        separation_guard=separation_guard, preflight_gate=preflight_gate,
     )  # fmt: skip
     raise typer.Exit(run_fly(console, m, settings))
 

@@ -3,7 +3,8 @@
 PX4's battery simulator (SITL, SIH included): full while disarmed; armed, the charge falls
 linearly from 100 % over SIM_BAT_DRAIN seconds and stops at SIM_BAT_MIN_PCT (PX4's default
 50 %: a default SITL flight never runs low); the voltage goes linearly per cell from
-BAT1_V_EMPTY to BAT1_V_CHARGED with the charge. No current is measured (-1), as in SITL.
+BAT1_V_EMPTY to BAT1_V_CHARGED with the charge. No current is measured (-1), as in SITL. The
+mock's own SIM_BAT_START_PCT (100 %) is the charge while disarmed: a pack not fully charged.
 
 PX4's warning levels come from the remaining charge: low below BAT_LOW_THR, critical below
 BAT_CRIT_THR, emergency below BAT_EMERGEN_THR. COM_LOW_BAT_ACT says what the failsafe does at
@@ -33,14 +34,15 @@ class BatterySimulator:
 
     def update(self, now_us: int, armed: bool, params: Mapping[str, float]) -> float:
         """The remaining charge (0..1) at `now_us`."""
+        start = params["SIM_BAT_START_PCT"] / 100.0
         if not armed:
             self._armed_at_us = None
-            self.remaining = 1.0
+            self.remaining = start
             return self.remaining
         if self._armed_at_us is None:
             self._armed_at_us = now_us
         drained = (now_us - self._armed_at_us) / (params["SIM_BAT_DRAIN"] * 1e6)
-        self.remaining = max(1.0 - drained, params["SIM_BAT_MIN_PCT"] / 100.0)
+        self.remaining = min(start, max(start - drained, params["SIM_BAT_MIN_PCT"] / 100.0))
         return self.remaining
 
     def cell_voltage_v(self, params: Mapping[str, float]) -> float:

@@ -51,6 +51,9 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("SIM_DIST_EN", 0, INT32, "1: apply the paper's disturbance d(t)"),
     ParamSpec("SIM_BAT_DRAIN", 60.0, REAL32, "simulated battery: armed, 100 % to empty in this, s"),
     ParamSpec("SIM_BAT_MIN_PCT", 50.0, REAL32, "simulated battery: it stops draining here, %"),
+    # The mock's own (PX4 has neither): a pack not fully charged, an estimator that lost GPS.
+    ParamSpec("SIM_BAT_START_PCT", 100.0, REAL32, "mock: the pack's charge while disarmed, %"),
+    ParamSpec("SIM_GPS_GLITCH", 0, INT32, "mock: 1 = the estimator reports a GPS glitch, no position"),
     ParamSpec("BAT1_N_CELLS", 4, INT32, "cells in series"),
     ParamSpec("BAT1_V_EMPTY", 3.6, REAL32, "cell voltage when empty, V"),
     ParamSpec("BAT1_V_CHARGED", 4.05, REAL32, "cell voltage when full, V"),

@@ -21,6 +21,8 @@ SEA_LEVEL_HPA, HPA_PER_M = 1013.25, 0.12  # a linear atmosphere: enough for a ba
 GPS_FLAGS = M.ESTIMATOR_ATTITUDE | M.ESTIMATOR_VELOCITY_HORIZ | M.ESTIMATOR_VELOCITY_VERT
 GPS_FLAGS |= M.ESTIMATOR_POS_HORIZ_REL | M.ESTIMATOR_POS_HORIZ_ABS | M.ESTIMATOR_POS_VERT_ABS
 GPS_FLAGS |= M.ESTIMATOR_PRED_POS_HORIZ_REL | M.ESTIMATOR_PRED_POS_HORIZ_ABS
+# SIM_GPS_GLITCH: attitude and velocity, no absolute position, the glitch flag
+GPS_LOST_FLAGS = M.ESTIMATOR_ATTITUDE | M.ESTIMATOR_VELOCITY_HORIZ | M.ESTIMATOR_GPS_GLITCH
 
 
 def _alt_amsl_m(s: VehicleSnapshot) -> float:
@@ -123,7 +125,8 @@ def gps_raw_int(s: VehicleSnapshot) -> M.MAVLink_message:
 
 
 def estimator_status(s: VehicleSnapshot) -> M.MAVLink_message:
-    return M.MAVLink_estimator_status_message(s.time_us, GPS_FLAGS, 0.1, 0.1, 0.1, 0.1, 0.0, 0.0, 0.3, 0.3)
+    flags = GPS_LOST_FLAGS if s.gps_glitch else GPS_FLAGS
+    return M.MAVLink_estimator_status_message(s.time_us, flags, 0.1, 0.1, 0.1, 0.1, 0.0, 0.0, 0.3, 0.3)
 
 
 def mission_current(s: VehicleSnapshot) -> M.MAVLink_message:

@@ -27,7 +27,9 @@ from gcs.flight.landing_spots import landing_spots
 from gcs.flight.link_watch import LinkWatch
 from gcs.flight.lost_leaders import dependents
 from gcs.flight.operator import Ack, Command, OperatorInbox, parse
+from gcs.flight.plan import flight_plan
 from gcs.flight.prediction_stage import StatePredictor
+from gcs.flight.preflight_gate import PreflightGate, Verdict, plan_failures
 from gcs.flight.result import FlightResult, ProgressFn
 from gcs.flight.separation_stage import SeparationGuard
 from gcs.flight.separation_watch import SeparationWatch
@@ -90,6 +92,12 @@ class FlightLoop:
             else None
         )
         self.fence_watch = None if fence is None else FenceWatch(fence, self.frame)
+        self.gate = None
+        if opts.preflight_gate:
+            plan_checks = plan_failures(flight_plan(mission), mission.safety, fence, self.frame)
+            self.gate = PreflightGate(plan_checks, mission.safety)
+            for v in vehicles.values():
+                v.cleared_to_arm = False
         low = mission.safety.land_below_battery
         self.battery_watch = BatteryWatch(low) if low > 0 else None
         self.separation = SeparationWatch()
@@ -121,6 +129,8 @@ class FlightLoop:
                 t_first, wall_first = t, time.perf_counter()
             self.flog.period(t, self.vehicles)
             phases = {n: v.phase for n, v in self.vehicles.items()}
+            if s.mission_start_s is None and not s.landing:
+                self._through_the_gate(t)
             if s.mission_start_s is None and not s.landing:
                 self._start_or_abort(t, phases)
             self._stop_if_asked(t)
@@ -167,6 +177,7 @@ class FlightLoop:
                 self.guard.config, self.guard.params.separation, self.guard.params.fence is not None
             ),
             geofence_breaches=None if self.fence_watch is None else dict(self.fence_watch.breached),
+            preflight_failures=[] if self.gate is None else [str(f) for f in self.gate.failures],
             battery_landed=None if self.battery_watch is None else dict(self.battery_watch.landed),
         )
 
@@ -186,6 +197,25 @@ class FlightLoop:
             n = len(self.vehicles)
             self.flog.event(t, "mission_start", None, f"{n} aircraft at their start points")
             log.info("all %d aircraft at their start points: mission starts", n)
+
+    def _through_the_gate(self, t: float) -> None:
+        """`gcs.flight.preflight_gate`: all arm together once every check passed; a failed
+        check lands (ends) the flight before anyone arms, one line per aircraft and check."""
+        gate = self.gate
+        if gate is None or gate.verdict is not Verdict.WAITING:
+            return
+        verdict = gate.check(t, self.vehicles)
+        if verdict is Verdict.OPEN:
+            for v in self.vehicles.values():
+                v.cleared_to_arm = True
+            log.info("pre-flight checks passed for all %d aircraft: arming", len(self.vehicles))
+            self.flog.event(t, "preflight_passed", None, "every pre-flight check passed")
+        elif verdict is Verdict.CLOSED:
+            for failure in gate.failures:
+                log.error("%s", failure)
+                self.flog.event(t, "preflight_failed", failure.aircraft, str(failure), check=failure.check)
+            self.flog.event(t, "land", None, "a pre-flight check failed: nobody arms")
+            self._land_all()
 
     def _never_a_period(self, t: float) -> None:
         """Lockstep: no vehicle ever reported a period, so no simulated time passed in which

@@ -37,6 +37,7 @@ def flight_summary(
         closest_pair=result.closest_pair,
         geofence_breaches=result.geofence_breaches,
         battery_landed=result.battery_landed,
+        preflight_failures=result.preflight_failures,
     )
     return summary
 
@@ -48,6 +49,7 @@ def failed_objectives(mission: Mission, summary: dict[str, Any]) -> list[str]:
     out = []
     if summary.get("interrupted"):
         out.append("flight interrupted (Ctrl-C or SIGTERM): the fleet was landed early")
+    out += summary.get("preflight_failures") or []
     unseen = [n for n, p in summary["phases"].items() if p == "unseen"]
     if unseen:  # one line for all: each one's error would say the same
         out.append(f"never heard from (no heartbeat, nothing flown): {', '.join(unseen)}")

@@ -60,6 +60,7 @@ class FlyOptions:
     disturbance_observer: bool = True  # False: its disturbance-compensation stage off
     operator: OperatorInbox | None = None  # operator commands (gcs ctl); None: the loop's own
     operator_at_s: tuple[tuple[float, str], ...] = ()  # tests: (mission time, command) to submit
+    preflight_gate: bool = True  # False: each aircraft arms when its own autopilot lets it
     separation_guard: bool = True  # False: the mission's [safety] guard off (the paper's law untouched)
     latency_compensation: bool | None = None  # None: the mission's [prediction] latency
     duration_s: float | None = None

@@ -54,6 +54,7 @@ class FlySettings:
     disturbance_observer: bool = True
     latency_compensation: bool | None = None  # None: the mission's [prediction] latency
     separation_guard: bool = True  # False: the paper's law untouched, whatever [safety] says
+    preflight_gate: bool = True  # False: each aircraft arms when its own autopilot lets it
     ideal_mock: bool = False
     discovery_timeout_s: float = 30.0  # on the flight's clock; lockstep's first period: wall time
     link_impairment: LinkImpairment | None = None  # the mock fleet's impaired links (--link-*)
@@ -75,6 +76,7 @@ class FlySettings:
             connect=self.connect, autopilot=self.autopilot, px4_sih_dir=self.px4_sih_dir,
             prediction=self.prediction, disturbance_observer=self.disturbance_observer,
             latency_compensation=self.latency_compensation, separation_guard=self.separation_guard,
+            preflight_gate=self.preflight_gate,
             ideal_mock=self.ideal_mock,
             autopilot_log_dir=px4_logs, api_base_port=self.api_base_port,
             fleet_base_port=self.fleet_base_port or self.api_base_port + 40, gcs_link=self.qgc_link,

@@ -241,6 +241,8 @@ def _safety(t: Table) -> SafetyConfig:
         gamma_1_s=t.number("gamma_1_s", d.gamma_1_s, positive=True),
         range_m=t.number("range_m", d.range_m, positive=True),
         land_below_battery=_fraction(t, "land_below_battery", d.land_below_battery),
+        arm_above_battery=_fraction(t, "arm_above_battery", d.arm_above_battery),
+        preflight_timeout_s=t.number("preflight_timeout_s", d.preflight_timeout_s, positive=True),
     )
 
 

@@ -175,6 +175,10 @@ class SafetyConfig:
     # An aircraft reporting less charge than this (SYS_STATUS) lands, with whoever steers by it;
     # the formation goes on without it. 0: off (the autopilot's own failsafe only).
     land_below_battery: float = 0.25
+    # The pre-flight gate (gcs.flight.preflight_gate): nobody arms unless every aircraft reports
+    # at least this charge, and all its other checks pass.
+    arm_above_battery: float = 0.5
+    preflight_timeout_s: float = 25.0  # checks still failing this long after all are configured
 
     @property
     def barrier_m(self) -> float:

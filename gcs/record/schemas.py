@@ -79,7 +79,7 @@ VEHICLE_TELEMETRY = _obj(
         "system_status": {"type": "integer"}, "heartbeats": {"type": "integer"},
         "origin_lat_lon_alt": _opt(VEC3), "home_ned_m": _opt(VEC3),
         "prearm_ok": {"type": ["boolean", "null"]}, "preflight_text": {"type": "string"},
-        "battery_remaining": {"type": ["number", "null"]},
+        "battery_remaining": {"type": ["number", "null"]}, "estimator_flags": {"type": ["integer", "null"]},
     },
 )  # fmt: skip
 VEHICLE_TELEMETRY["description"] = (

@@ -79,6 +79,7 @@ class Vehicle:
         self._landed_armed_since_s: float | None = None
         self._land_spot_ned: Vec3 | None = None  # CLEARING: where to descend from (common frame)
         self._disarm_on_touchdown = False  # the operator's abort: no grace once on the ground
+        self.cleared_to_arm = True  # the flight's pre-flight gate holds it False until all pass
         self._disarm_sent = False
         self._attitude_sp: tuple[Quat, float] | None = None
         self._period_ts1_ns: int | None = None  # the request to answer
@@ -382,7 +383,7 @@ class Vehicle:
             return out + self._commands(now_s)[1]
         tel = self.telemetry
         retry_due = self._arm_retry_at_s is None or now_s >= self._arm_retry_at_s
-        if done and tel.prearm_ok is not False and retry_due:
+        if done and tel.prearm_ok is not False and retry_due and self.cleared_to_arm:
             self._arm_sent = True
             self._queue.append(arm_params(True))
             out += self._commands(now_s)[1]

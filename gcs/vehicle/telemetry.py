@@ -50,6 +50,7 @@ class VehicleTelemetry:
     home_ned_m: Vec3 | None = None  # HOME_POSITION, in the common frame
     prearm_ok: bool | None = None  # SYS_STATUS health of MAV_SYS_STATUS_PREARM_CHECK
     battery_remaining: float | None = None  # SYS_STATUS, 0..1; None: not reported (-1)
+    estimator_flags: int | None = None  # ESTIMATOR_STATUS.flags (ESTIMATOR_STATUS_FLAGS)
     preflight_text: str = ""  # the autopilot's last "Preflight Fail" / "Arming denied" text
     system_status: int = 0
     last_heartbeat_s: float | None = None
@@ -158,6 +159,10 @@ def _sys_status(tel: VehicleTelemetry, msg: Any, _tr: TelemetryTracker) -> Vehic
     return tel if ok == tel.prearm_ok else _with(tel, prearm_ok=ok)
 
 
+def _estimator_status(tel: VehicleTelemetry, msg: Any, _tr: TelemetryTracker) -> VehicleTelemetry:
+    return tel if msg.flags == tel.estimator_flags else _with(tel, estimator_flags=msg.flags)
+
+
 PREFLIGHT_PREFIXES = ("Preflight Fail", "Arming denied", "Preflight")
 
 
@@ -181,18 +186,20 @@ HANDLERS: dict[str, Handler] = {
     "GPS_GLOBAL_ORIGIN": _gps_global_origin,
     "HOME_POSITION": _home_position,
     "SYS_STATUS": _sys_status,
+    "ESTIMATOR_STATUS": _estimator_status,
     "STATUSTEXT": _statustext,
     # The state machine reads these itself.
     "COMMAND_ACK": _ignore,
     "TIMESYNC": _ignore,
-    # Known, streamed by PX4 by default, and not needed: we fly on local NED + quaternion.
+    # Known, streamed by PX4 by default, and not needed: we fly on local NED + quaternion
+    # (the charge is read from SYS_STATUS, whose rate is higher).
     **{
         name: _ignore
         for name in (
             "ATTITUDE", "ATTITUDE_TARGET", "POSITION_TARGET_LOCAL_NED", "GLOBAL_POSITION_INT",
             "ODOMETRY", "GPS_RAW_INT", "VFR_HUD", "DISTANCE_SENSOR", "SCALED_PRESSURE",
             "OPEN_DRONE_ID_LOCATION", "OPEN_DRONE_ID_SYSTEM", "CURRENT_MODE", "MESSAGE_INTERVAL",
-            "ALTITUDE", "BATTERY_STATUS", "ESTIMATOR_STATUS", "EXTENDED_SYS_STATE_EXT",
+            "ALTITUDE", "BATTERY_STATUS", "EXTENDED_SYS_STATE_EXT",
             "AUTOPILOT_VERSION", "PARAM_VALUE", "SYSTEM_TIME", "PING", "VIBRATION",
             "HIGHRES_IMU", "SCALED_IMU", "SERVO_OUTPUT_RAW", "UTM_GLOBAL_POSITION",
             "ESTIMATOR_SENSOR_BIAS", "CURRENT_EVENT_SEQUENCE", "EVENT", "MISSION_CURRENT",

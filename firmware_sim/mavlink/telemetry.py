@@ -90,10 +90,11 @@ WIRE_FIELDS: dict[int, Callable[[VehicleSnapshot], Fields]] = {
 
 
 def sys_status(s: VehicleSnapshot) -> mavlink.MAVLink_message:
+    # PX4 SIH sets the pre-arm bit in health only, not in present or enabled (measured)
     health = SENSORS | (PREARM if s.prearm_ok else 0)
     return mavlink.MAVLink_sys_status_message(
-        onboard_control_sensors_present=SENSORS | PREARM,
-        onboard_control_sensors_enabled=SENSORS | PREARM,
+        onboard_control_sensors_present=SENSORS,
+        onboard_control_sensors_enabled=SENSORS,
         onboard_control_sensors_health=health,
         load=200,
         voltage_battery=round(1000 * s.battery_cell_v * s.battery_cells),

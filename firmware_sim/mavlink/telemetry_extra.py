@@ -18,9 +18,10 @@ from flightmath.geodesy import MapProjection
 M = mavlink
 GRAVITY_M_S2 = 9.81
 SEA_LEVEL_HPA, HPA_PER_M = 1013.25, 0.12  # a linear atmosphere: enough for a barometer reading
-GPS_FLAGS = M.ESTIMATOR_ATTITUDE | M.ESTIMATOR_VELOCITY_HORIZ | M.ESTIMATOR_VELOCITY_VERT
-GPS_FLAGS |= M.ESTIMATOR_POS_HORIZ_REL | M.ESTIMATOR_POS_HORIZ_ABS | M.ESTIMATOR_POS_VERT_ABS
-GPS_FLAGS |= M.ESTIMATOR_PRED_POS_HORIZ_REL | M.ESTIMATOR_PRED_POS_HORIZ_ABS
+# PX4 SIH's EKF2 (measured): 0xa4 at boot, 0xe5 a second later, then 0x3ff (every flag up to
+# PRED_POS_HORIZ_ABS, CONST_POS_MODE included) from about when its pre-arm checks pass.
+GPS_FLAGS = 0x3FF
+SETTLING_FLAGS = 0xA4
 # SIM_GPS_GLITCH: attitude and velocity, no absolute position, the glitch flag
 GPS_LOST_FLAGS = M.ESTIMATOR_ATTITUDE | M.ESTIMATOR_VELOCITY_HORIZ | M.ESTIMATOR_GPS_GLITCH
 
@@ -125,7 +126,7 @@ def gps_raw_int(s: VehicleSnapshot) -> M.MAVLink_message:
 
 
 def estimator_status(s: VehicleSnapshot) -> M.MAVLink_message:
-    flags = GPS_LOST_FLAGS if s.gps_glitch else GPS_FLAGS
+    flags = GPS_LOST_FLAGS if s.gps_glitch else GPS_FLAGS if s.prearm_ok else SETTLING_FLAGS
     return M.MAVLink_estimator_status_message(s.time_us, flags, 0.1, 0.1, 0.1, 0.1, 0.0, 0.0, 0.3, 0.3)
 
 

@@ -28,9 +28,11 @@ F64 = NDArray[np.float64]
 
 def _decay_integrals(alpha: F64, beta: F64, c: float) -> tuple[F64, F64]:
     """∫ e^{−c r} dr and ∫ (1 − e^{−c r})/c dr over r in [alpha, beta] (time to the window's end)."""
-    if c < 1e-9:
-        return beta - alpha, (beta**2 - alpha**2) / 2.0
-    g = (np.exp(-c * alpha) - np.exp(-c * beta)) / c
+    g = np.exp(-c * alpha) * -np.expm1(-c * (beta - alpha)) / c if c > 0 else beta - alpha
+    if c * float(np.max(beta, initial=0.0)) < 1e-2:
+        # ((β − α) − g) / c cancels catastrophically for a small c: its series instead
+        powers = [(beta**k - alpha**k) for k in (2, 3, 4)]
+        return g, powers[0] / 2.0 - c * powers[1] / 6.0 + c * c * powers[2] / 24.0
     return g, ((beta - alpha) - g) / c
 
 

@@ -6,7 +6,8 @@ Checks, each failure one line naming the aircraft and the check:
 - per aircraft, once every aircraft is configured (discovered, streams set, EKF origin and a
   position known): PX4's pre-arm checks passed (SYS_STATUS health), a valid position estimate
   (ESTIMATOR_STATUS: attitude, horizontal velocity and absolute horizontal and vertical position,
-  no GPS glitch, accelerometer error or constant-position mode), and at least
+  no GPS glitch or accelerometer error; PX4 SIH sets constant-position mode along with all of
+  these, so that flag is not read), and at least
   `[safety] arm_above_battery` of charge (SYS_STATUS).
 The per-aircraft checks may take a while to pass (PX4's heading estimate settles 4-6 s after
 boot); they are given `[safety] preflight_timeout_s` from the moment all are configured.
@@ -29,7 +30,8 @@ from gcs.vehicle.state_machine import Vehicle
 
 ESTIMATE_NEEDED = (mav.ESTIMATOR_ATTITUDE | mav.ESTIMATOR_VELOCITY_HORIZ | mav.ESTIMATOR_POS_HORIZ_ABS
                    | mav.ESTIMATOR_POS_VERT_ABS)  # fmt: skip
-ESTIMATE_BAD = mav.ESTIMATOR_GPS_GLITCH | mav.ESTIMATOR_ACCEL_ERROR | mav.ESTIMATOR_CONST_POS_MODE
+# Not CONST_POS_MODE: PX4 SIH's EKF2 reports it along with an absolute position (flags 0x3ff)
+ESTIMATE_BAD = mav.ESTIMATOR_GPS_GLITCH | mav.ESTIMATOR_ACCEL_ERROR
 
 
 class Verdict(enum.Enum):

@@ -178,7 +178,7 @@ class SafetyConfig:
     # The pre-flight gate (gcs.flight.preflight_gate): nobody arms unless every aircraft reports
     # at least this charge, and all its other checks pass.
     arm_above_battery: float = 0.5
-    preflight_timeout_s: float = 25.0  # checks still failing this long after all are configured
+    preflight_timeout_s: float = 45.0  # checks still failing this long after all are configured
 
     @property
     def barrier_m(self) -> float:

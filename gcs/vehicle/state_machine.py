@@ -78,6 +78,7 @@ class Vehicle:
         self._origin_asked_s = float("-inf")  # CONFIGURE: last REQUEST_MESSAGE for the origin
         self._landed_armed_since_s: float | None = None
         self._land_spot_ned: Vec3 | None = None  # CLEARING: where to descend from (common frame)
+        self._land_hold_local: Vec3 | None = None  # LANDING: held in OFFBOARD until NAV_LAND is taken
         self._disarm_on_touchdown = False  # the operator's abort: no grace once on the ground
         self.cleared_to_arm = True  # the flight's pre-flight gate holds it False until all pass
         self._disarm_sent = False
@@ -257,6 +258,10 @@ class Vehicle:
             self._queue.append(land_params())
             self._landed_armed_since_s = None
             self._disarm_sent = False
+            # Until PX4 takes NAV_LAND (over a lossy link, tries later), OFFBOARD would fly the
+            # last attitude setpoint on: hold where the landing began instead.
+            pos, local = self.telemetry.pos_ned_m, self.frame.to_local
+            self._land_hold_local = None if pos is None or local is None else local.position(pos)
 
     def _fail(self, err: VehicleError) -> None:
         # The flight names every aircraft never heard from in one line (gcs.flight.discovery),
@@ -387,6 +392,9 @@ class Vehicle:
             self._arm_sent = True
             self._queue.append(arm_params(True))
             out += self._commands(now_s)[1]
+        if not self.cleared_to_arm:  # the flight's gate holds it: its clock starts when cleared
+            self._phase_since_s = now_s
+            return out
         last = tel.preflight_text or ("pre-arm checks not passed" if tel.prearm_ok is False else "")
         waiting = "arming" + (f" (last: {last!r})" if last else "")
         self._timed_out(now_s, self.config.prearm_timeout_s, waiting)
@@ -457,6 +465,12 @@ class Vehicle:
 
     def _landing(self, now_s: float) -> list[bytes]:
         done, out = self._commands(now_s)
+        hold = self._land_hold_local
+        if hold is not None and self.telemetry.px4_main_mode == ids.PX4_MAIN_MODE_OFFBOARD:
+            assert self.sysid is not None
+            yaw = self.config.start_yaw_ned_rad
+            out.append(self._enc.set_position_target_local_ned(int(now_s * 1000), self.sysid, hold,
+                                                               (0.0, 0.0, 0.0), yaw))  # fmt: skip
         if not done:
             return out
         tel = self.telemetry

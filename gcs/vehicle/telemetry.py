@@ -153,9 +153,12 @@ def _sys_status(tel: VehicleTelemetry, msg: Any, _tr: TelemetryTracker) -> Vehic
     if battery != tel.battery_remaining:
         tel = _with(tel, battery_remaining=battery)
     prearm = ids.MAV_SYS_STATUS_PREARM_CHECK
-    if not msg.onboard_control_sensors_present & prearm:
+    # PX4 (SIH measured) sets the bit in health once its checks pass, never in present: a set
+    # health bit is a pass; a clear one counts only where present says the bit is reported.
+    passed = bool(msg.onboard_control_sensors_health & prearm)
+    if not passed and not msg.onboard_control_sensors_present & prearm:
         return tel if tel.prearm_ok is None else _with(tel, prearm_ok=None)
-    ok = bool(msg.onboard_control_sensors_health & prearm)
+    ok = passed
     return tel if ok == tel.prearm_ok else _with(tel, prearm_ok=ok)
 
 

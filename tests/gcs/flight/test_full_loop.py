@@ -66,7 +66,12 @@ def test_a_vehicle_killed_mid_flight_is_lost_and_the_rest_finish():
 
 
 def test_a_refused_arm_is_a_clear_error():
+    # with the pre-flight gate (the default) nobody arms, and the line names the check
     result, s = _fly(refuse_arm=("l2",))
+    assert set(result.phases.values()) == {"done"} and result.mission_start_s is None
+    assert failed_objectives(MISSION, s)[0].startswith("l2: pre-flight check 'pre-arm' failed")
+    # without it, the others arm and l2's own refusal is its error
+    result, s = _fly(refuse_arm=("l2",), preflight_gate=False)
     assert result.phases["l2"] == "failed"
     assert "l2" in result.errors["l2"] and "ARM" in result.errors["l2"].upper()
     assert all(p == "done" for n, p in result.phases.items() if n != "l2")

@@ -228,6 +228,7 @@ class SimVehicle:
             battery_cells=int(self.params["BAT1_N_CELLS"]),
             battery_level=int(c.battery.level(self.params)),
             gps_glitch=bool(self.params["SIM_GPS_GLITCH"]),
+            estimator_settled=c.estimator_settled(self.now_us),
         )
 
     def reset_origin(self, origin: GeoPoint) -> None:

@@ -109,6 +109,10 @@ class Commander:
     def last_setpoint_us(self) -> int:
         return self._last_sp_us
 
+    def estimator_settled(self, now_us: int) -> bool:
+        """SIH's EKF2 reports its full solution about when the heading check passes."""
+        return now_us >= self._prearm_at_us
+
     def prearm_ok(self, now_us: int) -> bool:
         """PX4's pre-arm checks: passed once the estimator has settled after boot."""
         return self._checks_pass and now_us >= self._prearm_at_us

@@ -33,6 +33,7 @@ class VehicleSnapshot(NamedTuple):
     battery_cell_v: float = 4.05
     battery_cells: int = 4
     battery_level: int = 1  # MAV_BATTERY_CHARGE_STATE
+    estimator_settled: bool = True  # ESTIMATOR_STATUS: 0x3ff once settled, 0xa4 before
     gps_glitch: bool = False  # the mock's SIM_GPS_GLITCH: ESTIMATOR_STATUS without absolute position
 
     @property

@@ -126,7 +126,7 @@ def gps_raw_int(s: VehicleSnapshot) -> M.MAVLink_message:
 
 
 def estimator_status(s: VehicleSnapshot) -> M.MAVLink_message:
-    flags = GPS_LOST_FLAGS if s.gps_glitch else GPS_FLAGS if s.prearm_ok else SETTLING_FLAGS
+    flags = GPS_LOST_FLAGS if s.gps_glitch else GPS_FLAGS if s.estimator_settled else SETTLING_FLAGS
     return M.MAVLink_estimator_status_message(s.time_us, flags, 0.1, 0.1, 0.1, 0.1, 0.0, 0.0, 0.3, 0.3)
 
 

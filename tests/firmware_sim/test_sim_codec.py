@@ -122,8 +122,11 @@ def test_telemetry_builders_encode_px4_conventions() -> None:
     assert (gpi.vx, gpi.vy, gpi.vz, gpi.hdg) == (100, -200, 50, 9000)
     assert telemetry.extended_sys_state(s).landed_state == M.MAV_LANDED_STATE_IN_AIR
     status = telemetry.sys_status(_snapshot(prearm_ok=False))
-    assert status.onboard_control_sensors_present & M.MAV_SYS_STATUS_PREARM_CHECK
+    # as PX4 SIH: the pre-arm bit in health once the checks pass, never in present
+    assert not status.onboard_control_sensors_present & M.MAV_SYS_STATUS_PREARM_CHECK
     assert not status.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK
+    passed = telemetry.sys_status(_snapshot(prearm_ok=True))
+    assert passed.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK
     assert telemetry.BUILDERS[M.MAVLINK_MSG_ID_TIMESYNC](s).ts1 == 12_345_678_000
     assert telemetry.system_time(s).time_unix_usec == telemetry.SIM_EPOCH_UNIX_US + 12_345_678
     origin = telemetry.BUILDERS[M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN](s)

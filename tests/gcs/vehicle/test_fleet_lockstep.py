@@ -80,9 +80,11 @@ def test_failing_pre_arm_checks_fail_that_vehicle_only_naming_the_check():
             await f.run_until(lambda t: good.phase is Phase.READY, max_sim_s=30)
             assert bad.phase is Phase.FAILED
             assert isinstance(bad.error, PhaseTimeout) and bad.error.phase == "ARM"
+            # PX4 (and the mock) report the pre-arm bit in health only: a failing check shows
+            # as the refused arm's text
             assert str(bad.error) == (
                 "vehicle v0: ARM timed out after 8 s waiting for arming"
-                " (last: 'Preflight Fail: preflight checks failed')"
+                " (last: 'Arming denied: preflight checks failed')"
             )
             good.request_land()
             bad.request_land()  # never armed: nothing to land

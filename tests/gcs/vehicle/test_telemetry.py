@@ -71,6 +71,17 @@ def test_pre_arm_state_and_the_failing_check_are_kept():
     assert tracker.apply("SYS_STATUS", status, 0.0).prearm_ok is True
 
 
+def test_px4s_pre_arm_bit_in_health_only_reads_unknown_then_passed():
+    # PX4 SIH (measured): MAV_SYS_STATUS_PREARM_CHECK never in present, in health once passed
+    tracker = TelemetryTracker(1)
+    prearm = mav.MAV_SYS_STATUS_PREARM_CHECK
+    status = mav.MAVLink_sys_status_message(0, 0, 0, 0, 16200, -1, 87, 0, 0, 0, 0, 0, 0)
+    tel = tracker.apply("SYS_STATUS", status, 0.0)
+    assert tel.prearm_ok is None and tel.battery_remaining == pytest.approx(0.87)
+    status.onboard_control_sensors_health = prearm
+    assert tracker.apply("SYS_STATUS", status, 0.0).prearm_ok is True
+
+
 def test_armed_and_offboard_from_heartbeat():
     ap = FakeAutopilot(sysid=1)
     ap.armed, ap.main_mode, ap.sub_mode = True, 6, 0

@@ -374,9 +374,10 @@ class FlightLoop:
         names = list(up)
         pos = np.array([up[n].telemetry.pos_ned_m for n in names])
         moving = np.array([n in landing and up[n].phase in (Phase.READY, Phase.MISSION) for n in names])
-        # a spot counts as reached within the clearing tolerance: the spots are that much further apart
+        # a spot counts as reached within the clearing tolerance, by each of two neighbours: the
+        # spots are twice that further apart
         tolerance = max(v.config.clearing_tolerance_m for v in up.values())
-        spots = landing_spots(pos, self.mission.safety.barrier_m + tolerance, fixed=~moving)
+        spots = landing_spots(pos, self.mission.safety.barrier_m + 2 * tolerance, fixed=~moving)
         return {n: (float(spots[i, 0]), float(spots[i, 1]), float(pos[i, 2]))
                 for i, n in enumerate(names) if moving[i]}  # fmt: skip
 

@@ -14,9 +14,9 @@ from gcs.mission import load_mission
 MISSION = load_mission("triangle")
 
 
-def _fly(guard: bool):
+def _fly(guard: bool, duration_s: float):
     opts = FlyOptions(
-        MISSION, duration_s=20.0, api_base_port=free_port_run(11), fleet_base_port=free_port_run(11),
+        MISSION, duration_s=duration_s, api_base_port=free_port_run(11), fleet_base_port=free_port_run(11),
         gcs_link=False, ideal_mock=True, separation_guard=guard,
     )  # fmt: skip
     return flight_summary(MISSION, asyncio.run(fly(opts)), None, "ideal-mock")
@@ -24,12 +24,12 @@ def _fly(guard: bool):
 
 @pytest.fixture(scope="module")
 def unguarded():
-    return _fly(False)
+    return _fly(False, 20.0)
 
 
 @pytest.fixture(scope="module")
 def guarded():
-    return _fly(True)
+    return _fly(True, MISSION.duration_s)  # the whole mission: its landing stacks l1 above l0
 
 
 def test_unguarded_the_paper_law_brings_two_aircraft_closer_than_the_guard_allows(unguarded):

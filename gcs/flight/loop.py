@@ -363,10 +363,10 @@ class FlightLoop:
         self.state.landing = True
 
     def _spots(self, landing: list[str]) -> dict[str, tuple[float, float, float]]:
-        """`gcs.flight.landing_spots`: where those of `landing` that fly in OFFBOARD descend
-        from (common frame, at their height): below them, or beside another. Each one stops
-        there before NAV_LAND (CLEARING): PX4 lands where the command finds it, and one still
-        moving, or drifting while a lossy link retries the command, lands elsewhere."""
+        """`gcs.flight.landing_spots`: where those of `landing` that fly in OFFBOARD and would
+        land on top of another go first (common frame, at their height); the others land below.
+        (Stopping every aircraft at its spot first was tried: on PX4 SIH two leaders braking
+        back to their spots came 0.37 m apart.)"""
         up = {n: v for n, v in self.vehicles.items()
               if v.telemetry.pos_ned_m is not None and not v.phase.terminal}  # fmt: skip
         if len(up) < 2:
@@ -378,8 +378,9 @@ class FlightLoop:
         # spots are twice that further apart
         tolerance = max(v.config.clearing_tolerance_m for v in up.values())
         spots = landing_spots(pos, self.mission.safety.barrier_m + 2 * tolerance, fixed=~moving)
+        moved = np.linalg.norm(spots - pos[:, :2], axis=1) > 0.01
         return {n: (float(spots[i, 0]), float(spots[i, 1]), float(pos[i, 2]))
-                for i, n in enumerate(names) if moving[i]}  # fmt: skip
+                for i, n in enumerate(names) if moved[i]}  # fmt: skip
 
 
 def _why(vehicle: Vehicle) -> str:

@@ -110,8 +110,7 @@ def test_events_trace_the_flight_from_discovery_to_landing(decoded):
     assert kinds["armed"] == kinds["disarmed"] == len(MISSION.agent_names)
     assert kinds["objectives_met"] + kinds["objective_failed"] >= 1
     l1 = [e["detail"].split(" -> ")[-1] for e in events if e["kind"] == "phase" and e["vehicle"] == "l1"]
-    # every aircraft stops at its landing spot ("clearing") before NAV_LAND; l1, which ends
-    # the mission 1 m above l0, moves aside to it
+    # l1 ends the mission 1 m above l0: it moves aside ("clearing") before it lands
     expected = ("discover", "configure", "arm", "takeoff", "goto_start", "ready", "mission", "clearing")
     expected += ("landing", "done")
     assert tuple(l1) == expected

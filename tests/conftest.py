@@ -20,3 +20,11 @@ def px4_sih_dir() -> Path:
         if os.environ.get("CI") == "true":
             pytest.fail(f"CI=true and {exc}")
         pytest.skip(str(exc))
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Under pytest-xdist, every test that starts PX4 SIH runs on the same worker, one after
+    another: the instances of two such tests would otherwise share PX4's ports and the cores."""
+    for item in items:
+        if "px4_sih_dir" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("px4-sih"))

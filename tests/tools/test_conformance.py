@@ -28,9 +28,15 @@ HELD = (
 )
 
 
+async def _both(px4_sih_dir, work_dir):
+    # Both fly the script in real time and mostly wait: side by side, the test takes one's time.
+    return await asyncio.gather(
+        run("mock", quick=True), run("px4-sih", quick=True, px4_sih_dir=px4_sih_dir, work_dir=work_dir)
+    )
+
+
 def test_the_mock_behaves_as_px4_sih_where_it_was_tuned_to(px4_sih_dir, tmp_path):
-    mock = asyncio.run(run("mock", quick=True))
-    px4 = asyncio.run(run("px4-sih", quick=True, px4_sih_dir=px4_sih_dir, work_dir=tmp_path))
+    mock, px4 = asyncio.run(_both(px4_sih_dir, tmp_path))
     table = {r.label: r for r in rows(mock, px4)}
     out = [f"{k}: mock {table[k].mock}, PX4 {table[k].px4}" for k in HELD if not table[k].ok]
     assert not out, "; ".join(out)

@@ -37,8 +37,8 @@ def _same(a: Any, b: Any) -> bool:
 
 # key, label, format, tolerance text, check (None: informational), note
 SCALARS: tuple[tuple[str, str, str, str, Check | None, str], ...] = (
-    ("prearm_s", "pre-arm OK after the first HEARTBEAT, s", "{:.2f}", "±1.2 s", _abs(1.2),
-     "PX4 SIH: 4-6 s after boot, 3.3-5.3 s after its first HEARTBEAT over runs"),
+    ("prearm_s", "pre-arm OK after the first HEARTBEAT, s", "{:.2f}", "±1.5 s", _abs(1.5),
+     "PX4 SIH: 4-6 s after boot, 3.0-5.3 s after its first HEARTBEAT over runs"),
     ("origin", "GPS_GLOBAL_ORIGIN on request", "{}", "same", _same, ""),
     ("heartbeat_10hz", "SET_MESSAGE_INTERVAL HEARTBEAT 10 Hz", "{}", "same", _same, ""),
     ("flight_sw", "AUTOPILOT_VERSION flight_sw_version", "{}", "—", None,

@@ -207,6 +207,11 @@ class Px4SihFleet:
     async def __aexit__(self, *exc: object) -> None:
         await self._stop_all()
 
+    def truth_listen_ports(self) -> list[int]:
+        """Where each instance's ground truth arrives (ours), in plan order."""
+        assert self.truth_ports is not None
+        return [self.truth_ports[1] + i for i in range(len(self.plan))]
+
     def kill(self, index: int) -> None:
         """Power loss: SIGKILL the instance, as a battery falling out would end its autopilot."""
         proc = self.instances[index].process

@@ -34,6 +34,7 @@ from gcs.flight.result import FlightResult, ProgressFn
 from gcs.flight.separation_stage import SeparationGuard
 from gcs.flight.separation_watch import SeparationWatch
 from gcs.flight.trace_builder import TraceBuilder
+from gcs.flight.truth_watch import TruthWatch
 from gcs.mission.model import Mission, Prediction
 from gcs.record.flight_log import FlightLog
 from gcs.vehicle.config import Phase
@@ -59,7 +60,7 @@ class FlightLoop:
     def __init__(
         self, opts: FlyOptions, hierarchy: Hierarchy, agents: dict[str, Any], duration_s: float,
         driver: Any, vehicles: dict[str, Vehicle], exchange: StateExchange, fleet: Any,
-        progress: ProgressFn | None,
+        progress: ProgressFn | None, truth: TruthWatch | None = None,
     ) -> None:  # fmt: skip
         mission: Mission = opts.mission
         self.opts, self.mission, self.agents = opts, mission, agents
@@ -101,6 +102,7 @@ class FlightLoop:
         low = mission.safety.land_below_battery
         self.battery_watch = BatteryWatch(low) if low > 0 else None
         self.separation = SeparationWatch()
+        self.truth = truth  # the simulator's ground truth (PX4 SIH), measured only
         self.operator = opts.operator or OperatorInbox()
         self._scripted = sorted(opts.operator_at_s)  # tests: submitted when their mission time comes
         self.state = _FlightState()
@@ -139,6 +141,8 @@ class FlightLoop:
             self.driver.finish_period(t)
             self.link_watch.check(t)
             self.separation.check(t, self.vehicles)
+            if self.truth is not None:
+                self.truth.check(t, self.vehicles)
             if self.fence_watch is not None:
                 for name in self.fence_watch.check(t, self.vehicles):
                     self._breached(t, name)
@@ -173,6 +177,7 @@ class FlightLoop:
             saturated_ticks=s.saturated_ticks,
             limited_ticks=s.limited_ticks,
             closest_pair=None if self.separation.closest is None else self.separation.closest.as_summary(),
+            closest_pair_truth=None if self.truth is None else self.truth.summary(),
             separation_guard=None if self.guard is None else self.guard.counts.as_summary(
                 self.guard.config, self.guard.params.separation, self.guard.params.fence is not None
             ),

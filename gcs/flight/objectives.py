@@ -35,6 +35,7 @@ def flight_summary(
         autopilot=autopilot,
         separation_guard=result.separation_guard or {"on": False},
         closest_pair=result.closest_pair,
+        closest_pair_truth=result.closest_pair_truth,
         geofence_breaches=result.geofence_breaches,
         battery_landed=result.battery_landed,
         preflight_failures=result.preflight_failures,

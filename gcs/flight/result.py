@@ -22,6 +22,7 @@ class FlightResult:
     limited_ticks: int = 0
     link: dict[str, dict[str, float | None]] = field(default_factory=dict)  # gcs.flight.link_watch
     closest_pair: dict[str, object] | None = None  # gcs.flight.separation_watch, whole flight
+    closest_pair_truth: dict[str, object] | None = None  # gcs.flight.truth_watch; None: no truth
     preflight_failures: list[str] = field(default_factory=list)  # gcs.flight.preflight_gate
     battery_landed: dict[str, object] | None = None  # gcs.flight.battery_watch; None: off
     geofence_breaches: dict[str, object] | None = None  # gcs.flight.fence_watch; None: no fence

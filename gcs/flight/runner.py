@@ -18,11 +18,13 @@ from gcs.bus.zenoh_bus import BusConfig
 from gcs.clock import SimClock, WallClock
 from gcs.control.hierarchy import build_hierarchy
 from gcs.flight.formation_step import StateExchange
+from gcs.flight.free_ports import free_port_run
 from gcs.flight.loop import FlightLoop
 from gcs.flight.operator import OperatorInbox
 from gcs.flight.plan import AircraftPlan, flight_plan
 from gcs.flight.result import FlightResult, ProgressFn
 from gcs.flight.timing import TickTiming, compose_taps
+from gcs.flight.truth_watch import TruthWatch
 from gcs.mavlink import ids
 from gcs.mavlink.channel import MavlinkChannel
 from gcs.mavlink.codec import Encoder
@@ -136,7 +138,13 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
             inbox = opts.operator or OperatorInbox()
             opts = dataclasses.replace(opts, operator=inbox)
             stack.callback(CommandServer(exchange.session, mission.name, inbox).close)
-        flight = FlightLoop(opts, hierarchy, agents, duration, driver, vehicles, exchange, fleet, progress)
+        truth = None
+        if getattr(fleet, "truth_ports", None) is not None:
+            truth = await TruthWatch(list(vehicles), fleet.truth_listen_ports(), site).open()
+            stack.callback(truth.close)
+        flight = FlightLoop(
+            opts, hierarchy, agents, duration, driver, vehicles, exchange, fleet, progress, truth
+        )
         result = await flight.run()
         for lk in links:  # the fleet still talks until it stops: what is counted is what is recorded
             lk.channel.close()
@@ -163,6 +171,7 @@ def autopilots_for(opts: FlyOptions, plan: tuple[AircraftPlan, ...]) -> Autopilo
         return Px4SihFleet(
             find_px4_sih(opts.px4_sih_dir), plan, spawn_world(mission), mission.vehicle, work,
             opts.api_base_port, opts.fleet_base_port, qgc,
+            truth_ports=(free_port_run(len(plan)), free_port_run(len(plan))),
         )  # fmt: skip
     from gcs.autopilot.mock import MockFleet, mission_fleet
 

@@ -41,16 +41,25 @@ class SeparationWatch:
             names.append(name)
             pos.append(tel.pos_ned_m)
             up.append(tel.landed_state != ids.MAV_LANDED_STATE_ON_GROUND)
-        if len(names) < 2 or not any(up):
+        found = closest_airborne_pair(names, np.asarray(pos), np.asarray(up))
+        if found is None:
             return
-        i, j = np.triu_indices(len(names), k=1)
-        airborne = np.asarray(up)
-        keep = airborne[i] | airborne[j]
-        i, j = i[keep], j[keep]
-        p = np.asarray(pos)
-        d = np.linalg.norm(p[i] - p[j], axis=1)
-        k = int(np.argmin(d))
-        if self.closest is None or d[k] < self.closest.distance_m:
-            a, b = names[i[k]], names[j[k]]
+        d, (a, b) = found
+        if self.closest is None or d < self.closest.distance_m:
             phases = (vehicles[a].phase.value, vehicles[b].phase.value)
-            self.closest = ClosestPair(float(d[k]), (a, b), t_s, phases)
+            self.closest = ClosestPair(d, (a, b), t_s, phases)
+
+
+def closest_airborne_pair(
+    names: list[str], pos_m: np.ndarray, airborne: np.ndarray
+) -> tuple[float, tuple[str, str]] | None:
+    """The closest two of `names` (positions (N, 3), one frame) of which at least one is off
+    the ground; None with fewer than two or nobody up."""
+    if len(names) < 2 or not airborne.any():
+        return None
+    i, j = np.triu_indices(len(names), k=1)
+    keep = airborne[i] | airborne[j]
+    i, j = i[keep], j[keep]
+    d = np.linalg.norm(pos_m[i] - pos_m[j], axis=1)
+    k = int(np.argmin(d))
+    return float(d[k]), (names[i[k]], names[j[k]])

@@ -198,6 +198,9 @@ def _table(mission: str, summaries: dict[str, dict[str, Any]]) -> Table:
     table.add_row("separation guard: ticks changed", *(_guard(s) for s in summaries.values()))
     closest = (_closest(s.get("closest_pair")) for s in summaries.values())
     table.add_row("closest pair, whole flight", *closest)
+    if any(s.get("closest_pair_truth") for s in summaries.values()):
+        truth = (_closest(s.get("closest_pair_truth")) for s in summaries.values())
+        table.add_row("closest pair, simulator's truth", *truth)
     for name in first["messages"]:
         cells = []
         for s in summaries.values():

@@ -1,6 +1,7 @@
 """`gcs fly --autopilot px4-sih`, as a user runs it: l0 and three leaders on four real PX4 SIH
-instances, in real time, objectives held (the mission's, for px4-sih), every PX4 process
-gone afterwards, each instance's px4.log beside the recording, and the recording replays exactly."""
+instances, in real time, objectives held (the mission's, for px4-sih), SIH's ground truth
+measured beside the estimates, every PX4 process gone afterwards, each instance's px4.log
+beside the recording, and the recording replays exactly."""
 
 from __future__ import annotations
 
@@ -52,6 +53,8 @@ def test_four_px4_sih_instances_fly_the_leaders_and_nothing_is_left_behind(px4_s
     objectives = load_mission(str(mission)).objectives_for("px4-sih")
     assert summary["steady_formation_error_m"] < objectives.steady_error_max_m
     assert summary["settle_time_s"][str(objectives.settle_threshold_m)] is not None
+    truth = summary["closest_pair_truth"]  # SIH's own ground truth, measured beside the estimates
+    assert truth is not None and set(truth["estimate_error"]) == {"l0", "l1", "l2", "l3"}, truth
     logs = tmp_path / "f-px4-sih"
     for name in ("l0", "l1", "l2", "l3"):
         assert "Startup script returned successfully" in (logs / name / "px4.log").read_text()

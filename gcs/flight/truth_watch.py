@@ -1,0 +1,113 @@
+"""How close the aircraft really came, where the simulator can say: PX4 SIH's ground truth.
+
+The ground station flies on each autopilot's estimate, and `gcs.flight.separation_watch`
+measures the estimates. PX4 SIH's estimates are off the truth (horizontally 0.1-0.2 m, vertically
+by a per-vehicle offset of up to 0.7 m: docs/px4-sih.md), so two aircraft may be closer, or
+further apart, than the estimates say. PX4 SIH streams HIL_STATE_QUATERNION from its simulated
+airframe, not its estimator, on a link of its own (`Px4SihFleet(truth_ports=...)`); this watch
+listens there and measures the same closest pair on the truth, placed in the mission frame
+through the site. It only measures: nothing the ground station does reads it.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from typing import Any
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from flightmath.geodesy import GeoPoint, MapProjection
+from gcs.flight.separation_watch import ClosestPair, closest_airborne_pair
+from gcs.vehicle.frames import SiteReference
+from gcs.vehicle.state_machine import Vehicle
+
+log = logging.getLogger(__name__)
+
+
+class _TruthLink(asyncio.DatagramProtocol):
+    """One instance's truth link: the latest HIL_STATE_QUATERNION position, geodetic."""
+
+    def __init__(self) -> None:
+        self.parser = mavlink.MAVLink(None)
+        self.latest: GeoPoint | None = None
+        self.frames = 0
+        self.bad = 0
+
+    def datagram_received(self, data: bytes, addr: Any) -> None:
+        try:
+            messages = self.parser.parse_buffer(data) or []
+        except mavlink.MAVError:
+            self.bad += 1
+            return
+        for m in messages:
+            if m.get_msgId() == mavlink.MAVLINK_MSG_ID_HIL_STATE_QUATERNION:
+                self.latest = GeoPoint.from_mavlink(m.lat, m.lon, m.alt)
+                self.frames += 1
+
+
+class TruthWatch:
+    """The closest pair of the flight on the simulator's truth (names in fleet order)."""
+
+    def __init__(self, names: list[str], ports: list[int], site: SiteReference) -> None:
+        self.names, self.ports, self.site = names, ports, site
+        self.links: list[_TruthLink] = []
+        self._transports: list[asyncio.BaseTransport] = []
+        self.closest: ClosestPair | None = None
+        self._errors: dict[str, list[tuple[float, float, float]]] = {n: [] for n in names}
+
+    async def open(self) -> TruthWatch:
+        loop = asyncio.get_running_loop()
+        for port in self.ports:
+            transport, link = await loop.create_datagram_endpoint(_TruthLink, local_addr=("127.0.0.1", port))
+            self._transports.append(transport)
+            self.links.append(link)
+        return self
+
+    def close(self) -> None:
+        for t in self._transports:
+            t.close()
+
+    def check(self, t_s: float, vehicles: dict[str, Vehicle]) -> None:
+        site = self.site.site
+        if site is None:
+            return
+        projection = MapProjection(site)
+        names, pos, up = [], [], []
+        for name, link in zip(self.names, self.links, strict=True):
+            v = vehicles[name]
+            if link.latest is None or v.phase.terminal:
+                continue
+            names.append(name)
+            pos.append(projection.project(link.latest))
+            up.append(v.telemetry.landed_state != mavlink.MAV_LANDED_STATE_ON_GROUND)
+            if up[-1] and v.telemetry.pos_ned_m is not None:
+                err = np.subtract(v.telemetry.pos_ned_m, pos[-1])
+                self._errors[name].append((float(err[0]), float(err[1]), float(err[2])))
+        found = closest_airborne_pair(names, np.asarray(pos), np.asarray(up))
+        if found is None:
+            return
+        d, (a, b) = found
+        if self.closest is None or d < self.closest.distance_m:
+            self.closest = ClosestPair(d, (a, b), t_s, (vehicles[a].phase.value, vehicles[b].phase.value))
+
+    def summary(self) -> dict[str, object] | None:
+        """The closest pair on the truth and, per aircraft in the air, how far its estimate
+        was off the truth (north, east, down in the mission frame)."""
+        if self.closest is None:
+            if not any(link.frames for link in self.links):
+                log.warning("no ground truth heard from the simulator's truth links")
+            return None
+        errors = {}
+        for name, rows in self._errors.items():
+            if rows:
+                e = np.asarray(rows)
+                horizontal = np.hypot(e[:, 0], e[:, 1])
+                errors[name] = {
+                    "horizontal_rms_m": float(np.sqrt((horizontal**2).mean())),
+                    "horizontal_max_m": float(horizontal.max()),
+                    "down_mean_m": float(e[:, 2].mean()),
+                    "down_max_abs_m": float(np.abs(e[:, 2]).max()),
+                }
+        return {**self.closest.as_summary(), "estimate_error": errors}

@@ -136,6 +136,13 @@ def fly_command(
     px4_sih_dir: Annotated[
         Path | None, typer.Option(help="PX4 SIH build (default $PX4_SIH_DIR, then ../shared/px4-sih).")
     ] = None,
+    positioning: Annotated[
+        str,
+        typer.Option(
+            help="PX4 SIH's position source: gps (its simulated GPS and baro) or mocap "
+            "(a motion-capture system made of SIH's ground truth, EKF2 on external vision)."
+        ),
+    ] = "gps",
     record: Annotated[
         Path | None, typer.Option(help="MCAP file (default logs/<time>-<mission>-<law>.mcap).")
     ] = None,
@@ -212,6 +219,10 @@ def fly_command(
         _fail("--ideal-mock shapes the built-in mock fleet only")
     if connect and autopilot != "mock":
         _fail("--connect flies vehicles someone else runs: leave out --autopilot")
+    if positioning not in ("gps", "mocap"):
+        _fail(f"--positioning is gps or mocap, not {positioning!r}")
+    if positioning == "mocap" and autopilot != "px4-sih":
+        _fail("--positioning mocap is made of PX4 SIH's ground truth: only with --autopilot px4-sih")
     if not (1 <= gcs_sysid <= 255 and 0 <= gcs_compid <= 255):
         _fail("--gcs-sysid is 1..255 and --gcs-compid 0..255")
     if not discovery_timeout > 0:
@@ -243,7 +254,7 @@ def fly_command(
         disturbance_observer=disturbance_observer, ideal_mock=ideal_mock,
         discovery_timeout_s=discovery_timeout,
         latency_compensation=latency_compensation, link_impairment=link,
-        separation_guard=separation_guard, preflight_gate=preflight_gate,
+        separation_guard=separation_guard, preflight_gate=preflight_gate, positioning=positioning,
     )  # fmt: skip
     raise typer.Exit(run_fly(console, m, settings))
 

@@ -23,8 +23,10 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 from flightmath.geodesy import GeoPoint, MapProjection
+from gcs.autopilot.sih_truth import MOCAP_PARAMS, SihTruthLinks
 from gcs.flight.plan import AircraftPlan
 from gcs.mission.model import VehicleParams
 
@@ -37,6 +39,9 @@ STARTED_LINE = "Startup script returned successfully"
 # PX4 SIH's default quadrotor (SIH_* defaults): the mission's airframe is scaled from it.
 SIH_T_MAX_N, SIH_IXX, SIH_IZZ, SIH_Q_MAX_NM, SIH_KDW = 5.0, 0.025, 0.03, 0.1, 0.025
 CLAIM_DIR = Path("/tmp")
+# Where the EKF's position comes from: SIH's simulated GPS and barometer (PX4's default), or a
+# motion-capture system made of SIH's ground truth (gcs.autopilot.sih_truth).
+Positioning = Literal["gps", "mocap"]
 MAX_INSTANCE = 240  # PX4's ports of instance i are 14580 + i and up: keep them below 15000
 
 
@@ -80,7 +85,8 @@ def mavlink_script(
 ) -> str:
     """Our `px4-rc.mavlink`: the API (onboard) link on the flight's ports, nothing else PX4's
     stock script starts (payload, gimbal links), the QGC link if asked, and SIH's ground truth
-    (HIL_STATE_QUATERNION at 50 Hz, its "display" link) from `truth` = (local, remote) if asked."""
+    (HIL_STATE_QUATERNION at 50 Hz, and its EKF origin at 1 Hz) from `truth` = (local, remote) if
+    asked."""
     lines = [
         "#!/bin/sh",
         "# Written by gcs/autopilot/px4_sih.py; sourced by PX4's rcS in place of its own.",
@@ -92,7 +98,12 @@ def mavlink_script(
         local, remote = truth
         lines.append(f"mavlink start -x -u {local} -r 400000 -m custom -o {remote}")
         lines.append(f"mavlink stream -r 50 -s HIL_STATE_QUATERNION -u {local}")
+        lines.append(f"mavlink stream -r 1 -s GPS_GLOBAL_ORIGIN -u {local}")  # sih_truth's mocap waits for it
     return "\n".join(lines) + "\n"
+
+
+def _mocap_env() -> dict[str, str]:
+    return {f"PX4_PARAM_{k}": str(v) for k, v in MOCAP_PARAMS.items()}
 
 
 class InstanceClaims:
@@ -178,18 +189,25 @@ class Px4SihFleet:
         self, px4_dir: Path, plan: Sequence[AircraftPlan], world: GeoPoint, vehicle: VehicleParams,
         work_dir: Path, api_base_port: int, fleet_base_port: int, qgc_link: bool,
         gcs_base_port: int = 18570, start_timeout_s: float = 30.0,
-        truth_ports: tuple[int, int] | None = None,
+        truth_ports: tuple[int, int] | None = None, positioning: Positioning = "gps",
     ) -> None:  # fmt: skip
         self.px4_dir, self.plan, self.world, self.vehicle = px4_dir, tuple(plan), world, vehicle
         self.work_dir, self.api_base_port, self.fleet_base_port = work_dir, api_base_port, fleet_base_port
         self.qgc_link, self.gcs_base_port, self.start_timeout_s = qgc_link, gcs_base_port, start_timeout_s
         self.truth_ports = truth_ports  # (PX4's base, ours): SIH ground truth of instance i on + i
+        if positioning == "mocap" and truth_ports is None:
+            raise ValueError("mocap positioning is made of SIH's ground truth: it needs truth_ports")
+        self.positioning = positioning  # "gps": SIH's GPS and baro; "mocap": gcs.autopilot.sih_truth
+        self.truth: SihTruthLinks | None = None
         self.urls = tuple(f"udpin://127.0.0.1:{api_base_port + i}" for i in range(len(plan)))
         self.instances: list[Instance] = []
         self._claims = InstanceClaims()
 
     async def __aenter__(self) -> Px4SihFleet:
         try:
+            if self.truth_ports is not None:  # listening before PX4 starts: no sample is lost
+                mocap = self.world if self.positioning == "mocap" else None
+                self.truth = await SihTruthLinks(self.truth_listen_ports(), mocap).open()
             numbers = self._claims.claim(len(self.plan))
             bin_dir = self._command_links()
             for i, (p, number) in enumerate(zip(self.plan, numbers, strict=True)):
@@ -197,6 +215,8 @@ class Px4SihFleet:
             await self._wait_started()
         except BaseException:
             await self._stop_all()
+            if self.truth is not None:
+                self.truth.close()
             raise
         log.info(
             "PX4 SIH: %d instances (%s) started, logs in %s",
@@ -206,6 +226,8 @@ class Px4SihFleet:
 
     async def __aexit__(self, *exc: object) -> None:
         await self._stop_all()
+        if self.truth is not None:
+            self.truth.close()
 
     def truth_listen_ports(self) -> list[int]:
         """Where each instance's ground truth arrives (ours), in plan order."""
@@ -255,6 +277,7 @@ class Px4SihFleet:
             "PX4_HOME_ALT": f"{home.alt_m:.3f}",
             "PX4_PARAM_MAV_SYS_ID": str(p.sysid), "PX4_PARAM_SDLOG_BACKEND": "0",
             **{f"PX4_PARAM_{k}": f"{v:.6g}" for k, v in airframe_params(self.vehicle).items()},
+            **(_mocap_env() if self.positioning == "mocap" else {}),
         }  # fmt: skip
         out = (wd / "px4.log").open("wb")
         try:

@@ -11,7 +11,8 @@ from gcs.mission.model import Mission
 
 
 def flight_summary(
-    mission: Mission, result: FlightResult, log_path: str | None, autopilot: str = "mock"
+    mission: Mission, result: FlightResult, log_path: str | None, autopilot: str = "mock",
+    positioning: str = "gps",
 ) -> dict[str, Any]:
     gains = mission.gains_for(result.law)
     if result.trace is not None:
@@ -33,6 +34,7 @@ def flight_summary(
         saturated_follower_ticks=result.saturated_ticks,
         limited_setpoint_ticks=result.limited_ticks,
         autopilot=autopilot,
+        positioning=positioning,
         separation_guard=result.separation_guard or {"on": False},
         closest_pair=result.closest_pair,
         closest_pair_truth=result.closest_pair_truth,
@@ -80,10 +82,12 @@ def failed_objectives(mission: Mission, summary: dict[str, Any]) -> list[str]:
         )
     # With the guard on, the separation it keeps is the objective.
     guard = summary.get("separation_guard") or {}
-    # The guard's distance is the objective where it is measured to hold it: on the mock. On
-    # PX4 SIH its estimates let pairs through (0.25-0.66 m measured, docs/safety.md): there the
-    # autopilot's own [objectives.<autopilot>] bound applies, and the guard's is reported.
-    held_everywhere = summary.get("autopilot", "mock") in ("mock", "ideal-mock")
+    # The guard's distance is the objective where the estimates it acts on are good enough for
+    # it: on the mock, and on PX4 SIH positioned by mocap. On PX4 SIH's own GPS and baro the
+    # estimates are off the truth by up to 0.5 m across and 1 m in height (docs/safety.md): there
+    # the autopilot's own [objectives.<autopilot>] bound applies, and the guard's is reported.
+    autopilot = summary.get("autopilot", "mock")
+    held_everywhere = autopilot in ("mock", "ideal-mock") or summary.get("positioning") == "mocap"
     required = guard["min_separation_m"] if guard.get("on") and held_everywhere else o.min_separation_m
     if summary["min_separation_m"] < required:
         out.append(f"minimum separation {summary['min_separation_m']:.3g} m < {required} m")
@@ -96,5 +100,12 @@ def failed_objectives(mission: Mission, summary: dict[str, Any]) -> list[str]:
         out.append(
             f"{a} and {b} came {closest['distance_m']:.3g} m apart ({closest['phases'][0]}, "
             f"t = {closest['t_s']:.1f} s) < {required} m"
+        )
+    truth = summary.get("closest_pair_truth")  # where the simulator says where they really were
+    if guard.get("on") and held_everywhere and truth is not None and truth["distance_m"] < required:
+        a, b = truth["pair"]
+        out.append(
+            f"{a} and {b} came {truth['distance_m']:.3g} m apart in truth ({truth['phases'][0]}, "
+            f"t = {truth['t_s']:.1f} s) < {required} m"
         )
     return out

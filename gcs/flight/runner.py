@@ -9,7 +9,7 @@ import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 from flightmath.geodesy import GeoPoint
 from gcs.agents.controllers import build_agents
@@ -70,6 +70,7 @@ class FlyOptions:
     autopilot: AutopilotKind = "mock"  # the in-process mock fleet, or PX4 SIH processes
     px4_sih_dir: Path | None = None  # None: $PX4_SIH_DIR, then ../shared/px4-sih
     autopilot_log_dir: Path | None = None  # where PX4 SIH instances keep their folders
+    positioning: Literal["gps", "mocap"] = "gps"  # PX4 SIH: its GPS, or mocap from its truth
     ideal_mock: bool = False  # the mock as the paper's model, not as PX4 SIH measures
     api_base_port: int = 14540  # PX4 SITL: vehicle i talks to 14540 + i
     fleet_base_port: int = 14580  # the mock fleet's own ports (PX4 SITL: 14580 + i)
@@ -138,10 +139,8 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
             inbox = opts.operator or OperatorInbox()
             opts = dataclasses.replace(opts, operator=inbox)
             stack.callback(CommandServer(exchange.session, mission.name, inbox).close)
-        truth = None
-        if getattr(fleet, "truth_ports", None) is not None:
-            truth = await TruthWatch(list(vehicles), fleet.truth_listen_ports(), site).open()
-            stack.callback(truth.close)
+        sih_truth = getattr(fleet, "truth", None)  # PX4 SIH's ground truth links, when it has them
+        truth = None if sih_truth is None else TruthWatch(list(vehicles), sih_truth, site)
         flight = FlightLoop(
             opts, hierarchy, agents, duration, driver, vehicles, exchange, fleet, progress, truth
         )
@@ -157,6 +156,8 @@ def autopilots_for(opts: FlyOptions, plan: tuple[AircraftPlan, ...]) -> Autopilo
     mission = opts.mission
     if opts.link_impairment is not None and (opts.connect or opts.autopilot != "mock"):
         raise ValueError("link impairments are the mock fleet's: not with --connect or PX4 SIH")
+    if opts.positioning != "gps" and (opts.connect or opts.autopilot != "px4-sih"):
+        raise ValueError("--positioning mocap is made of PX4 SIH's ground truth: with --autopilot px4-sih")
     if opts.connect:
         check_connect_urls(opts.connect, [p.name for p in plan])
         return ConnectedVehicles(opts.connect)
@@ -171,7 +172,7 @@ def autopilots_for(opts: FlyOptions, plan: tuple[AircraftPlan, ...]) -> Autopilo
         return Px4SihFleet(
             find_px4_sih(opts.px4_sih_dir), plan, spawn_world(mission), mission.vehicle, work,
             opts.api_base_port, opts.fleet_base_port, qgc,
-            truth_ports=(free_port_run(len(plan)), free_port_run(len(plan))),
+            truth_ports=(free_port_run(len(plan)), free_port_run(len(plan))), positioning=opts.positioning,
         )  # fmt: skip
     from gcs.autopilot.mock import MockFleet, mission_fleet
 

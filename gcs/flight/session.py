@@ -50,6 +50,7 @@ class FlySettings:
     seed: int = 0  # the mock fleet's (impairments); recorded so a file reproduces its flight
     autopilot: AutopilotKind = "mock"
     px4_sih_dir: Path | None = None
+    positioning: str = "gps"  # PX4 SIH: its own GPS and baro, or "mocap" (gcs.autopilot.sih_truth)
     prediction: bool = True  # the mission's prediction stage (off: measure what it brings)
     disturbance_observer: bool = True
     latency_compensation: bool | None = None  # None: the mission's [prediction] latency
@@ -82,7 +83,7 @@ class FlySettings:
             fleet_base_port=self.fleet_base_port or self.api_base_port + 40, gcs_link=self.qgc_link,
             gcs_sysid=self.gcs_sysid, gcs_compid=self.gcs_compid, bus=self.bus,
             seed=self.seed, recorder=recorder, stop=stop, discovery_timeout_s=self.discovery_timeout_s,
-            link_impairment=self.link_impairment,
+            link_impairment=self.link_impairment, positioning=self.positioning,  # type: ignore[arg-type]
         )  # fmt: skip
 
     def log_path(self, mission: Mission, law: str) -> Path:
@@ -145,7 +146,7 @@ async def _one_flight(console: Console, mission: Mission, law: str, settings: Fl
     metadata = {
         "mission": mission.name, "law": law, "clock": clock, "command_line": " ".join(sys.argv),
         "software_version": _version(), "seed": str(settings.seed),
-        "autopilot": settings.autopilot_name,
+        "autopilot": settings.autopilot_name, "positioning": settings.positioning,
         "link_impairment": settings.link_impairment.describe() if settings.link_impairment else "none",
         "separation_guard": "on" if settings.separation_guard and mission.safety.separation_guard else "off",
     }  # fmt: skip
@@ -163,7 +164,7 @@ async def _one_flight(console: Console, mission: Mission, law: str, settings: Fl
                 status.update(f"{law}: {phase}; sim t = {t_s:6.1f} s{extra}")
 
             result = await fly(opts, progress)
-        summary = flight_summary(mission, result, str(path), metadata["autopilot"])
+        summary = flight_summary(mission, result, str(path), metadata["autopilot"], settings.positioning)
         summary["interrupted"] = stop.is_set()
         record_outcome(recorder, result.end_clock_s, summary, failed_objectives(mission, summary))
     finally:

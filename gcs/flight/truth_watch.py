@@ -4,21 +4,20 @@ The ground station flies on each autopilot's estimate, and `gcs.flight.separatio
 measures the estimates. PX4 SIH's estimates are off the truth (horizontally 0.1-0.2 m, vertically
 by a per-vehicle offset of up to 0.7 m: docs/px4-sih.md), so two aircraft may be closer, or
 further apart, than the estimates say. PX4 SIH streams HIL_STATE_QUATERNION from its simulated
-airframe, not its estimator, on a link of its own (`Px4SihFleet(truth_ports=...)`); this watch
-listens there and measures the same closest pair on the truth, placed in the mission frame
+airframe, not its estimator, on a link of its own (`gcs.autopilot.sih_truth`); this watch
+reads it and measures the same closest pair on the truth, placed in the mission frame
 through the site. It only measures: nothing the ground station does reads it.
 """
 
 from __future__ import annotations
 
-import asyncio
 import logging
-from typing import Any
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from flightmath.geodesy import GeoPoint, MapProjection
+from flightmath.geodesy import MapProjection
+from gcs.autopilot.sih_truth import SihTruthLinks
 from gcs.flight.separation_watch import ClosestPair, closest_airborne_pair
 from gcs.vehicle.frames import SiteReference
 from gcs.vehicle.state_machine import Vehicle
@@ -26,48 +25,13 @@ from gcs.vehicle.state_machine import Vehicle
 log = logging.getLogger(__name__)
 
 
-class _TruthLink(asyncio.DatagramProtocol):
-    """One instance's truth link: the latest HIL_STATE_QUATERNION position, geodetic."""
-
-    def __init__(self) -> None:
-        self.parser = mavlink.MAVLink(None)
-        self.latest: GeoPoint | None = None
-        self.frames = 0
-        self.bad = 0
-
-    def datagram_received(self, data: bytes, addr: Any) -> None:
-        try:
-            messages = self.parser.parse_buffer(data) or []
-        except mavlink.MAVError:
-            self.bad += 1
-            return
-        for m in messages:
-            if m.get_msgId() == mavlink.MAVLINK_MSG_ID_HIL_STATE_QUATERNION:
-                self.latest = GeoPoint.from_mavlink(m.lat, m.lon, m.alt)
-                self.frames += 1
-
-
 class TruthWatch:
     """The closest pair of the flight on the simulator's truth (names in fleet order)."""
 
-    def __init__(self, names: list[str], ports: list[int], site: SiteReference) -> None:
-        self.names, self.ports, self.site = names, ports, site
-        self.links: list[_TruthLink] = []
-        self._transports: list[asyncio.BaseTransport] = []
+    def __init__(self, names: list[str], truth: SihTruthLinks, site: SiteReference) -> None:
+        self.names, self.truth, self.site = names, truth, site
         self.closest: ClosestPair | None = None
         self._errors: dict[str, list[tuple[float, float, float]]] = {n: [] for n in names}
-
-    async def open(self) -> TruthWatch:
-        loop = asyncio.get_running_loop()
-        for port in self.ports:
-            transport, link = await loop.create_datagram_endpoint(_TruthLink, local_addr=("127.0.0.1", port))
-            self._transports.append(transport)
-            self.links.append(link)
-        return self
-
-    def close(self) -> None:
-        for t in self._transports:
-            t.close()
 
     def check(self, t_s: float, vehicles: dict[str, Vehicle]) -> None:
         site = self.site.site
@@ -75,12 +39,12 @@ class TruthWatch:
             return
         projection = MapProjection(site)
         names, pos, up = [], [], []
-        for name, link in zip(self.names, self.links, strict=True):
-            v = vehicles[name]
-            if link.latest is None or v.phase.terminal:
+        for index, name in enumerate(self.names):
+            v, latest = vehicles[name], self.truth.latest(index)
+            if latest is None or v.phase.terminal:
                 continue
             names.append(name)
-            pos.append(projection.project(link.latest))
+            pos.append(projection.project(latest))
             up.append(v.telemetry.landed_state != mavlink.MAV_LANDED_STATE_ON_GROUND)
             if up[-1] and v.telemetry.pos_ned_m is not None:
                 err = np.subtract(v.telemetry.pos_ned_m, pos[-1])
@@ -96,7 +60,7 @@ class TruthWatch:
         """The closest pair on the truth and, per aircraft in the air, how far its estimate
         was off the truth (north, east, down in the mission frame)."""
         if self.closest is None:
-            if not any(link.frames for link in self.links):
+            if not self.truth.heard:
                 log.warning("no ground truth heard from the simulator's truth links")
             return None
         errors = {}

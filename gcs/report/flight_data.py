@@ -97,5 +97,7 @@ def load_flight(path: Path) -> FlightData:
         wall_time_s=side.recorded_summary.get("wall_time_s") or 0.0,
         messages=side.messages(), saturated_ticks=side.saturated, limited_ticks=side.limited,
     )  # fmt: skip
-    summary = flight_summary(mission, result, str(path), flight.metadata.get("autopilot", "mock"))
+    meta = flight.metadata
+    autopilot, positioning = meta.get("autopilot", "mock"), meta.get("positioning", "gps")
+    summary = flight_summary(mission, result, str(path), autopilot, positioning)
     return FlightData(flight, result.trace, summary, tuple(side.events), truncated)

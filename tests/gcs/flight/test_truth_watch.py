@@ -11,6 +11,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from flightmath.geodesy import GeoPoint, MapProjection
+from gcs.autopilot.sih_truth import SihTruthLinks
 from gcs.flight.free_ports import free_port_run
 from gcs.flight.truth_watch import TruthWatch
 from gcs.mavlink import ids
@@ -44,7 +45,8 @@ def _flying(estimate_ned_m: tuple[float, float, float]) -> _Vehicle:
 def test_the_closest_pair_is_the_truths_and_each_estimates_error_is_reported():
     async def run() -> dict[str, object] | None:
         base = free_port_run(2)
-        watch = await TruthWatch(["a", "b"], [base, base + 1], SiteReference(site=SITE)).open()
+        links = await SihTruthLinks([base, base + 1]).open()
+        watch = TruthWatch(["a", "b"], links, SiteReference(site=SITE))
         sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             # the estimates say 1 m apart; in truth they are 0.2 m apart, b's estimate 0.8 m high
@@ -56,7 +58,7 @@ def test_the_closest_pair_is_the_truths_and_each_estimates_error_is_reported():
             return watch.summary()
         finally:
             sender.close()
-            watch.close()
+            links.close()
 
     summary = asyncio.run(run())
     assert summary is not None
@@ -71,11 +73,12 @@ def test_the_closest_pair_is_the_truths_and_each_estimates_error_is_reported():
 def test_without_any_truth_there_is_no_closest_pair():
     async def run() -> dict[str, object] | None:
         base = free_port_run(2)
-        watch = await TruthWatch(["a", "b"], [base, base + 1], SiteReference(site=SITE)).open()
+        links = await SihTruthLinks([base, base + 1]).open()
+        watch = TruthWatch(["a", "b"], links, SiteReference(site=SITE))
         try:
             watch.check(1.0, {"a": _flying((0.0, 0.0, -5.0)), "b": _flying((0.0, 0.0, -6.0))})  # type: ignore[dict-item]
             return watch.summary()
         finally:
-            watch.close()
+            links.close()
 
     assert asyncio.run(run()) is None

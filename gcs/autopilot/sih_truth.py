@@ -1,0 +1,122 @@
+"""PX4 SIH's ground truth, and a motion-capture system made of it.
+
+Each PX4 SIH instance can stream HIL_STATE_QUATERNION from its simulated airframe (not its
+estimator) on a MAVLink link of its own (`px4_sih.mavlink_script(truth=...)`). `SihTruthLinks`
+listens there and keeps each instance's latest true position, for measuring
+(`gcs.flight.truth_watch`).
+
+With `mocap_site` it is also the field's motion-capture system, as an indoor formation flies
+(the ground truth stands in for the cameras): it answers every truth sample with
+VISION_POSITION_ESTIMATE (position and attitude in the mocap frame, north-east-down around
+`mocap_site`) on the same link, and sets each vehicle's EKF origin to `mocap_site`
+(SET_GPS_GLOBAL_ORIGIN, once a second until the link's GPS_GLOBAL_ORIGIN stream reports it).
+The origin goes `ORIGIN_AFTER_S` after the first sample, once the EKF fuses the samples (its
+position met the truth within 2 s, measured): an origin taken before that left every vehicle's
+EKF at 0 m AMSL, its local z 489 m below the site (measured, 2026-12-16). The instances are started with
+EKF2 on external vision and without GPS (`MOCAP_PARAMS`), so every vehicle's estimate and local
+frame is the one mocap frame, as on a real mocap field. The sample goes out unstamped: PX4 stamps
+it on arrival (its timesync on this link is not converged), ~1 ms after the truth was taken.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import time
+from typing import Any
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from flightmath import quaternion
+from flightmath.geodesy import GeoPoint, MapProjection
+
+log = logging.getLogger(__name__)
+
+# EKF2 on external vision only: horizontal and vertical position and yaw from it (EKF2_EV_CTRL
+# bits 0, 1, 3), height from it (EKF2_HGT_REF 3), neither GPS (EKF2_GPS_CTRL 0) nor the barometer
+# (EKF2_BARO_CTRL 0), as a mocap field flies. Measured on one instance (2026-12-16): its
+# LOCAL_POSITION_NED within 0.01 m of the truth on the ground, pre-arm checks pass.
+MOCAP_PARAMS = {"EKF2_GPS_CTRL": 0, "EKF2_BARO_CTRL": 0, "EKF2_EV_CTRL": 11, "EKF2_HGT_REF": 3}
+_ORIGIN_EVERY_S = 1.0
+ORIGIN_AFTER_S = 3.0
+_MOCAP_SYSID, _MOCAP_COMPID = 200, 197  # MAV_COMP_ID_VISUAL_INERTIAL_ODOMETRY
+
+
+class _TruthLink(asyncio.DatagramProtocol):
+    def __init__(self, mocap: MapProjection | None) -> None:
+        self.parser = mavlink.MAVLink(None)
+        self.mocap = mocap
+        self.sender = mavlink.MAVLink(None, srcSystem=_MOCAP_SYSID, srcComponent=_MOCAP_COMPID)
+        self.transport: asyncio.DatagramTransport | None = None
+        self.latest: GeoPoint | None = None
+        self.frames = 0
+        self.bad = 0
+        self.origin_known = False  # the vehicle reported the mocap origin as its EKF origin
+        self._origin_sent_s = -_ORIGIN_EVERY_S
+        self._first_s: float | None = None
+
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        self.transport = transport  # type: ignore[assignment]
+
+    def datagram_received(self, data: bytes, addr: Any) -> None:
+        try:
+            messages = self.parser.parse_buffer(data) or []
+        except mavlink.MAVError:
+            self.bad += 1
+            return
+        for m in messages:
+            if m.get_msgId() == mavlink.MAVLINK_MSG_ID_HIL_STATE_QUATERNION:
+                self.latest = GeoPoint.from_mavlink(m.lat, m.lon, m.alt)
+                self.frames += 1
+                if self.mocap is not None:
+                    self._mocap_sample(m, addr)
+            elif m.get_msgId() == mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN and self.mocap is not None:
+                self.origin_known = (m.latitude, m.longitude, m.altitude) == self.mocap.ref.to_mavlink()
+
+    def _mocap_sample(self, m: Any, addr: Any) -> None:
+        assert self.mocap is not None and self.transport is not None and self.latest is not None
+        now = time.monotonic()
+        self._first_s = now if self._first_s is None else self._first_s
+        due = now - self._first_s > ORIGIN_AFTER_S and now - self._origin_sent_s >= _ORIGIN_EVERY_S
+        if due and not self.origin_known:
+            lat, lon, alt = self.mocap.ref.to_mavlink()
+            origin = self.sender.set_gps_global_origin_encode(m.get_srcSystem(), lat, lon, alt, 0)
+            self.transport.sendto(origin.pack(self.sender), addr)
+            self._origin_sent_s = now
+        north, east, down = self.mocap.project(self.latest)
+        roll, pitch, yaw = (float(a) for a in quaternion.to_euler(m.attitude_quaternion))
+        out = self.sender.vision_position_estimate_encode(0, north, east, down, roll, pitch, yaw)
+        self.transport.sendto(out.pack(self.sender), addr)
+
+
+class SihTruthLinks:
+    """One truth link per instance (our ports, in plan order)."""
+
+    def __init__(self, ports: list[int], mocap_site: GeoPoint | None = None) -> None:
+        self.ports = ports
+        self.mocap = None if mocap_site is None else MapProjection(mocap_site)
+        self.links: list[_TruthLink] = []
+        self._transports: list[asyncio.BaseTransport] = []
+
+    async def open(self) -> SihTruthLinks:
+        loop = asyncio.get_running_loop()
+        for port in self.ports:
+            transport, link = await loop.create_datagram_endpoint(
+                lambda: _TruthLink(self.mocap), local_addr=("127.0.0.1", port)
+            )
+            self._transports.append(transport)
+            self.links.append(link)
+        return self
+
+    def close(self) -> None:
+        for t in self._transports:
+            t.close()
+        self._transports.clear()
+
+    def latest(self, index: int) -> GeoPoint | None:
+        """Instance `index`'s last true position; None before its first sample."""
+        return self.links[index].latest if index < len(self.links) else None
+
+    @property
+    def heard(self) -> bool:
+        return any(link.frames for link in self.links)

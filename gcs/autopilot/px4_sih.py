@@ -85,8 +85,8 @@ def mavlink_script(
 ) -> str:
     """Our `px4-rc.mavlink`: the API (onboard) link on the flight's ports, nothing else PX4's
     stock script starts (payload, gimbal links), the QGC link if asked, and SIH's ground truth
-    (HIL_STATE_QUATERNION at 50 Hz, and its EKF origin at 1 Hz) from `truth` = (local, remote) if
-    asked."""
+    (HIL_STATE_QUATERNION at 50 Hz; its estimate at 10 Hz and EKF origin at 1 Hz) from
+    `truth` = (local, remote) if asked."""
     lines = [
         "#!/bin/sh",
         "# Written by gcs/autopilot/px4_sih.py; sourced by PX4's rcS in place of its own.",
@@ -98,7 +98,9 @@ def mavlink_script(
         local, remote = truth
         lines.append(f"mavlink start -x -u {local} -r 400000 -m custom -o {remote}")
         lines.append(f"mavlink stream -r 50 -s HIL_STATE_QUATERNION -u {local}")
-        lines.append(f"mavlink stream -r 1 -s GPS_GLOBAL_ORIGIN -u {local}")  # sih_truth's mocap waits for it
+        # sih_truth's mocap sets the origin once the EKF follows its samples, and waits for it
+        lines.append(f"mavlink stream -r 10 -s LOCAL_POSITION_NED -u {local}")
+        lines.append(f"mavlink stream -r 1 -s GPS_GLOBAL_ORIGIN -u {local}")
     return "\n".join(lines) + "\n"
 
 

@@ -10,12 +10,13 @@ With `mocap_site` it is also the field's motion-capture system, as an indoor for
 VISION_POSITION_ESTIMATE (position and attitude in the mocap frame, north-east-down around
 `mocap_site`) on the same link, and sets each vehicle's EKF origin to `mocap_site`
 (SET_GPS_GLOBAL_ORIGIN, once a second until the link's GPS_GLOBAL_ORIGIN stream reports it).
-The origin goes `ORIGIN_AFTER_S` after the first sample, once the EKF fuses the samples (its
-position met the truth within 2 s, measured): an origin taken before that left every vehicle's
-EKF at 0 m AMSL, its local z 489 m below the site (measured, 2026-12-16). The instances are started with
-EKF2 on external vision and without GPS (`MOCAP_PARAMS`), so every vehicle's estimate and local
-frame is the one mocap frame, as on a real mocap field. The sample goes out unstamped: PX4 stamps
-it on arrival (its timesync on this link is not converged), ~1 ms after the truth was taken.
+The origin goes once the EKF fuses the samples (its LOCAL_POSITION_NED, streamed on the same
+link, within `FUSED_WITHIN_M` of the last sample for `FUSED_FOR_S`): an origin taken before that
+left the EKF at 0 m AMSL, its local z 489 m below the site (measured, 2026-12-16). The
+instances are started with EKF2 on external vision and without GPS (`MOCAP_PARAMS`), so every
+vehicle's estimate and local frame is the one mocap frame, as on a real mocap field. The sample
+goes out unstamped: PX4 stamps it on arrival (its timesync on this link is not converged), ~1 ms
+after the truth was taken.
 """
 
 from __future__ import annotations
@@ -34,11 +35,15 @@ log = logging.getLogger(__name__)
 
 # EKF2 on external vision only: horizontal and vertical position and yaw from it (EKF2_EV_CTRL
 # bits 0, 1, 3), height from it (EKF2_HGT_REF 3), neither GPS (EKF2_GPS_CTRL 0) nor the barometer
-# (EKF2_BARO_CTRL 0), as a mocap field flies. Measured on one instance (2026-12-16): its
-# LOCAL_POSITION_NED within 0.01 m of the truth on the ground, pre-arm checks pass.
-MOCAP_PARAMS = {"EKF2_GPS_CTRL": 0, "EKF2_BARO_CTRL": 0, "EKF2_EV_CTRL": 11, "EKF2_HGT_REF": 3}
+# (EKF2_BARO_CTRL 0) nor SIH's range finder (EKF2_RNG_CTRL 0), as a mocap field flies. Measured
+# on one instance (2026-12-16): its LOCAL_POSITION_NED within 0.01 m of the truth on the ground,
+# pre-arm checks pass.
+MOCAP_PARAMS = {
+    "EKF2_GPS_CTRL": 0, "EKF2_BARO_CTRL": 0, "EKF2_RNG_CTRL": 0, "EKF2_EV_CTRL": 11, "EKF2_HGT_REF": 3,
+}  # fmt: skip
 _ORIGIN_EVERY_S = 1.0
-ORIGIN_AFTER_S = 3.0
+FUSED_WITHIN_M = 0.05
+FUSED_FOR_S = 1.0
 _MOCAP_SYSID, _MOCAP_COMPID = 200, 197  # MAV_COMP_ID_VISUAL_INERTIAL_ODOMETRY
 
 
@@ -53,7 +58,8 @@ class _TruthLink(asyncio.DatagramProtocol):
         self.bad = 0
         self.origin_known = False  # the vehicle reported the mocap origin as its EKF origin
         self._origin_sent_s = -_ORIGIN_EVERY_S
-        self._first_s: float | None = None
+        self._sent_ned: tuple[float, float, float] | None = None  # the last sample sent
+        self._fused_since_s: float | None = None
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self.transport = transport  # type: ignore[assignment]
@@ -70,20 +76,36 @@ class _TruthLink(asyncio.DatagramProtocol):
                 self.frames += 1
                 if self.mocap is not None:
                     self._mocap_sample(m, addr)
+            elif m.get_msgId() == mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED and self.mocap is not None:
+                self._watch_fusion((m.x, m.y, m.z))
             elif m.get_msgId() == mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN and self.mocap is not None:
                 self.origin_known = (m.latitude, m.longitude, m.altitude) == self.mocap.ref.to_mavlink()
+
+    def _watch_fusion(self, local_ned_m: tuple[float, float, float]) -> None:
+        sent = self._sent_ned
+        off = None if sent is None else max(abs(a - b) for a, b in zip(local_ned_m, sent, strict=True))
+        close = off is not None and off < FUSED_WITHIN_M
+        if not close:
+            self._fused_since_s = None
+        elif self._fused_since_s is None:
+            self._fused_since_s = time.monotonic()
+
+    @property
+    def fused(self) -> bool:
+        """The EKF has followed the samples for `FUSED_FOR_S`."""
+        return self._fused_since_s is not None and time.monotonic() - self._fused_since_s >= FUSED_FOR_S
 
     def _mocap_sample(self, m: Any, addr: Any) -> None:
         assert self.mocap is not None and self.transport is not None and self.latest is not None
         now = time.monotonic()
-        self._first_s = now if self._first_s is None else self._first_s
-        due = now - self._first_s > ORIGIN_AFTER_S and now - self._origin_sent_s >= _ORIGIN_EVERY_S
+        due = self.fused and now - self._origin_sent_s >= _ORIGIN_EVERY_S
         if due and not self.origin_known:
             lat, lon, alt = self.mocap.ref.to_mavlink()
             origin = self.sender.set_gps_global_origin_encode(m.get_srcSystem(), lat, lon, alt, 0)
             self.transport.sendto(origin.pack(self.sender), addr)
             self._origin_sent_s = now
         north, east, down = self.mocap.project(self.latest)
+        self._sent_ned = (north, east, down)
         roll, pitch, yaw = (float(a) for a in quaternion.to_euler(m.attitude_quaternion))
         out = self.sender.vision_position_estimate_encode(0, north, east, down, roll, pitch, yaw)
         self.transport.sendto(out.pack(self.sender), addr)

@@ -19,6 +19,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from flightmath.geodesy import MapProjection
 from gcs.autopilot.sih_truth import SihTruthLinks
 from gcs.flight.separation_watch import ClosestPair, closest_airborne_pair
+from gcs.vehicle.config import Phase
 from gcs.vehicle.frames import SiteReference
 from gcs.vehicle.state_machine import Vehicle
 
@@ -31,6 +32,7 @@ class TruthWatch:
     def __init__(self, names: list[str], truth: SihTruthLinks, site: SiteReference) -> None:
         self.names, self.truth, self.site = names, truth, site
         self.closest: ClosestPair | None = None
+        self.closest_in_mission: ClosestPair | None = None  # both flying the formation (the guard's)
         self._errors: dict[str, list[tuple[float, float, float]]] = {n: [] for n in names}
 
     def check(self, t_s: float, vehicles: dict[str, Vehicle]) -> None:
@@ -55,6 +57,12 @@ class TruthWatch:
         d, (a, b) = found
         if self.closest is None or d < self.closest.distance_m:
             self.closest = ClosestPair(d, (a, b), t_s, (vehicles[a].phase.value, vehicles[b].phase.value))
+        in_mission = [k for k, n in enumerate(names) if vehicles[n].phase is Phase.MISSION]
+        found = closest_airborne_pair([names[k] for k in in_mission], np.asarray(pos)[in_mission],
+                                      np.ones(len(in_mission), dtype=bool))  # fmt: skip
+        best = self.closest_in_mission
+        if found is not None and (best is None or found[0] < best.distance_m):
+            self.closest_in_mission = ClosestPair(found[0], found[1], t_s, ("mission", "mission"))
 
     def summary(self) -> dict[str, object] | None:
         """The closest pair on the truth and, per aircraft in the air, how far its estimate
@@ -74,4 +82,5 @@ class TruthWatch:
                     "down_mean_m": float(e[:, 2].mean()),
                     "down_max_abs_m": float(np.abs(e[:, 2]).max()),
                 }
-        return {**self.closest.as_summary(), "estimate_error": errors}
+        mission = None if self.closest_in_mission is None else self.closest_in_mission.as_summary()
+        return {**self.closest.as_summary(), "in_mission": mission, "estimate_error": errors}

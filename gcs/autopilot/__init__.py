@@ -27,6 +27,16 @@ AUTOPILOT_KINDS: tuple[AutopilotKind, ...] = ("mock", "px4-sih")
 
 # PX4 SIH's default location (SIH_LOC_LAT0/LON0/H0), where vehicles spawn without a [site].
 SIH_DEFAULT_LOCATION = GeoPoint(47.397742, 8.545594, 489.4)
+# How far PX4 SIH's own AUTO_TAKEOFF moves an aircraft sideways on the way up: 0.25-0.63 m in
+# truth over 15 take-offs positioned by mocap (2026-12-16). Spawn points are spaced by twice this
+# more (`gcs.flight.plan`); the mock climbs straight.
+PX4_SIH_TAKEOFF_WANDER_M = 0.65
+
+
+def takeoff_wander_m(autopilot: str, connect: bool) -> float:
+    """The sideways wander the spawn points of this autopilot allow for (none: the mock's
+    take-off is straight up; `--connect` vehicles stand where they were put)."""
+    return PX4_SIH_TAKEOFF_WANDER_M if autopilot == "px4-sih" and not connect else 0.0
 
 
 def spawn_world(mission: Mission) -> GeoPoint:

@@ -44,6 +44,11 @@ I64 = NDArray[np.int64]
 _CLOSE_M = 1e-4  # d − D_s below this is taken as this: the braking term's √ stays finite
 _TOLERANCE_M_S2 = 1e-9
 _SLACK_WEIGHT = 1e4  # a nominal command this close to a constraint is inside it
+# Beyond the box, the rows may push a command this far per axis and no further: about what a
+# quadrotor of this class can do at all (g / hover thrust at full thrust is ~19 m/s²). Unbounded,
+# conflicting rows on PX4 SIH's estimates asked for 8,559 m/s² and flew the triangle out of its
+# geofence (2026-12-16).
+FALLBACK_CAP_M_S2 = 20.0
 
 
 @dataclass(frozen=True)
@@ -125,26 +130,32 @@ def _joined(parts: list[BarrierRows]) -> BarrierRows:
 
 def _solve(a: F64, b: F64, soft: NDArray[np.bool_], u_nom: F64, u_max: float) -> tuple[F64, bool]:
     """min |u − u_nom|² in one aircraft's half-spaces a u ≤ b and its box. When that set is
-    empty, the fence's rows and the pairs' win over the box, and the fence's over the pairs':
-    the pairs' rows (`soft`) may then be exceeded, at a cost 10⁴ times a command's."""
+    empty, the fence's rows and the pairs' win over the box up to `FALLBACK_CAP_M_S2`, and the
+    fence's over the pairs': the pairs' rows (`soft`) may then be exceeded, at a cost 10⁴ times
+    a command's. Whatever the rows, the command stays within the cap."""
     m = len(b)
     box = np.maximum(u_max, np.abs(u_nom))
+    cap = np.maximum(box, FALLBACK_CAP_M_S2)
     free = np.full(m, -np.inf)
     in_box = sp.vstack([sp.csc_matrix(a), sp.eye(3)], format="csc")
     x, ok = _osqp(u_nom, in_box, np.r_[free, -box], np.r_[b, box])
     if ok:
         return x, False
-    x, ok = _osqp(u_nom, sp.csc_matrix(a), free, b)
+    x, ok = _osqp(u_nom, in_box, np.r_[free, -cap], np.r_[b, cap])
     if ok or not soft.any():
-        return x, True
-    # one slack per pair row: a u − s ≤ b, s ≥ 0
+        return (x if ok else np.clip(u_nom, -cap, cap)), True
+    # one slack per pair row: a u − s ≤ b, s ≥ 0; the fence's rows hard, all within the cap
     k = int(soft.sum())
     slack = sp.csc_matrix((-np.ones(k), (np.flatnonzero(soft), np.arange(k))), shape=(m, k))
-    rows = sp.vstack([sp.hstack([sp.csc_matrix(a), slack]), sp.hstack([sp.csc_matrix((k, 3)), sp.eye(k)])])
+    rows = sp.vstack([
+        sp.hstack([sp.csc_matrix(a), slack]),
+        sp.hstack([sp.csc_matrix((k, 3)), sp.eye(k)]),
+        sp.hstack([sp.eye(3), sp.csc_matrix((3, k))]),
+    ])  # fmt: skip
     weight = np.r_[np.ones(3), np.full(k, _SLACK_WEIGHT)]
-    lower, upper = np.r_[free, np.zeros(k)], np.r_[b, np.full(k, np.inf)]
-    x, _ = _osqp(np.r_[u_nom, np.zeros(k)], rows.tocsc(), lower, upper, weight)
-    return x[:3], True
+    lower, upper = np.r_[free, np.zeros(k), -cap], np.r_[b, np.full(k, np.inf), cap]
+    x, ok = _osqp(np.r_[u_nom, np.zeros(k)], rows.tocsc(), lower, upper, weight)
+    return (x[:3] if ok else np.clip(u_nom, -cap, cap)), True
 
 
 def _osqp(

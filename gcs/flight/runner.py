@@ -13,7 +13,14 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from flightmath.geodesy import GeoPoint
 from gcs.agents.controllers import build_agents
-from gcs.autopilot import AutopilotKind, Autopilots, ConnectedVehicles, check_connect_urls, spawn_world
+from gcs.autopilot import (
+    AutopilotKind,
+    Autopilots,
+    ConnectedVehicles,
+    check_connect_urls,
+    spawn_world,
+    takeoff_wander_m,
+)  # fmt: skip
 from gcs.bus.zenoh_bus import BusConfig
 from gcs.clock import SimClock, WallClock
 from gcs.control.hierarchy import build_hierarchy
@@ -92,7 +99,7 @@ class FlyOptions:
 
 async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightResult:
     mission = opts.mission
-    plan = flight_plan(mission)
+    plan = flight_plan(mission, takeoff_wander_m(opts.autopilot, bool(opts.connect)))
     hierarchy = build_hierarchy(mission)
     duration = mission.duration_s if opts.duration_s is None else opts.duration_s
     clock: SimClock | WallClock = SimClock() if opts.lockstep else WallClock()

@@ -37,3 +37,18 @@ def test_the_triangle_spawns_apart_on_the_ground():
     spawn = np.array([p.spawn_ned_m[:2] for p in flight_plan(mission)])
     i, j = np.triu_indices(len(spawn), k=1)
     assert np.linalg.norm(spawn[i] - spawn[j], axis=1).min() >= mission.safety.barrier_m
+
+
+def test_on_px4_sih_the_triangle_spawns_apart_by_its_take_offs_wander_too():
+    from gcs.autopilot import PX4_SIH_TAKEOFF_WANDER_M, takeoff_wander_m
+
+    mission = load_mission("triangle")
+    wander = takeoff_wander_m("px4-sih", connect=False)
+    assert wander == PX4_SIH_TAKEOFF_WANDER_M and takeoff_wander_m("mock", connect=False) == 0.0
+    spawn = np.array([p.spawn_ned_m[:2] for p in flight_plan(mission, wander)])
+    i, j = np.triu_indices(len(spawn), k=1)
+    gap = np.linalg.norm(spawn[i] - spawn[j], axis=1).min()
+    assert gap >= mission.safety.barrier_m + 2 * wander - 1e-9
+    # the start points stay the mission's
+    starts = [p.start_ned_m for p in flight_plan(mission, wander)]
+    assert starts == [p.start_ned_m for p in flight_plan(mission)]

@@ -135,6 +135,9 @@ def _solve(a: F64, b: F64, soft: NDArray[np.bool_], u_nom: F64, u_max: float) ->
     a command's. Whatever the rows, the command stays within the cap."""
     m = len(b)
     box = np.maximum(u_max, np.abs(u_nom))
+    nearest = _one_row_projection(a, b, u_nom, box)
+    if nearest is not None:
+        return nearest, False
     cap = np.maximum(box, FALLBACK_CAP_M_S2)
     free = np.full(m, -np.inf)
     in_box = sp.vstack([sp.csc_matrix(a), sp.eye(3)], format="csc")
@@ -156,6 +159,21 @@ def _solve(a: F64, b: F64, soft: NDArray[np.bool_], u_nom: F64, u_max: float) ->
     lower, upper = np.r_[free, np.zeros(k), -cap], np.r_[b, np.full(k, np.inf), cap]
     x, ok = _osqp(np.r_[u_nom, np.zeros(k)], rows.tocsc(), lower, upper, weight)
     return (x[:3] if ok else np.clip(u_nom, -cap, cap)), True
+
+
+def _one_row_projection(a: F64, b: F64, u_nom: F64, box: F64) -> F64 | None:
+    """The QP's solution in closed form when it is the projection onto the one row the nominal
+    command breaks (the usual case): that projection, if it keeps every other row and the box;
+    None otherwise (OSQP then). An OSQP set-up and solve costs 1-2 ms; this, microseconds."""
+    excess = a @ u_nom - b
+    broken = np.flatnonzero(excess > _TOLERANCE_M_S2)
+    if len(broken) != 1:
+        return None
+    r = a[broken[0]]
+    u = u_nom - (excess[broken[0]] / float(r @ r)) * r
+    if (a @ u - b <= _TOLERANCE_M_S2).all() and (np.abs(u) <= box + _TOLERANCE_M_S2).all():
+        return u
+    return None
 
 
 def _osqp(

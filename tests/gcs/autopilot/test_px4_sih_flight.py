@@ -40,7 +40,9 @@ def test_four_px4_sih_instances_fly_the_leaders_and_nothing_is_left_behind(px4_s
     record, summary_json = tmp_path / "f.mcap", tmp_path / "summary.json"
     env = {**os.environ, "PX4_SIH_DIR": str(px4_sih_dir)}
     fly = subprocess.run(
-        [*GCS, "fly", "--mission", str(mission), "--autopilot", "px4-sih", "--duration", "20",
+        # guarded by choice (PX4's default is off): four aircraft fly it (docs/safety.md)
+        [*GCS, "fly", "--mission", str(mission), "--autopilot", "px4-sih", "--separation-guard",
+         "--duration", "20",
          "--base-port", str(free_port_run(4)), "--fleet-base-port", str(free_port_run(4)), "--no-qgc-link",
          "--record", str(record), "--summary-json", str(summary_json)],
         capture_output=True, text=True, env=env, timeout=220,
@@ -75,7 +77,8 @@ def test_positioned_by_mocap_every_estimate_meets_the_truth(px4_sih_dir, tmp_pat
     summary_json = tmp_path / "summary.json"
     env = {**os.environ, "PX4_SIH_DIR": str(px4_sih_dir)}
     fly = subprocess.run(
-        [*GCS, "fly", "--mission", str(mission), "--autopilot", "px4-sih", "--positioning", "mocap",
+        [*GCS, "fly", "--mission", str(mission), "--autopilot", "px4-sih", "--separation-guard",
+         "--positioning", "mocap",
          "--duration", "20", "--base-port", str(free_port_run(4)), "--fleet-base-port", str(free_port_run(4)),
          "--no-qgc-link", "--record", str(tmp_path / "f.mcap"), "--summary-json", str(summary_json)],
         capture_output=True, text=True, env=env, timeout=220,

@@ -2,7 +2,8 @@
 every half-space kept, the nearest safe command, and a closed loop that never crosses D_s."""
 
 import numpy as np
-from hypothesis import given, settings
+import scipy.sparse as sp
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from gcs.control.separation import GuardParams, guard_commands, pair_rows
@@ -103,3 +104,26 @@ def test_pinned_between_the_ceiling_and_a_climbing_neighbour_the_fence_wins():
     slack = np.einsum("ij,ij->i", rows.a, result.u_m_s2[rows.agent]) - rows.b
     assert (slack <= 1e-5).all()  # every fence row kept, the pair's given up where it must be
     assert result.u_m_s2[0, 2] < 0 and result.infeasible[0]
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1)), min_size=1, max_size=4),
+    st.lists(st.floats(-3, 3), min_size=4, max_size=4),
+    st.tuples(st.floats(-5, 5), st.floats(-5, 5), st.floats(-5, 5)),
+)
+def test_the_closed_form_step_is_the_qps_solution_where_it_answers(rows, rhs, nominal):
+    from gcs.control import separation
+
+    a = np.array(rows)
+    assume((np.linalg.norm(a, axis=1) > 0.1).all())
+    b, u_nom = np.array(rhs[: len(a)]), np.array(nominal)
+    box = np.full(3, 4.0)
+    closed = separation._one_row_projection(a, b, u_nom, np.maximum(box, np.abs(u_nom)))
+    if closed is None:
+        return
+    in_box = sp.vstack([sp.csc_matrix(a), sp.eye(3)], format="csc")
+    full = np.maximum(box, np.abs(u_nom))
+    qp, ok = separation._osqp(u_nom, in_box, np.r_[np.full(len(b), -np.inf), -full], np.r_[b, full])
+    assert ok
+    assert np.allclose(closed, qp, atol=1e-5)

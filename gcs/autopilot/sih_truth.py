@@ -55,7 +55,6 @@ class _TruthLink(asyncio.DatagramProtocol):
         self.transport: asyncio.DatagramTransport | None = None
         self.latest: GeoPoint | None = None
         self.frames = 0
-        self.bad = 0
         self.origin_known = False  # the vehicle reported the mocap origin as its EKF origin
         self._origin_sent_s = -_ORIGIN_EVERY_S
         self._sent_ned: tuple[float, float, float] | None = None  # the last sample sent
@@ -67,8 +66,7 @@ class _TruthLink(asyncio.DatagramProtocol):
     def datagram_received(self, data: bytes, addr: Any) -> None:
         try:
             messages = self.parser.parse_buffer(data) or []
-        except mavlink.MAVError:
-            self.bad += 1
+        except mavlink.MAVError:  # a corrupt datagram on a loopback link: the next one will do
             return
         for m in messages:
             if m.get_msgId() == mavlink.MAVLINK_MSG_ID_HIL_STATE_QUATERNION:

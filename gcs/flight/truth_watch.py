@@ -14,16 +14,40 @@ from __future__ import annotations
 import logging
 
 import numpy as np
-from pymavlink.dialects.v20 import common as mavlink
 
 from flightmath.geodesy import MapProjection
 from gcs.autopilot.sih_truth import SihTruthLinks
 from gcs.flight.separation_watch import ClosestPair, closest_airborne_pair
+from gcs.mavlink import ids
 from gcs.vehicle.config import Phase
 from gcs.vehicle.frames import SiteReference
 from gcs.vehicle.state_machine import Vehicle
 
 log = logging.getLogger(__name__)
+
+
+class _ErrorStats:
+    """Running figures of one aircraft's estimate minus its truth (north, east, down)."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.horizontal_sq_sum = self.horizontal_max = self.down_sum = self.down_max_abs = 0.0
+
+    def add(self, err_ned_m: np.ndarray) -> None:
+        horizontal = float(np.hypot(err_ned_m[0], err_ned_m[1]))
+        self.count += 1
+        self.horizontal_sq_sum += horizontal * horizontal
+        self.horizontal_max = max(self.horizontal_max, horizontal)
+        self.down_sum += float(err_ned_m[2])
+        self.down_max_abs = max(self.down_max_abs, abs(float(err_ned_m[2])))
+
+    def as_summary(self) -> dict[str, float]:
+        return {
+            "horizontal_rms_m": (self.horizontal_sq_sum / self.count) ** 0.5,
+            "horizontal_max_m": self.horizontal_max,
+            "down_mean_m": self.down_sum / self.count,
+            "down_max_abs_m": self.down_max_abs,
+        }
 
 
 class TruthWatch:
@@ -33,13 +57,15 @@ class TruthWatch:
         self.names, self.truth, self.site = names, truth, site
         self.closest: ClosestPair | None = None
         self.closest_in_mission: ClosestPair | None = None  # both flying the formation (the guard's)
-        self._errors: dict[str, list[tuple[float, float, float]]] = {n: [] for n in names}
+        self._errors = {n: _ErrorStats() for n in names}
+        self._projection: MapProjection | None = None  # the site's, once it is known
 
     def check(self, t_s: float, vehicles: dict[str, Vehicle]) -> None:
-        site = self.site.site
-        if site is None:
-            return
-        projection = MapProjection(site)
+        if self._projection is None:
+            if self.site.site is None:
+                return
+            self._projection = MapProjection(self.site.site)
+        projection = self._projection
         names, pos, up = [], [], []
         for index, name in enumerate(self.names):
             v, latest = vehicles[name], self.truth.latest(index)
@@ -47,10 +73,9 @@ class TruthWatch:
                 continue
             names.append(name)
             pos.append(projection.project(latest))
-            up.append(v.telemetry.landed_state != mavlink.MAV_LANDED_STATE_ON_GROUND)
+            up.append(v.telemetry.landed_state != ids.MAV_LANDED_STATE_ON_GROUND)
             if up[-1] and v.telemetry.pos_ned_m is not None:
-                err = np.subtract(v.telemetry.pos_ned_m, pos[-1])
-                self._errors[name].append((float(err[0]), float(err[1]), float(err[2])))
+                self._errors[name].add(np.subtract(v.telemetry.pos_ned_m, pos[-1]))
         found = closest_airborne_pair(names, np.asarray(pos), np.asarray(up))
         if found is None:
             return
@@ -71,16 +96,6 @@ class TruthWatch:
             if not self.truth.heard:
                 log.warning("no ground truth heard from the simulator's truth links")
             return None
-        errors = {}
-        for name, rows in self._errors.items():
-            if rows:
-                e = np.asarray(rows)
-                horizontal = np.hypot(e[:, 0], e[:, 1])
-                errors[name] = {
-                    "horizontal_rms_m": float(np.sqrt((horizontal**2).mean())),
-                    "horizontal_max_m": float(horizontal.max()),
-                    "down_mean_m": float(e[:, 2].mean()),
-                    "down_max_abs_m": float(np.abs(e[:, 2]).max()),
-                }
+        errors = {name: e.as_summary() for name, e in self._errors.items() if e.count}
         mission = None if self.closest_in_mission is None else self.closest_in_mission.as_summary()
         return {**self.closest.as_summary(), "in_mission": mission, "estimate_error": errors}

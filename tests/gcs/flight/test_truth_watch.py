@@ -41,12 +41,16 @@ def _flying(estimate_ned_m: tuple[float, float, float]) -> _Vehicle:
     return _Vehicle(Phase.MISSION, tel)
 
 
+async def _watch(base: int) -> tuple[SihTruthLinks, TruthWatch]:
+    links = await SihTruthLinks([base, base + 1]).open()
+    return links, TruthWatch(["a", "b"], links, SiteReference(site=SITE))
+
+
 @pytest.mark.timeout(20)
 def test_the_closest_pair_is_the_truths_and_each_estimates_error_is_reported():
     async def run() -> dict[str, object] | None:
         base = free_port_run(2)
-        links = await SihTruthLinks([base, base + 1]).open()
-        watch = TruthWatch(["a", "b"], links, SiteReference(site=SITE))
+        links, watch = await _watch(base)
         sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             # the estimates say 1 m apart; in truth they are 0.2 m apart, b's estimate 0.8 m high
@@ -73,8 +77,7 @@ def test_the_closest_pair_is_the_truths_and_each_estimates_error_is_reported():
 def test_without_any_truth_there_is_no_closest_pair():
     async def run() -> dict[str, object] | None:
         base = free_port_run(2)
-        links = await SihTruthLinks([base, base + 1]).open()
-        watch = TruthWatch(["a", "b"], links, SiteReference(site=SITE))
+        links, watch = await _watch(base)
         try:
             watch.check(1.0, {"a": _flying((0.0, 0.0, -5.0)), "b": _flying((0.0, 0.0, -6.0))})  # type: ignore[dict-item]
             return watch.summary()

@@ -53,11 +53,11 @@ def _mission(name: str):  # type: ignore[no-untyped-def]
 
 def _connect_urls(urls: list[str] | None) -> list[str] | None:
     """--connect's URLs are checked as the options are parsed, before any socket is opened."""
-    from gcs.mavlink.transport import LinkUrl
+    from gcs.mavlink.links import check_link_url
 
     for url in urls or []:
         try:
-            LinkUrl.parse(url)
+            check_link_url(url)
         except ValueError as exc:
             _fail(f"--connect: {exc}")
     return urls
@@ -201,6 +201,12 @@ def fly_command(
         str | None,
         typer.Option(help="Which way: both (default), down (telemetry) or up (setpoints, commands)."),
     ] = None,
+    distributed: Annotated[
+        bool,
+        typer.Option(
+            help="One `gcs agent` process per aircraft, through a zenoh router (docs/deployment.md)."
+        ),
+    ] = False,
     verbose: bool = False,
 ) -> None:
     """Fly the formation over MAVLink: the mock PX4 fleet, PX4 SIH (--autopilot px4-sih), or --connect."""
@@ -265,7 +271,66 @@ def fly_command(
         latency_compensation=latency_compensation, link_impairment=link,
         separation_guard=separation_guard, preflight_gate=preflight_gate, positioning=positioning,
     )  # fmt: skip
+    if distributed:
+        from gcs.flight.distributed_session import run_distributed
+
+        if compare or connect or autopilot != "mock":
+            _fail(
+                "--distributed flies the built-in mock fleet, one law: "
+                "not with --compare, --connect or px4-sih"
+            )
+        raise typer.Exit(run_distributed(console, m, mission, settings, bus.listen[0], verbose))
     raise typer.Exit(run_fly(console, m, settings))
+
+
+@app.command("agent")
+def agent_command(
+    aircraft: Annotated[str, typer.Option(help="The aircraft this agent flies (a name in the mission).")],
+    connect: Annotated[
+        str, typer.Option(help="The MAVLink URL of its autopilot (udpin://, udpout://, serial://).")
+    ],
+    zenoh_connect: Annotated[
+        list[str], typer.Option(help="The zenoh router to meet the supervisor and the other agents at.")
+    ],
+    mission: MissionOpt = "triangle",
+    law: Annotated[str, typer.Option(help="finite-time or pd")] = "finite-time",
+    clock: Annotated[str, typer.Option(help="lockstep (a firmware-sim fleet in lockstep) or realtime.")] = (
+        "realtime"
+    ),
+    duration: Annotated[float | None, typer.Option(help="Mission seconds (default: mission's).")] = None,
+    record: Annotated[Path | None, typer.Option(help="This aircraft's MCAP file.")] = None,
+    summary_json: Annotated[Path | None, typer.Option(help="Write its summary as JSON.")] = None,
+    discovery_timeout: Annotated[float, typer.Option(help="Seconds to wait for its first heartbeat.")] = 30.0,
+    prediction: Annotated[bool, typer.Option(help="The mission's prediction stage.")] = True,
+    disturbance_observer: Annotated[bool, typer.Option(help="The disturbance stage.")] = True,
+    latency_compensation: Annotated[bool | None, typer.Option(help="Default: the mission's.")] = None,
+    preflight_gate: Annotated[bool, typer.Option(help="Its own pre-flight checks before arming.")] = True,
+    separation_guard: Annotated[bool, typer.Option(help="The mission's [safety] guard.")] = True,
+    gcs_sysid: Annotated[int, typer.Option(help="Our MAVLink system id.")] = 255,
+    gcs_compid: Annotated[int, typer.Option(help="Our MAVLink component id.")] = 190,
+    verbose: bool = False,
+) -> None:
+    """Fly one aircraft of a mission as its own process (started by `gcs fly --distributed`)."""
+    from gcs.bus.zenoh_bus import BusConfig
+    from gcs.flight.agent_session import run_agent
+    from gcs.flight.session import FlySettings
+
+    _setup_logging(verbose)
+    _connect_urls([connect])
+    if law not in ("finite-time", "pd") or clock not in ("lockstep", "realtime"):
+        _fail("--law is finite-time or pd; --clock is lockstep or realtime")
+    m = _mission(mission)
+    if aircraft not in m.agent_names:
+        _fail(f"{m.source}: no aircraft {aircraft!r} (its aircraft: {', '.join(m.agent_names)})")
+    settings = FlySettings(
+        laws=(law,), lockstep=clock == "lockstep", duration_s=duration, connect=(connect,), record=record,
+        summary_json=summary_json, gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
+        bus=BusConfig(mode="client", listen=(), connect=tuple(zenoh_connect)),
+        prediction=prediction, disturbance_observer=disturbance_observer,
+        latency_compensation=latency_compensation, preflight_gate=preflight_gate,
+        separation_guard=separation_guard, discovery_timeout_s=discovery_timeout,
+    )  # fmt: skip
+    raise typer.Exit(run_agent(m, aircraft, settings))
 
 
 CTL_PORT = 7447  # zenoh's own default port: `gcs ctl` finds a flight here unless told otherwise
@@ -331,6 +396,28 @@ def _link_impairment(direction: str | None, **values: float | None):  # type: ig
         return link_impairment(direction, **values)
     except ImpairmentError as exc:
         _fail(f"{LINK_OPTIONS[exc.key]}: expected {exc.expected}, got {exc.value!r}")
+
+
+@app.command("router")
+def router_command(
+    listen: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447; repeat for more. "
+            "Default: tcp/127.0.0.1:7447 (this machine only)."
+        ),
+    ] = None,
+    verbose: bool = False,
+) -> None:
+    """Run a zenoh router for agents on other machines to connect to, until Ctrl-C or SIGTERM."""
+    from gcs.bus.router import DEFAULT_ROUTER_ENDPOINT, RouterError, run_router
+
+    _setup_logging(verbose)
+    logging.getLogger("gcs.bus.router").setLevel(logging.INFO)  # its zid and endpoints, always
+    try:
+        run_router(listen or [DEFAULT_ROUTER_ENDPOINT])
+    except RouterError as exc:
+        _fail(str(exc))
 
 
 @app.command("generate-mission")

@@ -167,10 +167,14 @@ class ZenohBus(InboxBus):
     def publish(self, state: AgentState) -> None:
         data = self._encode_own(state)
         if self._publisher is None:
-            # express: send at once instead of batching; a tick waits for these samples.
+            # express: send at once instead of batching; a tick waits for these samples. Block,
+            # not drop, when a queue is full: with zenoh's default (drop), a router forwarding
+            # eleven agents' states of one tick at once lost some (3 of 300 rounds of 7 clients,
+            # 9 of 300 of 11, each costing a tick the whole wait; 0 with block, 2026-12-16).
             self._publisher = self._owner._session.declare_publisher(
-                state_key(self._prefix, self.agent), express=True
-            )
+                state_key(self._prefix, self.agent), express=True,
+                congestion_control=zenoh.CongestionControl.BLOCK,
+            )  # fmt: skip
         self._publisher.put(data)
         self._owner._deliver_local(state)
 

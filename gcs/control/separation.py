@@ -98,8 +98,13 @@ def pair_rows(pos_m: F64, vel_m_s: F64, p: GuardParams) -> BarrierRows:
     )
 
 
-def guard_commands(pos_m: F64, vel_m_s: F64, u_nom_m_s2: F64, p: GuardParams) -> GuardResult:
-    """The guarded commands of N aircraft (paper frame, one row each)."""
+def guard_commands(
+    pos_m: F64, vel_m_s: F64, u_nom_m_s2: F64, p: GuardParams, solved: int | None = None
+) -> GuardResult:
+    """The guarded commands of N aircraft (paper frame, one row each). `solved`: only the first
+    this many rows are guarded, the others are obstacles (aircraft whose own commands another
+    process guards: `gcs agent`); each aircraft's QP has its own rows only, so its command is the
+    joint guard's (exactly where one row binds, to the solver's tolerance where several do)."""
     n = len(u_nom_m_s2)
     parts = [pair_rows(pos_m, vel_m_s, p)] if p.separation else []
     if p.fence is not None:
@@ -109,6 +114,8 @@ def guard_commands(pos_m: F64, vel_m_s: F64, u_nom_m_s2: F64, p: GuardParams) ->
     excess = np.einsum("ij,ij->i", rows.a, u_nom_m_s2[rows.agent]) - rows.b
     guarded = np.zeros(n, dtype=bool)
     guarded[rows.agent[excess > _TOLERANCE_M_S2]] = True
+    if solved is not None:
+        guarded[solved:] = False
     u = u_nom_m_s2.copy()
     infeasible = np.zeros(n, dtype=bool)
     for i in np.flatnonzero(guarded):

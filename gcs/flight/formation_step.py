@@ -64,6 +64,16 @@ def _kinematics(vehicles: dict[str, Vehicle], flying: set[str], frame: MissionFr
     return dict(zip(names, frame.from_ned_rows(pos, vel), strict=True))
 
 
+def _peers_of_this_tick(
+    gathered: dict[str, dict[str, NeighbourState]], peers: tuple[str, ...], stamp_s: float
+) -> dict[str, Kinematics]:
+    """The peers that published this very tick, in `peers`' order (the mission's): `gcs replay`
+    rebuilds the guard's input from the recorded ticks in that order."""
+    states = {n: s for got in gathered.values() for n, s in got.items() if n in peers}
+    return {n: Kinematics(states[n].pos_m, states[n].vel_m_s) for n in peers
+            if n in states and states[n].stamp_s == stamp_s}  # fmt: skip
+
+
 async def formation_tick(
     t_mission_s: float,
     stamp_s: float,
@@ -78,12 +88,14 @@ async def formation_tick(
     predictor: StatePredictor | None = None,
     compensator: DisturbanceCompensator | None = None,
     guard: SeparationGuard | None = None,
+    guard_peers: tuple[str, ...] = (),
 ) -> TickResult:
     """Publish, gather, compute and hand each flying vehicle its attitude setpoint.
 
     l0 needs no one, so it computes first and publishes its current input (the leaders'
     feedforward); every other agent publishes its kinematics, then waits for its neighbours'
-    states of this same tick, so a lockstep flight is deterministic.
+    states of this same tick, so a lockstep flight is deterministic. `guard_peers`: aircraft
+    flown by other processes (`gcs agent`) whose states of this tick the guard keeps clear of.
     """
     measured = _kinematics(vehicles, flying, frame)
     d_hat = None if compensator is None else compensator.update(measured, stamp_s)
@@ -105,13 +117,23 @@ async def formation_tick(
         u = last_u.get(name, np.zeros(3))
         exchange.publish(name, stamp_s, NeighbourState(kin.pos_m, kin.vel_m_s, u, stamp_s))
     others = [agents[n] for n in own if agents[n].neighbours]
-    seen.update(await exchange.gather_all({a.name: a.neighbours for a in others}, stamp_s))
+    requests = {a.name: a.neighbours for a in others}
+    peers: dict[str, Kinematics] = {}
+    if guard is not None and guard_peers:
+        requests = {n: tuple(dict.fromkeys((*requests.get(n, ()), *guard_peers))) for n in own}
+        gathered = await exchange.gather_all(requests, stamp_s)
+        seen.update(
+            {a.name: {n: s for n, s in gathered[a.name].items() if n in a.neighbours} for a in others}
+        )
+        peers = _peers_of_this_tick(gathered, guard_peers, stamp_s)
+    else:
+        seen.update(await exchange.gather_all(requests, stamp_s))
     outputs.update(agent_commands(others, t_mission_s, own, seen))  # leaders, followers: one call each
     outputs = {name: outputs[name] for name in own if name in outputs}  # fleet order, as before
     for name, out in outputs.items():
         last_u[name] = out.u_m_s2  # the law's: l0's is the leaders' feedforward
     flown = {name: out.u_m_s2 for name, out in outputs.items()}
-    delta = None if guard is None else guard.apply(own, flown)
+    delta = None if guard is None else guard.apply(own, flown, peers)
     if delta:
         flown = {name: u + delta[name] for name, u in flown.items()}
     if predictor is not None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -22,6 +23,7 @@ from gcs.flight.battery_watch import BatteryWatch
 from gcs.flight.discovery import DiscoveryWatch
 from gcs.flight.disturbance_stage import DisturbanceCompensator
 from gcs.flight.fence_watch import FenceWatch, mission_fence
+from gcs.flight.fleet_orders import FleetDecisions, WholeFleet
 from gcs.flight.formation_step import StateExchange, TickResult, formation_tick
 from gcs.flight.landing_spots import landing_spots
 from gcs.flight.link_watch import LinkWatch
@@ -47,6 +49,10 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 
+# (who is landing) -> (names, (N, 3) NED positions, (N,) which of them are free to move)
+SpotInputs = Callable[[list[str]], tuple[list[str], np.ndarray, np.ndarray]]
+
+
 @dataclass
 class _FlightState:
     mission_start_s: float | None = None
@@ -61,7 +67,13 @@ class FlightLoop:
         self, opts: FlyOptions, hierarchy: Hierarchy, agents: dict[str, Any], duration_s: float,
         driver: Any, vehicles: dict[str, Vehicle], exchange: StateExchange, fleet: Any,
         progress: ProgressFn | None, truth: TruthWatch | None = None,
+        decisions: FleetDecisions | None = None, guard_peers: tuple[str, ...] = (),
+        spot_inputs: SpotInputs | None = None,
     ) -> None:  # fmt: skip
+        """`decisions`: who arms and starts the fleet (`gcs.flight.fleet_orders`; default: this
+        loop, which flies it all); `guard_peers`: aircraft flown by other processes that the
+        separation guard keeps clear of; `spot_inputs`: where everyone is for the landing spots,
+        when other processes fly some (default: this loop's vehicles)."""
         mission: Mission = opts.mission
         self.opts, self.mission, self.agents = opts, mission, agents
         self.duration_s, self.driver, self.vehicles = duration_s, driver, vehicles
@@ -94,6 +106,7 @@ class FlightLoop:
         )
         self.fence_watch = None if fence is None else FenceWatch(fence, self.frame)
         self.gate = None
+        self._cleared = False  # the gate let everyone arm
         if opts.preflight_gate:
             plan_checks = plan_failures(flight_plan(mission), mission.safety, fence, self.frame)
             self.gate = PreflightGate(plan_checks, mission.safety)
@@ -112,6 +125,11 @@ class FlightLoop:
         self._losses_seen: set[str] = set()
         links = dict(zip(self._names, fleet.urls, strict=True)) if fleet is not None else {}
         self.discovery = DiscoveryWatch(links, opts.discovery_timeout_s)
+        self.decisions = decisions or WholeFleet()
+        self.guard_peers = guard_peers
+        self.spot_inputs = spot_inputs
+        self.last_tick: TickResult | None = None  # the mission's latest, and its time
+        self.last_tick_s = 0.0
 
     async def run(self) -> FlightResult:
         timing, s = self.opts.timing, self.state
@@ -150,6 +168,7 @@ class FlightLoop:
                 for name in self.battery_watch.check(t, self.vehicles):
                     self._low_battery(t, name)
             self.discovery.check(t, self.vehicles)  # after the ticks: they give up on the silent
+            self._report(t)
             if timing:
                 timing.period(started, timing.now_s(), tick is not None)
             if tick is not None:
@@ -178,7 +197,9 @@ class FlightLoop:
             limited_ticks=s.limited_ticks,
             closest_pair=None if self.separation.closest is None else self.separation.closest.as_summary(),
             closest_pair_truth=None if self.truth is None else self.truth.summary(),
-            separation_guard=None if self.guard is None else self.guard.counts.as_summary(
+            separation_guard=None
+            if self.guard is None
+            else self.guard.counts.as_summary(
                 self.guard.config, self.guard.params.separation, self.guard.params.fence is not None
             ),
             geofence_breaches=None if self.fence_watch is None else dict(self.fence_watch.breached),
@@ -196,21 +217,32 @@ class FlightLoop:
             self.flog.event(t, "land", None, "a vehicle failed before the mission", failed=failed)
             self._land_all()
         elif all(p is Phase.READY for p in phases.values()):
+            start = self.decisions.mission_start_s(t)
+            if start is None:
+                return
             for v in self.vehicles.values():
                 v.start_mission()
-            self.state.mission_start_s = t
+            self.state.mission_start_s = start
             n = len(self.vehicles)
-            self.flog.event(t, "mission_start", None, f"{n} aircraft at their start points")
+            self.flog.event(t, "mission_start", None, f"{n} aircraft at their start points", start_s=start)
             log.info("all %d aircraft at their start points: mission starts", n)
+
+    def _report(self, t: float) -> None:
+        gate = "off" if self.gate is None else self.gate.verdict.value
+        failures = [] if self.gate is None else [str(f) for f in self.gate.failures]
+        self.decisions.report(t, self.vehicles, gate, failures, self.state.mission_start_s)
 
     def _through_the_gate(self, t: float) -> None:
         """`gcs.flight.preflight_gate`: all arm together once every check passed; a failed
         check lands (ends) the flight before anyone arms, one line per aircraft and check."""
         gate = self.gate
-        if gate is None or gate.verdict is not Verdict.WAITING:
+        if gate is None or self._cleared:
             return
         verdict = gate.check(t, self.vehicles)
         if verdict is Verdict.OPEN:
+            if not self.decisions.cleared_to_arm(t):
+                return  # the others' checks are not all known to have passed
+            self._cleared = True
             for v in self.vehicles.values():
                 v.cleared_to_arm = True
             log.info("pre-flight checks passed for all %d aircraft: arming", len(self.vehicles))
@@ -298,8 +330,9 @@ class FlightLoop:
         tick = await formation_tick(
             tau, t, self.agents, self.vehicles, flying, self.frame, self.exchange, self.limits,
             self.mission.yaw_ned_rad, self.last_u, self.predictor, self.compensator,
-            self.guard,
+            self.guard, self.guard_peers,
         )  # fmt: skip
+        self.last_tick, self.last_tick_s = tick, t
         self._land_who_steers_by_the_lost(t)
         if tau >= self.duration_s or not flying:
             self._land_all()
@@ -374,18 +407,21 @@ class FlightLoop:
         back to their spots came 0.37 m apart.)"""
         up = {n: v for n, v in self.vehicles.items()
               if v.telemetry.pos_ned_m is not None and not v.phase.terminal}  # fmt: skip
-        if len(up) < 2:
+        if self.spot_inputs is not None:  # other processes fly the others: as every agent sees them
+            names, pos, moving = self.spot_inputs(landing)
+        else:
+            names = list(up)
+            pos = np.array([up[n].telemetry.pos_ned_m for n in names]).reshape(-1, 3)
+            moving = np.array([n in landing and up[n].phase in (Phase.READY, Phase.MISSION) for n in names])
+        if len(names) < 2 or not up:
             return {}
-        names = list(up)
-        pos = np.array([up[n].telemetry.pos_ned_m for n in names])
-        moving = np.array([n in landing and up[n].phase in (Phase.READY, Phase.MISSION) for n in names])
         # a spot counts as reached within the clearing tolerance, by each of two neighbours: the
         # spots are twice that further apart
-        tolerance = max(v.config.clearing_tolerance_m for v in up.values())
+        tolerance = max(v.config.clearing_tolerance_m for v in self.vehicles.values())
         spots = landing_spots(pos, self.mission.safety.barrier_m + 2 * tolerance, fixed=~moving)
         moved = np.linalg.norm(spots - pos[:, :2], axis=1) > 0.01
         return {n: (float(spots[i, 0]), float(spots[i, 1]), float(pos[i, 2]))
-                for i, n in enumerate(names) if moved[i]}  # fmt: skip
+                for i, n in enumerate(names) if moved[i] and n in up}  # fmt: skip
 
 
 def _why(vehicle: Vehicle) -> str:

@@ -35,7 +35,7 @@ from gcs.flight.truth_watch import TruthWatch
 from gcs.mavlink import ids
 from gcs.mavlink.channel import MavlinkChannel
 from gcs.mavlink.codec import Encoder
-from gcs.mavlink.transport import UdpLink
+from gcs.mavlink.links import open_link
 from gcs.mission.model import LeaderLaw, Mission
 from gcs.vehicle.commands import CommandPolicy
 from gcs.vehicle.config import VehicleConfig
@@ -109,21 +109,7 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
         links: list[VehicleLink] = []
         site = mission_site(mission)
         for p, url in zip(plan, urls, strict=True):
-            udp = await UdpLink.open(url)
-            stack.callback(udp.close)
-            tap = compose_taps(_tap(opts.recorder, p.name), opts.timing.tap(p.name) if opts.timing else None)
-            channel = MavlinkChannel(udp, clock, tap=tap, vehicle_sysid=p.sysid)
-            config = VehicleConfig(
-                name=p.name, start_ned_m=p.start_ned_m, sysid=p.sysid,
-                start_yaw_ned_rad=mission.yaw_ned_rad, control_rate_hz=mission.control_rate_hz,
-                lockstep=opts.lockstep, lost_after_s=mission.link.lost_after_s,
-                command=CommandPolicy(mission.link.command_tries, mission.link.command_timeout_s),
-                discover_timeout_s=opts.discovery_timeout_s, extra_streams_hz=UNUSED_STREAMS_OFF,
-                velocity_bias_tau_s=mission.telemetry.velocity_bias_tau_s,
-            )  # fmt: skip
-            encoder = Encoder(opts.gcs_sysid, opts.gcs_compid)
-            vehicle = Vehicle(config, clock, encoder, VehicleFrame(p.name, site))
-            links.append(VehicleLink(vehicle, channel))
+            links.append(await open_vehicle_link(stack, opts, p, url, clock, site))
         # Started once our links listen: none of the vehicles' first datagrams is lost, so a
         # lockstep flight sees the same ones every run.
         fleet = await stack.enter_async_context(autopilots)
@@ -154,8 +140,31 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
         result = await flight.run()
         for lk in links:  # the fleet still talks until it stops: what is counted is what is recorded
             lk.channel.close()
-        result.messages = {lk.vehicle.name: _message_counts(lk) for lk in links}
+        result.messages = {lk.vehicle.name: message_counts(lk) for lk in links}
         return result
+
+
+async def open_vehicle_link(
+    stack: contextlib.AsyncExitStack, opts: FlyOptions, p: AircraftPlan, url: str,
+    clock: SimClock | WallClock, site: SiteReference,
+) -> VehicleLink:  # fmt: skip
+    """One aircraft's MAVLink link and state machine, closed with `stack`."""
+    mission = opts.mission
+    udp = await open_link(url)
+    stack.callback(udp.close)
+    tap = compose_taps(_tap(opts.recorder, p.name), opts.timing.tap(p.name) if opts.timing else None)
+    channel = MavlinkChannel(udp, clock, tap=tap, vehicle_sysid=p.sysid)
+    config = VehicleConfig(
+        name=p.name, start_ned_m=p.start_ned_m, sysid=p.sysid,
+        start_yaw_ned_rad=mission.yaw_ned_rad, control_rate_hz=mission.control_rate_hz,
+        lockstep=opts.lockstep, lost_after_s=mission.link.lost_after_s,
+        command=CommandPolicy(mission.link.command_tries, mission.link.command_timeout_s),
+        discover_timeout_s=opts.discovery_timeout_s, extra_streams_hz=UNUSED_STREAMS_OFF,
+        velocity_bias_tau_s=mission.telemetry.velocity_bias_tau_s,
+    )  # fmt: skip
+    encoder = Encoder(opts.gcs_sysid, opts.gcs_compid)
+    vehicle = Vehicle(config, clock, encoder, VehicleFrame(p.name, site))
+    return VehicleLink(vehicle, channel)
 
 
 def autopilots_for(opts: FlyOptions, plan: tuple[AircraftPlan, ...]) -> Autopilots:
@@ -204,7 +213,7 @@ def _tap(recorder: Any, name: str):  # type: ignore[no-untyped-def]
     return lambda direction, t_s, _sysid, raw: recorder.raw(name, direction, t_s, raw)
 
 
-def _message_counts(link: VehicleLink) -> dict[str, int]:
+def message_counts(link: VehicleLink) -> dict[str, int]:
     counters = link.channel.counters()
     # Only the vehicle's own sequence numbers: frames from any other system are not its losses.
     own = counters.of(link.vehicle.sysid or 0)

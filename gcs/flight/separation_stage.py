@@ -61,11 +61,14 @@ class SeparationGuard:
         )  # fmt: skip
         self.counts = GuardCounts()
 
-    def apply(self, own: dict[str, Kinematics], u_nom: dict[str, F64]) -> dict[str, F64]:
-        """Δu per aircraft of `u_nom` (zero where untouched); u_nom + Δu is what flies."""
+    def apply(
+        self, own: dict[str, Kinematics], u_nom: dict[str, F64], peers: dict[str, Kinematics] | None = None
+    ) -> dict[str, F64]:
+        """Δu per aircraft of `u_nom` (zero where untouched); u_nom + Δu is what flies. `peers`:
+        aircraft flown by other processes (their states from the bus), kept clear of, not guarded."""
         if not u_nom:
             return {}
-        result = guard_tick(self.params, own, u_nom)
+        result = guard_tick(self.params, own, u_nom, peers)
         self._count(list(u_nom), result)
         return {n: result.delta_m_s2[i] for i, n in enumerate(u_nom)}
 
@@ -81,10 +84,21 @@ class SeparationGuard:
         c.max_delta_m_s2 = max(c.max_delta_m_s2, float(np.linalg.norm(result.delta_m_s2, axis=1).max()))
 
 
-def guard_tick(params: GuardParams, own: dict[str, Kinematics], u_nom: dict[str, F64]) -> GuardResult:
+def guard_tick(
+    params: GuardParams, own: dict[str, Kinematics], u_nom: dict[str, F64],
+    peers: dict[str, Kinematics] | None = None,
+) -> GuardResult:  # fmt: skip
     """The guarded commands of the aircraft of `u_nom` (rows in its order), each against all the
-    others (the flight and `gcs replay` both compute through here)."""
+    others and the `peers` (the flight and `gcs replay` both compute through here); the result
+    has the rows of `u_nom` only."""
     names = list(u_nom)
-    pos = np.stack([own[n].pos_m for n in names])
-    vel = np.stack([own[n].vel_m_s for n in names])
-    return guard_commands(pos, vel, np.stack([u_nom[n] for n in names]), params)
+    kin = [own[n] for n in names] + list((peers or {}).values())
+    pos = np.stack([k.pos_m for k in kin])
+    vel = np.stack([k.vel_m_s for k in kin])
+    u = np.stack([u_nom[n] for n in names])
+    if len(kin) == len(names):
+        return guard_commands(pos, vel, u, params)
+    u = np.concatenate([u, np.zeros((len(kin) - len(names), 3))])
+    r = guard_commands(pos, vel, u, params, solved=len(names))
+    n = len(names)
+    return GuardResult(r.u_m_s2[:n], r.delta_m_s2[:n], r.guarded[:n], r.infeasible[:n], r.min_h_m_s)

@@ -113,7 +113,7 @@ def run_fly(console: Console, mission: Mission, settings: FlySettings) -> int:
             return 2
         summaries[law] = summary
         failures[law] = failed_objectives(mission, summary)
-    console.print(_table(mission.name, summaries))
+    console.print(summary_table(mission.name, summaries))
     for law, summary in summaries.items():
         console.print(f"{law}: recording written to {summary['log']}")
     if summary_json is not None:
@@ -142,14 +142,7 @@ def run_fly(console: Console, mission: Mission, settings: FlySettings) -> int:
 
 async def _one_flight(console: Console, mission: Mission, law: str, settings: FlySettings) -> dict[str, Any]:
     path = settings.log_path(mission, law)
-    clock = "lockstep" if settings.lockstep else "realtime"
-    metadata = {
-        "mission": mission.name, "law": law, "clock": clock, "command_line": " ".join(sys.argv),
-        "software_version": _version(), "seed": str(settings.seed),
-        "autopilot": settings.autopilot_name, "positioning": settings.positioning,
-        "link_impairment": settings.link_impairment.describe() if settings.link_impairment else "none",
-        "separation_guard": "on" if settings.separation_guard and mission.safety.separation_guard else "off",
-    }  # fmt: skip
+    metadata = flight_metadata(mission, law, settings)
     recorder = FlightRecorder(path, metadata, {"mission.toml": Path(mission.source).read_text()})
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
@@ -174,13 +167,24 @@ async def _one_flight(console: Console, mission: Mission, law: str, settings: Fl
     return summary
 
 
+def flight_metadata(mission: Mission, law: str, settings: FlySettings) -> dict[str, str]:
+    """The recording's "flight" metadata: what flew, and how."""
+    return {
+        "mission": mission.name, "law": law, "clock": "lockstep" if settings.lockstep else "realtime",
+        "command_line": " ".join(sys.argv), "software_version": _version(), "seed": str(settings.seed),
+        "autopilot": settings.autopilot_name, "positioning": settings.positioning,
+        "link_impairment": settings.link_impairment.describe() if settings.link_impairment else "none",
+        "separation_guard": "on" if settings.separation_guard and mission.safety.separation_guard else "off",
+    }  # fmt: skip
+
+
 def _version() -> str:
     from importlib.metadata import version
 
     return version("formation-gcs")
 
 
-def _table(mission: str, summaries: dict[str, dict[str, Any]]) -> Table:
+def summary_table(mission: str, summaries: dict[str, dict[str, Any]]) -> Table:
     table = Table(title=f"{mission}: full loop over MAVLink")
     table.add_column("")
     for law in summaries:

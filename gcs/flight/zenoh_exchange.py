@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import contextlib
+import logging
 
 import numpy as np
 
 from gcs.agents.kinematics import NeighbourState
 from gcs.bus.payload import AgentState
 from gcs.bus.zenoh_bus import BusConfig, ZenohSession
+
+log = logging.getLogger(__name__)
 
 
 class ZenohExchange:
@@ -25,12 +28,17 @@ class ZenohExchange:
         self._stale_s = session.config.stale_after_s
         self._buses = {name: session.bus(name) for name in neighbours}
         self._converted: dict[str, tuple[AgentState, NeighbourState]] = {}
+        self.late = 0  # gathers that gave up waiting for some live neighbour's state of the tick
         for name, nbrs in neighbours.items():
             self._buses[name].subscribe(nbrs)
 
     @property
     def session(self) -> ZenohSession:
         return self._session
+
+    def latest(self, agent: str, name: str) -> AgentState | None:
+        """The newest state of `name` that reached `agent`'s bus (None: none yet)."""
+        return self._buses[agent].latest(name)
 
     def publish(self, name: str, stamp_s: float, state: NeighbourState) -> None:
         self._buses[name].publish(AgentState.of(name, stamp_s, state.pos_m, state.vel_m_s, state.u_m_s2))
@@ -55,6 +63,10 @@ class ZenohExchange:
             ]
             if alive and not bus.complete(alive, stamp_s):
                 await bus.gather(alive, stamp_s, self._wait_s)
+                if not bus.complete(alive, stamp_s):
+                    self.late += 1
+                    log.debug("%s at %.3f s: no state of this tick from %s", agent, stamp_s,
+                              [n for n in alive if not bus.complete([n], stamp_s)])  # fmt: skip
             seen[agent] = {n: self._as_arrays(state, stamp_s) for n in names if (state := bus.latest(n))}
         return seen
 

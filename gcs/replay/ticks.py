@@ -44,6 +44,9 @@ class RecordedTick:
     t_s: float
     tau_s: float
     agents: tuple[AgentTick, ...]  # in the row order of the tick's attitude mapping
+    # True: each agent computed its tick alone, in a process of its own (`gcs agent`: each
+    # setpoint the one row of its own attitude mapping); False: all in one call
+    separate: bool = False
 
     def as_tick_result(self) -> TickResult:
         predicted = all(a.measured is not None for a in self.agents)
@@ -88,12 +91,19 @@ def _agent(name: str, parts: dict[str, dict[str, Any]]) -> tuple[int, int, Agent
 
 
 def _assemble(t_s: float, parts: dict[str, dict[str, dict[str, Any]]]) -> RecordedTick | None:
+    """One tick: one batch of all its agents (one process), or each agent alone (`gcs agent`s,
+    merged); None if some agent's messages of the tick are missing."""
     complete = {n: p for n, p in parts.items() if all(k in p for k in _PARTS)}
-    rows = sorted(_agent(n, p) for n, p in complete.items())
-    if not rows or len(rows) != rows[0][1] or [r[0] for r in rows] != list(range(len(rows))):
+    rows = sorted((_agent(n, p) for n, p in complete.items()), key=lambda r: r[0])
+    if not rows:
         return None
     tau = next(iter(complete.values()))["control"]["tau_s"]
-    return RecordedTick(t_s, tau, tuple(r[2] for r in rows))
+    ticks = tuple(r[2] for r in rows)
+    if len(rows) > 1 and all(r[:2] == (0, 1) for r in rows):
+        return RecordedTick(t_s, tau, ticks, separate=True)
+    if len(rows) != rows[0][1] or [r[0] for r in rows] != list(range(len(rows))):
+        return None
+    return RecordedTick(t_s, tau, ticks)
 
 
 def read_ticks(path: Path) -> Iterator[RecordedTick]:

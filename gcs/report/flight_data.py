@@ -74,14 +74,18 @@ class _Side:
 
 
 def load_flight(path: Path) -> FlightData:
-    flight = open_recording(path)
+    return flight_data_of(open_recording(path), read_messages(path, strict=True), path)
+
+
+def flight_data_of(flight: RecordedFlight, messages: Iterable[RecordedMessage], path: Path) -> FlightData:
+    """`load_flight` of a recording's messages (e.g. several agents' recordings interleaved)."""
     mission = flight.mission
     builder = TraceBuilder(mission.exogenous.name, build_hierarchy(mission))
     side = _Side()
     truncated = None
     start = None
     try:
-        for tick in ticks_of(side.watch(read_messages(path, strict=True))):
+        for tick in ticks_of(side.watch(messages)):
             start = tick.t_s - tick.tau_s
             builder.add(tick.tau_s, tick.as_tick_result())
     except RecordingTruncated as exc:

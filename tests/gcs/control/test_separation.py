@@ -127,3 +127,22 @@ def test_the_closed_form_step_is_the_qps_solution_where_it_answers(rows, rhs, no
     qp, ok = separation._osqp(u_nom, in_box, np.r_[np.full(len(b), -np.inf), -full], np.r_[b, full])
     assert ok
     assert np.allclose(closed, qp, atol=1e-5)
+
+
+@settings(max_examples=150, deadline=None)
+@given(fleets(), st.data())
+def test_an_aircraft_guarded_alone_against_the_others_gets_its_joint_command(fleet, data):
+    """`gcs agent` guards its own aircraft with the others as obstacles (`solved=1`, itself first):
+    each aircraft's QP holds only its own rows, so its command is the one the joint guard gives
+    it (exactly where one row binds, to the solver's tolerance where several do)."""
+    pos, vel, u = fleet
+    joint = guard_commands(pos, vel, u, P)
+    i = data.draw(st.integers(0, len(u) - 1))
+    order = [i, *(k for k in range(len(u)) if k != i)]
+    others_u = np.zeros_like(u[order])
+    others_u[0] = u[i]  # the others' commands are not known to this agent: zeros
+    alone = guard_commands(pos[order], vel[order], others_u, P, solved=1)
+    assert alone.guarded[0] == joint.guarded[i] and not alone.guarded[1:].any()
+    assert alone.infeasible[0] == joint.infeasible[i]
+    assert np.allclose(alone.u_m_s2[0], joint.u_m_s2[i], atol=1e-6), (alone.u_m_s2[0], joint.u_m_s2[i])
+    assert np.array_equal(alone.u_m_s2[1:], others_u[1:])

@@ -2,7 +2,7 @@
 
 from rich.console import Console
 
-from gcs.flight.session import _table
+from gcs.flight.session import summary_table as _table
 
 
 def test_the_table_shows_each_vehicles_link_and_telemetry_counts():

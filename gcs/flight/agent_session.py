@@ -1,0 +1,64 @@
+"""What `gcs agent` does around one aircraft's flight: its recording, its summary, its exit status.
+
+The objectives are the fleet's: the supervisor judges them on the merged recording
+(`gcs.flight.supervisor`), so an agent's recording has no outcome; its summary goes to
+`--summary-json`, for the supervisor. An agent's exit status says only whether its own aircraft flew and
+landed: 0 landed and disarmed, 1 it did not (failed, lost, never heard from), 2 it could not
+start (a bad option, another agent already flies the aircraft).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import signal
+import sys
+from pathlib import Path
+from typing import Any
+
+from gcs.flight.agent_runner import AgentRefused, fly_agent
+from gcs.flight.objectives import flight_summary
+from gcs.flight.session import FlySettings, flight_metadata
+from gcs.mission.model import Mission
+from gcs.record.recorder import FlightRecorder
+
+log = logging.getLogger(__name__)
+
+
+def run_agent(mission: Mission, aircraft: str, settings: FlySettings) -> int:
+    try:
+        summary = asyncio.run(_agent_flight(mission, aircraft, settings))
+    except AgentRefused as exc:
+        log.error("%s", exc)
+        return 2
+    except OSError as exc:
+        log.error("%s: could not open its MAVLink or zenoh sockets: %s", aircraft, exc.strerror or exc)
+        return 2
+    if settings.summary_json is not None:
+        settings.summary_json.parent.mkdir(parents=True, exist_ok=True)
+        settings.summary_json.write_text(json.dumps(summary, indent=2, default=str) + "\n", encoding="utf-8")
+    phase = summary["phases"].get(aircraft)
+    log.info("%s: %s", aircraft, phase)
+    return 0 if phase == "done" else 1
+
+
+async def _agent_flight(mission: Mission, aircraft: str, settings: FlySettings) -> dict[str, Any]:
+    law = settings.laws[0]
+    path = settings.record or Path("logs") / f"{mission.name}-{aircraft}.mcap"
+    metadata = flight_metadata(mission, law, settings) | {"aircraft": aircraft}
+    recorder = FlightRecorder(path, metadata, {"mission.toml": Path(mission.source).read_text()})
+    stop = asyncio.Event()  # SIGTERM or Ctrl-C: this aircraft lands, then the agent ends
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, stop.set)
+    try:
+        result = await fly_agent(settings.options(mission, law, recorder, stop, path), aircraft)
+        result.trace = None  # one aircraft's share of the formation: the supervisor judges the whole
+        summary = flight_summary(mission, result, str(path), metadata["autopilot"], settings.positioning)
+        summary |= {"aircraft": aircraft, "interrupted": stop.is_set(), "command_line": " ".join(sys.argv)}
+    finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.remove_signal_handler(sig)
+        recorder.close()
+    return summary

@@ -1,0 +1,101 @@
+"""What `gcs fly --distributed` does around the supervisor: agents' options, the merged record,
+the summary and the exit status, as `gcs fly` (`gcs.flight.session`) does for one process."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import signal
+import time
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+
+from gcs.flight.fleet_summary import fleet_summary
+from gcs.flight.objectives import failed_objectives
+from gcs.flight.session import FlySettings, flight_metadata, summary_table
+from gcs.flight.supervisor import AgentLaunch, supervise
+from gcs.mission.model import Mission
+from gcs.record.merge import merge_recordings
+
+log = logging.getLogger(__name__)
+
+
+def agent_args(settings: FlySettings, law: str) -> tuple[str, ...]:
+    """The options every agent shares with the supervisor's own."""
+    args = ["--law", law, "--clock", "lockstep" if settings.lockstep else "realtime",
+            "--discovery-timeout", str(settings.discovery_timeout_s),
+            "--gcs-sysid", str(settings.gcs_sysid), "--gcs-compid", str(settings.gcs_compid)]  # fmt: skip
+    if settings.duration_s is not None:
+        args += ["--duration", str(settings.duration_s)]
+    flags = {
+        "prediction": settings.prediction,
+        "disturbance-observer": settings.disturbance_observer,
+        "preflight-gate": settings.preflight_gate,
+        "separation-guard": settings.separation_guard,
+    }
+    args += [f"--{name}" if on else f"--no-{name}" for name, on in flags.items()]
+    if settings.latency_compensation is not None:
+        args.append(
+            "--latency-compensation" if settings.latency_compensation else "--no-latency-compensation"
+        )
+    return tuple(args)
+
+
+def run_distributed(console: Console, mission: Mission, mission_ref: str, settings: FlySettings,
+                    router: str, verbose: bool = False) -> int:  # fmt: skip
+    law = settings.laws[0]
+    path = settings.log_path(mission, law)
+    work = path.with_name(f"{path.stem}-agents")
+    launch = AgentLaunch(mission_ref, agent_args(settings, law), work, router, verbose)
+    summary = asyncio.run(_flight(console, mission, law, settings, launch, path))
+    failures = failed_objectives(mission, summary)
+    console.print(summary_table(mission.name, {law: summary}))
+    console.print(f"{law}: merged recording written to {path} (agents' own in {work})")
+    if settings.summary_json is not None:
+        settings.summary_json.parent.mkdir(parents=True, exist_ok=True)
+        settings.summary_json.write_text(json.dumps(summary, indent=2, default=str) + "\n", encoding="utf-8")
+    if failures:
+        more = f" (+{len(failures) - 1} more)" if len(failures) > 1 else ""
+        console.print(f"[red]objective failed[/red] {failures[0]}{more}")
+        return 1
+    console.print("[green]all objectives held[/green]")
+    return 0
+
+
+async def _flight(
+    console: Console, mission: Mission, law: str, settings: FlySettings, launch: AgentLaunch, path: Path
+) -> dict[str, Any]:
+    stop = asyncio.Event()
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, stop.set)
+    opts = settings.options(mission, law, None, stop)
+    try:
+        with console.status("distributed: starting") as status:
+
+            def progress(stage: str, statuses: dict[str, Any]) -> None:
+                counts: dict[str, int] = {}
+                for s in statuses.values():
+                    counts[s.phase] = counts.get(s.phase, 0) + 1
+                shown = ", ".join(f"{k} {n}" for k, n in sorted(counts.items()))
+                status.update(f"distributed ({stage}): {shown or 'agents starting'}")
+
+            run = await supervise(opts, launch, stop, progress)
+    finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.remove_signal_handler(sig)
+    parts = {a.name: a.record for a in run.agents if a.record.exists()}
+    metadata = flight_metadata(mission, law, settings) | {"distributed": str(len(run.agents))}
+    started = time.perf_counter()
+    summary = fleet_summary(
+        mission, parts, {a.name: a.summary for a in run.agents}, run, settings.autopilot_name
+    )
+    summary["log"] = str(path)
+    summary["interrupted"] = stop.is_set()
+    failures = failed_objectives(mission, summary)
+    merge_recordings(list(parts.values()), path, summary=summary, extra_metadata=metadata, failures=failures)
+    log.info("merged %d recordings in %.1f s", len(parts), time.perf_counter() - started)
+    return summary

@@ -1,0 +1,140 @@
+"""Who decides for the fleet: the one process that flies it all, or a supervisor over the bus.
+
+Two decisions are the fleet's, not an aircraft's: when everyone may arm (every pre-flight check
+of every aircraft passed) and when the mission starts (everyone at its start point). With the
+whole fleet in one process (`gcs fly`), the flight loop sees every aircraft and decides at once
+(`WholeFleet`). With one agent process per aircraft (`gcs agent`, started by `gcs fly
+--distributed`), each agent sees only its own: it reports its phase and pre-flight verdict on
+the bus, and the supervisor, who sees all the reports, orders arm and go (`Supervised`). The
+operator's commands (hold, resume, land, abort) reach an agent the same way and are applied by
+the loop's operator room as `gcs ctl`'s are.
+
+Mission time is agreed, not measured: `go` carries the instant the mission starts on the
+fleet's time line (lockstep: the simulator's time, which every agent's clock follows; real
+time: UTC, converted here to the agent's monotonic clock), and each agent counts its mission
+time from that instant, so every agent computes the same reference at the same instant even if
+its `go` arrived late (docs/bus.md).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import socket
+import threading
+import time
+from typing import Any, Protocol
+
+from gcs.bus.supervision import AgentStatus, OrderAck
+from gcs.flight.operator import OperatorInbox
+from gcs.vehicle.state_machine import Vehicle
+
+log = logging.getLogger(__name__)
+REPORT_EVERY_S = 0.2  # on the flight's clock, besides every change
+ANSWER_WITHIN_S = 5.0  # the loop applies an operator order within a period
+
+
+class FleetDecisions(Protocol):
+    def cleared_to_arm(self, t_s: float) -> bool:
+        """Every aircraft passed its pre-flight checks (asked once this process's have)."""
+        ...
+
+    def mission_start_s(self, t_s: float) -> float | None:
+        """When the mission starts (asked once this process's aircraft are all at their start
+        points); None: not yet."""
+        ...
+
+    def report(self, t_s: float, vehicles: dict[str, Vehicle], gate: str, failures: list[str],
+               mission_start_s: float | None) -> None:  # fmt: skip
+        """Once a period, after the period's tick."""
+        ...
+
+
+class WholeFleet:
+    """Every aircraft is in this process: its own checks are everyone's, its READY is all."""
+
+    def cleared_to_arm(self, t_s: float) -> bool:
+        return True
+
+    def mission_start_s(self, t_s: float) -> float | None:
+        return t_s
+
+    def report(self, t_s: float, vehicles: dict[str, Vehicle], gate: str, failures: list[str],
+               mission_start_s: float | None) -> None:  # fmt: skip
+        return None
+
+
+class Supervised:
+    """One aircraft's agent under a supervisor: `handle` runs on zenoh's thread, the rest on the loop."""
+
+    def __init__(self, aircraft: str, lockstep: bool, operator: OperatorInbox, publish: Any = None) -> None:
+        self.aircraft = aircraft
+        self._lockstep = lockstep
+        self._operator = operator
+        self.publish = publish  # AgentStatus -> None (`gcs.bus.supervision.OrderServer.publish`)
+        self._armed = threading.Event()
+        self._start_s: float | None = None
+        self._start_logged = False
+        self._last: tuple[str, str] | None = None
+        self._last_report_s = float("-inf")
+        self._pid, self._host = os.getpid(), socket.gethostname()
+
+    # --- zenoh's thread -------------------------------------------------------------------
+    def handle(self, order: dict[str, Any]) -> OrderAck:
+        kind = order["order"]
+        if kind == "ping":
+            return self._ack(kind, True, f"agent for {self.aircraft}, pid {self._pid} on {self._host}")
+        if kind == "arm":
+            self._armed.set()
+            return self._ack(kind, True, "cleared to arm")
+        if kind == "go":
+            start = self._on_our_clock(order)
+            if start is None:
+                return self._ack(kind, False, f"go needs a start_s and a clock (sim or utc): {order}")
+            self._start_s = start
+            return self._ack(kind, True, f"mission starts at {start:.3f} s")
+        pending = self._operator.submit(kind)  # hold, resume, land, abort: the operator room's
+        if pending.done.wait(ANSWER_WITHIN_S) and pending.ack is not None:
+            return self._ack(kind, pending.ack.accepted, pending.ack.detail)
+        return self._ack(kind, False, "the flight did not answer in time")
+
+    def _on_our_clock(self, order: dict[str, Any]) -> float | None:
+        start, clock = order.get("start_s"), order.get("clock")
+        if not isinstance(start, int | float):
+            return None
+        if clock == "sim" and self._lockstep:
+            return float(start)
+        if clock == "utc" and not self._lockstep:
+            return float(start) - time.time() + time.monotonic()
+        return None
+
+    def _ack(self, order: str, accepted: bool, detail: str) -> OrderAck:
+        return OrderAck(self.aircraft, order, accepted, detail, self._pid, self._host)
+
+    # --- the loop -------------------------------------------------------------------------
+    def cleared_to_arm(self, t_s: float) -> bool:
+        return self._armed.is_set()
+
+    def mission_start_s(self, t_s: float) -> float | None:
+        start = self._start_s
+        if start is None or t_s < start:
+            return None
+        if t_s - start > 0.1 and not self._start_logged:
+            log.warning("%s: the go came %.2f s late; its mission time counts from the agreed start",
+                        self.aircraft, t_s - start)  # fmt: skip
+        self._start_logged = True
+        return start
+
+    def report(self, t_s: float, vehicles: dict[str, Vehicle], gate: str, failures: list[str],
+               mission_start_s: float | None) -> None:  # fmt: skip
+        if self.publish is None:
+            return
+        v = vehicles[self.aircraft]
+        key = (v.phase.value, gate)
+        if key == self._last and t_s - self._last_report_s < REPORT_EVERY_S:
+            return
+        self._last, self._last_report_s = key, t_s
+        self.publish(AgentStatus(
+            self.aircraft, t_s, v.phase.value, gate, tuple(failures),
+            None if v.error is None else str(v.error), mission_start_s, self._pid, self._host,
+        ))  # fmt: skip

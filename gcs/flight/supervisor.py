@@ -1,0 +1,263 @@
+"""`gcs fly --distributed`: a zenoh router, the fleet, one `gcs agent` process per aircraft.
+
+The supervisor flies nothing itself. It starts the router (in this process), the vehicles (the
+mock fleet in this process, as `gcs fly` does) and one agent process per aircraft, each
+connected to its vehicle's MAVLink link and to the router, and drives the fleet's phases over
+the bus (`gcs.bus.supervision`): once every agent reports its own pre-flight checks passed, it
+orders all to arm; once every one holds its start point, it orders go with the agreed start
+instant; the agents land by themselves when the mission time is up. Each order is one query to
+every agent, answered by each (acknowledged, or refused with why), retried, and a fleet that
+does not answer is landed. `gcs ctl` commands reach the supervisor (the router listens on the
+ctl endpoint) and are passed to every agent. At the end the agents' recordings are merged into
+one flight record (`gcs.record.merge`) and judged as `gcs fly` judges a flight.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import dataclasses
+import logging
+import os
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from gcs.bus.operator_channel import CommandServer
+from gcs.bus.supervision import AgentStatus, OrderAck, StatusBoard, ask_all
+from gcs.bus.zenoh_bus import BusConfig, ZenohSession
+from gcs.flight.operator import Ack, OperatorInbox
+from gcs.flight.plan import flight_plan
+from gcs.flight.runner import FlyOptions, autopilots_for
+
+log = logging.getLogger(__name__)
+ORDER_TRIES = 3
+ORDER_TIMEOUT_S = 2.0
+POLL_S = 0.02
+START_LEAD_S = {True: 2.0, False: 1.0}  # lockstep (simulated s) / real time (s): the go's lead
+GONE = ("failed", "lost", "unseen")
+
+
+@dataclass
+class AgentProcess:
+    name: str
+    proc: asyncio.subprocess.Process
+    record: Path
+    summary: Path
+    log: Path
+    reported_exit: bool = False
+
+
+@dataclass
+class SupervisorRun:
+    """What the supervisor saw: the agents, every order and its acknowledgements, its events."""
+
+    agents: list[AgentProcess]
+    orders: list[tuple[float, str, dict[str, OrderAck]]] = field(default_factory=list)
+    events: list[str] = field(default_factory=list)
+    wall_time_s: float = 0.0
+
+    def note(self, text: str, level: int = logging.WARNING) -> None:
+        log.log(level, "%s", text)
+        self.events.append(text)
+
+
+@dataclass(frozen=True)
+class AgentLaunch:
+    """How each agent is started: the CLI arguments it shares (mission, law, flags)."""
+
+    mission_ref: str
+    shared_args: tuple[str, ...]
+    work_dir: Path
+    router: str  # the router's endpoint, as the agents connect to it
+    verbose: bool = False
+
+
+async def supervise(
+    opts: FlyOptions,
+    launch: AgentLaunch,
+    stop: asyncio.Event,
+    progress=None,  # type: ignore[no-untyped-def]
+) -> SupervisorRun:
+    """Fly `opts.mission` with one agent process per aircraft; returns once all have ended."""
+    mission = opts.mission
+    plan = flight_plan(mission)
+    wall0 = time.perf_counter()
+    async with contextlib.AsyncExitStack() as stack:
+        from gcs.bus.router import ZenohRouter
+
+        stack.enter_context(ZenohRouter(listen=[launch.router]))
+        bus = BusConfig(
+            prefix=(opts.bus or BusConfig()).prefix, mode="client", listen=(), connect=(launch.router,)
+        )
+        session = ZenohSession(bus)
+        stack.callback(session.close)
+        board = StatusBoard().listen(session.zenoh, bus.prefix)
+        stack.callback(board.close)
+        inbox = opts.operator or OperatorInbox()
+        stack.callback(CommandServer(session, mission.name, inbox).close)
+        fleet = await stack.enter_async_context(autopilots_for(dataclasses.replace(opts, connect=()), plan))
+        launch.work_dir.mkdir(parents=True, exist_ok=True)
+        agents = [await _start_agent(launch, p.name, url) for p, url in zip(plan, fleet.urls, strict=True)]
+        run = SupervisorRun(agents)
+        stack.push_async_callback(_stop_agents, agents, run)
+        await _drive(run, board, session, bus.prefix, inbox, opts, stop, progress)
+        run.wall_time_s = time.perf_counter() - wall0
+        return run
+
+
+async def _start_agent(launch: AgentLaunch, name: str, url: str) -> AgentProcess:
+    record = launch.work_dir / f"{name}.mcap"
+    summary = launch.work_dir / f"{name}.json"
+    log_path = launch.work_dir / f"{name}.log"
+    args = [
+        sys.executable, "-m", "gcs.cli", "agent", *(["--verbose"] if launch.verbose else []),
+        "--mission", launch.mission_ref, "--aircraft", name, "--connect", url,
+        "--zenoh-connect", launch.router, "--record", str(record), "--summary-json", str(summary),
+        *launch.shared_args,
+    ]  # fmt: skip
+    out = log_path.open("wb")
+    try:
+        proc = await asyncio.create_subprocess_exec(*args, stdout=out, stderr=asyncio.subprocess.STDOUT)
+    finally:
+        out.close()
+    log.info("agent %s started, pid %d (log %s)", name, proc.pid, log_path)
+    return AgentProcess(name, proc, record, summary, log_path)
+
+
+async def _stop_agents(agents: list[AgentProcess], run: SupervisorRun) -> None:
+    """Whoever is still running at the end: SIGTERM (it lands its aircraft), then SIGKILL, by PID."""
+    for a in agents:
+        if a.proc.returncode is None:
+            run.note(f"agent {a.name} (pid {a.proc.pid}) still running at the end: SIGTERM")
+            with contextlib.suppress(ProcessLookupError):
+                a.proc.send_signal(signal.SIGTERM)
+    for a in agents:
+        try:
+            await asyncio.wait_for(a.proc.wait(), 15.0)
+        except TimeoutError:
+            run.note(f"agent {a.name} (pid {a.proc.pid}) did not stop: SIGKILL")
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(a.proc.pid, signal.SIGKILL)
+            await a.proc.wait()
+
+
+class _Phases:
+    """The fleet's phases as the supervisor drives them."""
+
+    GATE, START, MISSION, LANDING = "gate", "start", "mission", "landing"
+
+
+async def _drive(
+    run: SupervisorRun, board: StatusBoard, session: ZenohSession, prefix: str, inbox: OperatorInbox,
+    opts: FlyOptions, stop: asyncio.Event, progress,  # type: ignore[no-untyped-def]
+) -> None:  # fmt: skip
+    names = [a.name for a in run.agents]
+    stage = _Phases.GATE
+    started_s = time.monotonic()
+    # every agent heard within the discovery timeout, after its process started (imports: ~2 s)
+    heard_by_s = started_s + opts.discovery_timeout_s + 2.0 * len(names)
+    duration = opts.mission.duration_s if opts.duration_s is None else opts.duration_s
+    while not all(a.proc.returncode is not None for a in run.agents):
+        await asyncio.sleep(POLL_S)
+        st = {n: s for n, s in board.snapshot().items() if n in names}
+        _report_exits(run, st)
+        if progress is not None:
+            progress(stage, st)
+        if stop.is_set() and stage != _Phases.LANDING:
+            run.note("stop requested: landing the fleet")
+            await _order(run, session, prefix, {"order": "land"}, names)
+            stage = _Phases.LANDING
+        await _forward_operator(run, session, prefix, inbox, names)
+        gone = [n for n, s in st.items() if s.phase in GONE]
+        if stage == _Phases.GATE:
+            if gone or any(s.gate == "closed" for s in st.values()) or _silent(run, st, names, heard_by_s):
+                for s in st.values():
+                    for line in s.failures:
+                        run.note(line, logging.ERROR)
+                run.note(f"before the mission: {', '.join(gone) or 'a pre-flight check'} failed: landing all")
+                await _order(run, session, prefix, {"order": "land"}, names)
+                stage = _Phases.LANDING
+            elif len(st) == len(names) and all(s.gate in ("open", "off") for s in st.values()):
+                acks = await _order(run, session, prefix, {"order": "arm"}, names)
+                stage = _Phases.START if acks else _Phases.LANDING
+        elif stage == _Phases.START:
+            if gone:
+                run.note(f"before the mission: {', '.join(gone)} failed: landing all")
+                await _order(run, session, prefix, {"order": "land"}, names)
+                stage = _Phases.LANDING
+            elif len(st) == len(names) and all(s.phase == "ready" for s in st.values()):
+                start_s = _start_instant(st, opts.lockstep)
+                order = {"order": "go", "start_s": start_s, "clock": "sim" if opts.lockstep else "utc"}
+                acks = await _order(run, session, prefix, order, names)
+                stage = _Phases.MISSION if acks else _Phases.LANDING
+                log.info(
+                    "all %d aircraft at their start points: mission starts at %.2f s", len(names), start_s
+                )
+        elif stage == _Phases.MISSION and time.monotonic() - started_s > 10 * (duration + 120):
+            run.note("the mission has run ten times its length: landing all")
+            await _order(run, session, prefix, {"order": "land"}, names)
+            stage = _Phases.LANDING
+
+
+def _start_instant(st: dict[str, AgentStatus], lockstep: bool) -> float:
+    """The agreed start: a little after the latest report (lockstep: on the fleet's simulated
+    time, which every agent's clock follows; real time: UTC)."""
+    if lockstep:
+        return max(s.t_s for s in st.values()) + START_LEAD_S[True]
+    return time.time() + START_LEAD_S[False]
+
+
+def _silent(run: SupervisorRun, st: dict[str, AgentStatus], names: list[str], heard_by_s: float) -> bool:
+    missing = [n for n in names if n not in st]
+    if missing and time.monotonic() > heard_by_s:
+        run.note(f"no status from the agent(s) of {', '.join(missing)}", logging.ERROR)
+        return True
+    return False
+
+
+def _report_exits(run: SupervisorRun, st: dict[str, AgentStatus]) -> None:
+    for a in run.agents:
+        if a.proc.returncode is not None and not a.reported_exit:
+            a.reported_exit = True
+            phase = st[a.name].phase if a.name in st else "never reported"
+            if a.proc.returncode != 0 or phase not in ("done",):
+                run.note(f"agent {a.name} (pid {a.proc.pid}) ended with exit code {a.proc.returncode}, "
+                         f"its aircraft {phase} (log {a.log})", logging.ERROR)  # fmt: skip
+
+
+async def _order(
+    run: SupervisorRun, session: ZenohSession, prefix: str, order: dict[str, object], names: list[str]
+) -> dict[str, OrderAck]:
+    """`order` to every agent still running, acknowledged by each; {} if some never answered."""
+    alive = {a.name for a in run.agents if a.proc.returncode is None}
+    want = [n for n in names if n in alive]
+    acks: dict[str, OrderAck] = {}
+    for _ in range(ORDER_TRIES):
+        got = await asyncio.to_thread(ask_all, session.zenoh, prefix, order, ORDER_TIMEOUT_S)
+        acks.update({n: a for n, a in got.items() if n in want})
+        if all(n in acks for n in want):
+            break
+    run.orders.append((time.monotonic(), str(order["order"]), acks))
+    missing = [n for n in want if n not in acks]
+    refused = [f"{n}: {a.detail}" for n, a in acks.items() if not a.accepted]
+    if missing or refused:
+        problems = ([f"no answer from {', '.join(missing)}"] if missing else []) + refused
+        run.note(f"order {order['order']}: " + "; ".join(problems), logging.ERROR)
+        if order["order"] not in ("land", "abort"):
+            await _order(run, session, prefix, {"order": "land"}, names)
+        return {}
+    return acks
+
+
+async def _forward_operator(
+    run: SupervisorRun, session: ZenohSession, prefix: str, inbox: OperatorInbox, names: list[str]
+) -> None:
+    """`gcs ctl`'s commands, to every agent; the supervisor's answer says what they did."""
+    for pending in inbox.take():
+        acks = await _order(run, session, prefix, {"order": pending.text}, names)
+        accepted = bool(acks) and all(a.accepted for a in acks.values())
+        details = sorted({a.detail for a in acks.values()}) or ["not every agent answered"]
+        pending.answer(Ack(pending.text, accepted, f"{len(acks)} agents: {'; '.join(details)}"))

@@ -1,0 +1,164 @@
+"""`gcs fly --distributed`: one `gcs agent` process per aircraft, a router, a supervisor.
+
+The orders (arm, go, operator commands) on their own, a second agent for one aircraft, and a
+whole distributed flight of a three-aircraft mission through the CLI: every aircraft lands, every
+order is acknowledged by every agent, every agent counts its mission from one agreed start, and
+the merged recording replays exactly (each agent's setpoint recomputed alone, its guard against
+the others' states of the tick).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from gcs.bus.router import ZenohRouter
+from gcs.bus.supervision import OrderServer, ask_all, ask_one
+from gcs.bus.zenoh_bus import BusConfig, ZenohSession
+from gcs.flight.agent_runner import AgentRefused, fly_agent
+from gcs.flight.fleet_orders import Supervised
+from gcs.flight.operator import OperatorInbox
+from gcs.flight.runner import FlyOptions
+from gcs.mission import load_mission
+from gcs.mission.generate import generate_mission_toml
+from gcs.record.reader import read_messages
+from gcs.replay.engine import replay
+from gcs.replay.ticks import read_ticks
+
+pytestmark = pytest.mark.timeout(240)
+
+
+def _client(prefix: str, router: str) -> BusConfig:
+    return BusConfig(prefix=prefix, mode="client", listen=(), connect=(router,))
+
+
+def test_an_agent_arms_and_starts_only_when_ordered():
+    agent = Supervised("l1", lockstep=True, operator=OperatorInbox())
+    assert not agent.cleared_to_arm(0.0)
+    assert agent.handle({"order": "arm"}).accepted
+    assert agent.cleared_to_arm(0.0)
+    assert agent.mission_start_s(10.0) is None
+    refused = agent.handle({"order": "go", "start_s": 12.0, "clock": "utc"})  # a real-time go
+    assert not refused.accepted and agent.mission_start_s(20.0) is None
+    assert agent.handle({"order": "go", "start_s": 12.0, "clock": "sim"}).accepted
+    assert agent.mission_start_s(11.98) is None
+    assert agent.mission_start_s(12.0) == 12.0
+    late = Supervised("f1", lockstep=True, operator=OperatorInbox())
+    late.handle({"order": "go", "start_s": 12.0, "clock": "sim"})
+    assert late.mission_start_s(12.5) == 12.0  # a late go: mission time still from the agreed start
+
+
+def test_real_time_go_is_an_instant_in_utc_on_the_agents_own_clock():
+    agent = Supervised("l1", lockstep=False, operator=OperatorInbox())
+    start_utc = time.time() + 3.0
+    assert agent.handle({"order": "go", "start_s": start_utc, "clock": "utc"}).accepted
+    start = agent.mission_start_s(time.monotonic() + 10.0)
+    assert start is not None and abs(start - (time.monotonic() + 3.0)) < 0.05
+
+
+def test_orders_reach_every_agent_through_the_router_and_each_acknowledges():
+    async def main() -> None:
+        with ZenohRouter(listen=["tcp/127.0.0.1:0"]) as router:
+            config = _client("test_orders", router.endpoints[0])
+            with ZenohSession(config) as a, ZenohSession(config) as b, ZenohSession(config) as sup:
+                agents = {n: Supervised(n, True, OperatorInbox()) for n in ("l1", "f1")}
+                servers = [OrderServer(s, n, agents[n].handle) for s, n in ((a, "l1"), (b, "f1"))]
+                await asyncio.sleep(0.3)  # the queryables' declarations reach the router
+                acks = await asyncio.to_thread(ask_all, sup.zenoh, "test_orders", {"order": "arm"}, 2.0)
+                assert sorted(acks) == ["f1", "l1"] and all(x.accepted for x in acks.values())
+                assert all(x.cleared_to_arm(0.0) for x in agents.values())
+                bad = await asyncio.to_thread(ask_one, sup.zenoh, "test_orders", "l1", {"order": "fly"}, 2.0)
+                assert bad is not None and not bad.accepted
+                for s in servers:
+                    s.close()
+
+    asyncio.run(main())
+
+
+def test_a_second_agent_for_one_aircraft_refuses_naming_the_first(tmp_path: Path):
+    mission_path = tmp_path / "three.toml"
+    mission_path.write_text(generate_mission_toml(1, 1))
+    mission = load_mission(str(mission_path))
+
+    async def main() -> None:
+        with ZenohRouter(listen=["tcp/127.0.0.1:0"]) as router:
+            config = _client("test_twice", router.endpoints[0])
+            with ZenohSession(config) as first:
+                server = OrderServer(first, "l1", Supervised("l1", True, OperatorInbox()).handle)
+                await asyncio.sleep(0.3)
+                opts = FlyOptions(mission, connect=("udpin://127.0.0.1:0",), bus=config)
+                named = r"l1 is already flown by another agent \(agent for l1, pid"
+                with pytest.raises(AgentRefused, match=named):
+                    await fly_agent(opts, "l1")
+                server.close()
+
+    asyncio.run(main())
+
+
+@pytest.fixture(scope="module")
+def distributed_flight(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
+    work = tmp_path_factory.mktemp("distributed")
+    mission_path = work / "three.toml"
+    mission_path.write_text(generate_mission_toml(1, 1))
+    record, summary = work / "flight.mcap", work / "summary.json"
+    router = f"tcp/127.0.0.1:{_free_tcp_port()}"
+    cmd = [
+        sys.executable, "-m", "gcs.cli", "fly", "--distributed", "--mission", str(mission_path),
+        "--duration", "4", "--record", str(record), "--summary-json", str(summary),
+        "--base-port", "26540", "--fleet-base-port", "26580", "--no-qgc-link", "--zenoh-listen", router,
+    ]  # fmt: skip
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=200)
+    return {"rc": done.returncode, "out": done.stdout + done.stderr, "record": record,
+            "summary": json.loads(summary.read_text()), "agents": work / "flight-agents"}  # fmt: skip
+
+
+def test_every_aircraft_flies_and_lands_under_its_own_agent(distributed_flight):
+    s = distributed_flight["summary"]
+    assert s["phases"] == {"l0": "done", "l1": "done", "f1_1": "done"}, distributed_flight["out"]
+    agents = s["distributed"]["agents"]
+    assert sorted(agents) == ["f1_1", "l0", "l1"] and all(a["exit_code"] == 0 for a in agents.values())
+    assert len({a["pid"] for a in agents.values()}) == 3  # three processes
+    orders = {o["order"]: o["acknowledged"] for o in s["distributed"]["orders"]}
+    assert orders["arm"] == orders["go"] == ["f1_1", "l0", "l1"]
+    assert s["sim_time_s"] >= 3.9  # the mission, from the merged ticks
+
+
+def test_every_agent_counts_its_mission_from_one_agreed_start(distributed_flight):
+    starts = set()
+    for part in Path(distributed_flight["agents"]).glob("*.mcap"):
+        for m in read_messages(part):
+            if m.topic == "/events" and json.loads(m.data)["kind"] == "mission_start":
+                starts.add(json.loads(m.data)["data"]["start_s"])
+    assert len(starts) == 1, starts
+
+
+def test_the_merged_recording_replays_exactly_each_agent_alone(distributed_flight):
+    record = Path(distributed_flight["record"])
+    ticks = list(read_ticks(record))
+    assert len(ticks) > 150 and all(t.separate and len(t.agents) == 3 for t in ticks[5:-5])
+    result = replay(record)
+    assert sorted(result.vehicles) == ["f1_1", "l0", "l1"]
+    assert all(d.ticks == len(ticks) for d in result.vehicles.values())
+    assert result.largest == 0.0
+
+
+def _free_tcp_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_the_merged_record_holds_the_fleets_events_once_and_its_verdict(distributed_flight):
+    kinds = [json.loads(m.data)["kind"] for m in read_messages(Path(distributed_flight["record"]))
+             if m.topic == "/events"]  # fmt: skip
+    assert kinds.count("mission_start") == 1  # every agent recorded it: kept once
+    verdicts = [k for k in kinds if k in ("objective_failed", "objectives_met")]
+    assert verdicts and (distributed_flight["rc"] == 0) == (verdicts == ["objectives_met"])

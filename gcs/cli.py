@@ -333,6 +333,49 @@ def agent_command(
     raise typer.Exit(run_agent(m, aircraft, settings))
 
 
+@app.command("supervise")
+def supervise_command(
+    zenoh_connect: Annotated[list[str], typer.Option(help="The zenoh router the agents meet at.")],
+    mission: MissionOpt = "triangle",
+    law: Annotated[str, typer.Option(help="finite-time or pd (as the agents fly)")] = "finite-time",
+    clock: Annotated[str, typer.Option(help="lockstep or realtime, as the agents run.")] = "realtime",
+    duration: Annotated[float | None, typer.Option(help="Mission seconds, as the agents were given.")] = None,
+    agents_dir: Annotated[
+        Path, typer.Option(help="Where the agents write NAME.mcap and NAME.json (merged and judged).")
+    ] = Path("logs/agents"),
+    autopilot: Annotated[
+        str,
+        typer.Option(
+            help="What the agents fly: its [objectives.<autopilot>] judge (mock, px4-sih, connect)."
+        ),
+    ] = "mock",
+    record: Annotated[Path | None, typer.Option(help="The merged MCAP file.")] = None,
+    summary_json: Annotated[Path | None, typer.Option(help="Write the summary as JSON.")] = None,
+    discovery_timeout: Annotated[
+        float, typer.Option(help="Seconds to wait for every agent's report.")
+    ] = 30.0,
+    verbose: bool = False,
+) -> None:
+    """Drive agents started elsewhere (`gcs agent` on companion computers) through their phases."""
+    from gcs.autopilot import AUTOPILOT_KINDS
+    from gcs.bus.zenoh_bus import BusConfig
+    from gcs.flight.distributed_session import run_supervise
+    from gcs.flight.session import FlySettings
+
+    _setup_logging(verbose)
+    if law not in ("finite-time", "pd") or clock not in ("lockstep", "realtime"):
+        _fail("--law is finite-time or pd; --clock is lockstep or realtime")
+    if autopilot not in (*AUTOPILOT_KINDS, "connect"):
+        _fail(f"--autopilot is one of {', '.join(AUTOPILOT_KINDS)} or connect, not {autopilot!r}")
+    m = _mission(mission)
+    settings = FlySettings(
+        laws=(law,), lockstep=clock == "lockstep", duration_s=duration, record=record,
+        summary_json=summary_json, bus=BusConfig(mode="client", listen=(), connect=tuple(zenoh_connect)),
+        judged_as=autopilot, discovery_timeout_s=discovery_timeout,
+    )  # fmt: skip
+    raise typer.Exit(run_supervise(console, m, settings, zenoh_connect[0], agents_dir))
+
+
 CTL_PORT = 7447  # zenoh's own default port: `gcs ctl` finds a flight here unless told otherwise
 
 

@@ -91,13 +91,16 @@ def mission_fleet(
     ideal: bool = False,
     link_impairment: LinkImpairment | None = None,
     params: Mapping[str, Mapping[str, float]] | None = None,
+    host: str = NetworkConfig.host,
+    bind_host: str = NetworkConfig.bind_host,
 ) -> Fleet:
     """One simulated PX4 per aircraft, spawned on the ground below its start point.
 
     `refuse_arm` names aircraft whose pre-arm checks fail (to test a refused arm); `ideal`
     flies the paper's model instead of PX4 SIH's measured airframe and estimator;
     `link_impairment` impairs every aircraft's links, seeded by `seed`; `params`: per aircraft,
-    PX4 parameters as if stored in its flash (a test's low battery, say).
+    PX4 parameters as if stored in its flash (a test's low battery, say); `host`: where the
+    vehicles' API links send until their ground station talks, `bind_host`: where they listen.
     """
     vehicles = fleet_vehicles(mission, plan, refuse_arm, ideal, params)
     if link_impairment is not None:
@@ -108,6 +111,8 @@ def mission_fleet(
             vehicles=vehicles,
             home=fleet_site(mission),
             network=NetworkConfig(
+                host=host,
+                bind_host=bind_host,
                 api_remote_base_port=api_base_port,
                 api_local_base_port=fleet_base_port,
                 gcs_enabled=gcs_link,

@@ -101,8 +101,11 @@ def _spots_from_the_bus(
     flight: FlightLoop, exchange: ZenohExchange, aircraft: str, names: tuple[str, ...]
 ) -> Any:
     """Every agent places the landing spots from the same states: the ones published at the
-    last tick (its own included), in mission order, so all agents find the same spots."""
+    last tick (its own included; on the wall clock, each one's latest within the bus's stale
+    bound), in mission order, so all agents find the same spots (in lockstep exactly; on the
+    wall clock from states up to a period apart)."""
     frame = flight.frame
+    stale_s = exchange.session.config.stale_after_s
 
     def inputs(landing: list[str]) -> tuple[list[str], np.ndarray, np.ndarray]:
         tick = flight.last_tick
@@ -116,7 +119,7 @@ def _spots_from_the_bus(
             if n == aircraft:
                 found.append(n)
                 rows.append(frame.to_ned(tick.own[n].pos_m))
-            elif (state := exchange.latest(aircraft, n)) is not None and state.stamp_s == stamp:
+            elif (state := exchange.latest(aircraft, n)) is not None and stamp - state.stamp_s <= stale_s:
                 found.append(n)
                 rows.append(frame.to_ned(np.array(state.pos_m)))
         return found, np.array(rows).reshape(-1, 3), np.ones(len(found), dtype=bool)

@@ -16,7 +16,7 @@ from rich.console import Console
 from gcs.flight.fleet_summary import fleet_summary
 from gcs.flight.objectives import failed_objectives
 from gcs.flight.session import FlySettings, flight_metadata, summary_table
-from gcs.flight.supervisor import AgentLaunch, supervise
+from gcs.flight.supervisor import AgentLaunch, SupervisorRun, supervise, supervise_remote
 from gcs.mission.model import Mission
 from gcs.record.merge import merge_recordings
 
@@ -51,9 +51,15 @@ def run_distributed(console: Console, mission: Mission, mission_ref: str, settin
     work = path.with_name(f"{path.stem}-agents")
     launch = AgentLaunch(mission_ref, agent_args(settings, law), work, router, verbose)
     summary = asyncio.run(_flight(console, mission, law, settings, launch, path))
+    return _verdict(console, mission, law, settings, summary, f"{path} (agents' own in {work})")
+
+
+def _verdict(
+    console: Console, mission: Mission, law: str, settings: FlySettings, summary: dict[str, Any], where: str
+) -> int:
     failures = failed_objectives(mission, summary)
     console.print(summary_table(mission.name, {law: summary}))
-    console.print(f"{law}: merged recording written to {path} (agents' own in {work})")
+    console.print(f"{law}: merged recording written to {where}")
     if settings.summary_json is not None:
         settings.summary_json.parent.mkdir(parents=True, exist_ok=True)
         settings.summary_json.write_text(json.dumps(summary, indent=2, default=str) + "\n", encoding="utf-8")
@@ -87,6 +93,47 @@ async def _flight(
     finally:
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.remove_signal_handler(sig)
+    return _judged(mission, law, settings, run, path, stop.is_set())
+
+
+def run_supervise(console: Console, mission: Mission, settings: FlySettings, router: str,
+                  agents_dir: Path) -> int:  # fmt: skip
+    """`gcs supervise`: the phases of agents started elsewhere, met at `router`; their records
+    merged and judged if `agents_dir` holds them."""
+    law = settings.laws[0]
+    path = settings.log_path(mission, law)
+
+    async def main() -> dict[str, Any]:
+        stop = asyncio.Event()
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, stop.set)
+        try:
+            run = await supervise_remote(settings.options(mission, law, None, stop), router, agents_dir, stop)
+        finally:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                loop.remove_signal_handler(sig)
+        await _summaries_written(run, SUMMARY_WAIT_S)
+        return _judged(mission, law, settings, run, path, stop.is_set())
+
+    return _verdict(
+        console, mission, law, settings, asyncio.run(main()), f"{path} (agents' own in {agents_dir})"
+    )
+
+
+SUMMARY_WAIT_S = 15.0  # an agent writes its summary once its recording is closed
+
+
+async def _summaries_written(run: SupervisorRun, within_s: float) -> None:
+    deadline = time.monotonic() + within_s
+    while time.monotonic() < deadline and not all(a.summary.exists() for a in run.agents):
+        await asyncio.sleep(0.1)
+
+
+def _judged(
+    mission: Mission, law: str, settings: FlySettings, run: SupervisorRun, path: Path, interrupted: bool
+) -> dict[str, Any]:
+    """The fleet's summary from the agents' parts, written with the merged record."""
     parts = {a.name: a.record for a in run.agents if a.record.exists()}
     metadata = flight_metadata(mission, law, settings) | {"distributed": str(len(run.agents))}
     started = time.perf_counter()
@@ -94,7 +141,10 @@ async def _flight(
         mission, parts, {a.name: a.summary for a in run.agents}, run, settings.autopilot_name
     )
     summary["log"] = str(path)
-    summary["interrupted"] = stop.is_set()
+    summary["interrupted"] = interrupted
+    if not parts:
+        log.error("no agent left a recording: nothing to merge into %s", path)
+        return summary
     failures = failed_objectives(mission, summary)
     merge_recordings(list(parts.values()), path, summary=summary, extra_metadata=metadata, failures=failures)
     log.info("merged %d recordings in %.1f s", len(parts), time.perf_counter() - started)

@@ -50,7 +50,7 @@ def fleet_summary(
     data = flight_data_of(open_recording(first), interleaved(parts.values()), first)
     summary = data.summary
     own = {n: json.loads(p.read_text()) for n, p in summaries.items() if p.exists()}
-    exits = {a.name: a.proc.returncode for a in run.agents}
+    exits = {a.name: a.exit_code for a in run.agents}
     summary["phases"] = {n: own[n]["phases"].get(n, "?") if n in own else summary["phases"].get(n, "unseen")
                          for n in mission.agent_names}  # fmt: skip
     errors = {n: s["errors"][n] for n, s in own.items() if n in s.get("errors", {})}
@@ -63,25 +63,26 @@ def fleet_summary(
     summary["geofence_breaches"] = _union(s.get("geofence_breaches") for s in own.values())
     summary["battery_landed"] = _union(s.get("battery_landed") for s in own.values())
     summary["preflight_failures"] = [f for s in own.values() for f in s.get("preflight_failures") or []]
-    summary["closest_pair"] = closest_pair_of(interleaved(parts.values()))
+    summary["closest_pair"] = closest_pair_of(interleaved(parts.values()), 1.0 / mission.control_rate_hz)
     summary["autopilot"] = autopilot
     summary["wall_time_s"] = run.wall_time_s
     sim = summary.get("flight_sim_time_s") or 0.0
     summary["real_time_factor"] = sim / run.wall_time_s if run.wall_time_s else None
     summary["distributed"] = {
-        "agents": {a.name: {"pid": a.proc.pid, "exit_code": a.proc.returncode} for a in run.agents},
+        "agents": {a.name: {"pid": a.pid, "exit_code": a.exit_code} for a in run.agents},
         "orders": [{"order": o, "acknowledged": sorted(acks)} for _, o, acks in run.orders],
         "events": list(run.events),
     }
     return summary
 
 
-def closest_pair_of(messages: Iterable[RecordedMessage]) -> dict[str, object] | None:
+def closest_pair_of(messages: Iterable[RecordedMessage], period_s: float) -> dict[str, object] | None:
     """The closest two vehicles over the recorded periods, at least one off the ground, as
     `gcs.flight.separation_watch` measures it in one process."""
     best: dict[str, object] | None = None
     period: dict[str, dict[str, Any]] = {}
     t_now: int | None = None
+    period_ns = int(period_s * 1e9)
 
     def judge() -> None:
         nonlocal best
@@ -99,10 +100,13 @@ def closest_pair_of(messages: Iterable[RecordedMessage]) -> dict[str, object] | 
     for m in messages:
         if not m.topic.endswith("/telemetry") or not m.topic.startswith("/vehicle/"):
             continue
-        if m.log_time_ns != t_now:
+        name = m.topic.split("/")[2]
+        # one period: every vehicle's telemetry of the same instant (lockstep), or within one
+        # period of the first (agents on the wall clock each at their own instant)
+        if t_now is None or name in period or m.log_time_ns - t_now >= period_ns:
             judge()
             period, t_now = {}, m.log_time_ns
-        period[m.topic.split("/")[2]] = json.loads(m.data)
+        period[name] = json.loads(m.data)
     judge()
     return best
 

@@ -43,6 +43,7 @@ class TickResult:
     sample_age_s: dict[str, float] | None = None  # how old each measurement was (our clock)
     at_tick: dict[str, Kinematics] | None = None  # the measurements carried to this tick
     guard: dict[str, F64] | None = None  # Δu of the separation guard: u + Δu was flown
+    guard_peers: dict[str, Kinematics] | None = None  # other processes' aircraft the guard kept clear of
 
     @property
     def kinematics(self) -> dict[str, Kinematics]:
@@ -67,11 +68,12 @@ def _kinematics(vehicles: dict[str, Vehicle], flying: set[str], frame: MissionFr
 def _peers_of_this_tick(
     gathered: dict[str, dict[str, NeighbourState]], peers: tuple[str, ...], stamp_s: float
 ) -> dict[str, Kinematics]:
-    """The peers that published this very tick, in `peers`' order (the mission's): `gcs replay`
-    rebuilds the guard's input from the recorded ticks in that order."""
+    """The peers heard from lately (in lockstep: this very tick; on the wall clock, where every
+    agent ticks at its own instant: within the bus's stale bound), in `peers`' order (the
+    mission's); the tick's record keeps them for `gcs replay`."""
     states = {n: s for got in gathered.values() for n, s in got.items() if n in peers}
     return {n: Kinematics(states[n].pos_m, states[n].vel_m_s) for n in peers
-            if n in states and states[n].stamp_s == stamp_s}  # fmt: skip
+            if n in states and not states[n].stale}  # fmt: skip
 
 
 async def formation_tick(
@@ -162,4 +164,5 @@ async def formation_tick(
         ages,
         at_tick,
         delta,
+        peers if guard is not None and guard_peers else None,
     )

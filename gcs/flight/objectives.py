@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from gcs.analysis.metrics import summarize
 from gcs.control.hierarchy import build_hierarchy
 from gcs.flight.runner import FlightResult
 from gcs.mission.model import Mission
+
+MEASURED = ("steady_formation_error_m", "follower_velocity_error_m_s", "min_separation_m")
 
 
 def flight_summary(
@@ -68,6 +71,9 @@ def failed_objectives(mission: Mission, summary: dict[str, Any]) -> list[str]:
     if "steady_formation_error_m" not in summary:
         out.append("the mission never started")
         return out
+    unmeasured = [k for k in MEASURED if not math.isfinite(summary.get(k, math.nan))]
+    if unmeasured:  # NaN compares false with every bound: it would pass them all
+        out.append(f"not measured (no complete formation sample): {', '.join(unmeasured)}")
     settle = summary["settle_time_s"].get(str(o.settle_threshold_m))
     if settle is None or settle > o.settle_within_s:
         out.append(f"formation did not settle to {o.settle_threshold_m} m within {o.settle_within_s} s")

@@ -60,9 +60,13 @@ class FlySettings:
     discovery_timeout_s: float = 30.0  # on the flight's clock; lockstep's first period: wall time
     link_impairment: LinkImpairment | None = None  # the mock fleet's impaired links (--link-*)
 
+    judged_as: str | None = None  # `gcs supervise`: what the agents fly, for the objectives
+
     @property
     def autopilot_name(self) -> str:
         """Which objectives apply ([objectives.<this>]): mock, ideal-mock, px4-sih or connect."""
+        if self.judged_as is not None:
+            return self.judged_as
         if self.connect:
             return "connect"
         return "ideal-mock" if self.ideal_mock else self.autopilot

@@ -38,23 +38,61 @@ ORDER_TIMEOUT_S = 2.0
 POLL_S = 0.02
 START_LEAD_S = {True: 2.0, False: 1.0}  # lockstep (simulated s) / real time (s): the go's lead
 GONE = ("failed", "lost", "unseen")
+TERMINAL = ("done", *GONE)
 
 
 @dataclass
 class AgentProcess:
+    """An agent the supervisor started: it has ended when its process has."""
+
     name: str
     proc: asyncio.subprocess.Process
     record: Path
     summary: Path
-    log: Path
+    log: Path | None
     reported_exit: bool = False
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    @property
+    def exit_code(self) -> int | None:
+        return self.proc.returncode
+
+    @property
+    def ended(self) -> bool:
+        return self.proc.returncode is not None
+
+    def observe(self, status: AgentStatus | None) -> None:
+        return None
+
+
+@dataclass
+class RemoteAgent:
+    """An agent someone else started (`gcs supervise`): it has ended when it reports its
+    aircraft down for good; its exit code is not known here."""
+
+    name: str
+    record: Path
+    summary: Path
+    log: Path | None = None
+    reported_exit: bool = False
+    pid: int = 0
+    exit_code: int | None = None
+    ended: bool = False
+
+    def observe(self, status: AgentStatus | None) -> None:
+        if status is not None:
+            self.pid = status.pid
+            self.ended = status.phase in TERMINAL
 
 
 @dataclass
 class SupervisorRun:
     """What the supervisor saw: the agents, every order and its acknowledgements, its events."""
 
-    agents: list[AgentProcess]
+    agents: list[AgentProcess] | list[RemoteAgent]
     orders: list[tuple[float, str, dict[str, OrderAck]]] = field(default_factory=list)
     events: list[str] = field(default_factory=list)
     wall_time_s: float = 0.0
@@ -106,6 +144,35 @@ async def supervise(
         await _drive(run, board, session, bus.prefix, inbox, opts, stop, progress)
         run.wall_time_s = time.perf_counter() - wall0
         return run
+
+
+async def supervise_remote(
+    opts: FlyOptions,
+    router: str,
+    agents_dir: Path,
+    stop: asyncio.Event,
+    progress=None,  # type: ignore[no-untyped-def]
+) -> SupervisorRun:
+    """Drive the phases of agents someone else started (on their companion computers), met at
+    `router`; `agents_dir`: where their recordings and summaries are (NAME.mcap, NAME.json), if
+    this machine sees them."""
+    wall0 = time.perf_counter()
+    prefix = (opts.bus or BusConfig()).prefix
+    with ZenohSession(BusConfig(prefix=prefix, mode="client", listen=(), connect=(router,))) as session:
+        board = StatusBoard().listen(session.zenoh, prefix)
+        inbox = opts.operator or OperatorInbox()
+        server = CommandServer(session, opts.mission.name, inbox)
+        try:
+            names = opts.mission.agent_names
+            run = SupervisorRun(
+                [RemoteAgent(n, agents_dir / f"{n}.mcap", agents_dir / f"{n}.json") for n in names]
+            )
+            await _drive(run, board, session, prefix, inbox, opts, stop, progress)
+        finally:
+            server.close()
+            board.close()
+    run.wall_time_s = time.perf_counter() - wall0
+    return run
 
 
 async def _start_agent(launch: AgentLaunch, name: str, url: str) -> AgentProcess:
@@ -160,9 +227,11 @@ async def _drive(
     # every agent heard within the discovery timeout, after its process started (imports: ~2 s)
     heard_by_s = started_s + opts.discovery_timeout_s + 2.0 * len(names)
     duration = opts.mission.duration_s if opts.duration_s is None else opts.duration_s
-    while not all(a.proc.returncode is not None for a in run.agents):
+    while not all(a.ended for a in run.agents):
         await asyncio.sleep(POLL_S)
         st = {n: s for n, s in board.snapshot().items() if n in names}
+        for a in run.agents:
+            a.observe(st.get(a.name))
         _report_exits(run, st)
         if progress is not None:
             progress(stage, st)
@@ -220,11 +289,11 @@ def _silent(run: SupervisorRun, st: dict[str, AgentStatus], names: list[str], he
 
 def _report_exits(run: SupervisorRun, st: dict[str, AgentStatus]) -> None:
     for a in run.agents:
-        if a.proc.returncode is not None and not a.reported_exit:
+        if a.ended and not a.reported_exit:
             a.reported_exit = True
             phase = st[a.name].phase if a.name in st else "never reported"
-            if a.proc.returncode != 0 or phase not in ("done",):
-                run.note(f"agent {a.name} (pid {a.proc.pid}) ended with exit code {a.proc.returncode}, "
+            if a.exit_code not in (0, None) or phase != "done":
+                run.note(f"agent {a.name} (pid {a.pid}) ended with exit code {a.exit_code}, "
                          f"its aircraft {phase} (log {a.log})", logging.ERROR)  # fmt: skip
 
 
@@ -232,7 +301,7 @@ async def _order(
     run: SupervisorRun, session: ZenohSession, prefix: str, order: dict[str, object], names: list[str]
 ) -> dict[str, OrderAck]:
     """`order` to every agent still running, acknowledged by each; {} if some never answered."""
-    alive = {a.name for a in run.agents if a.proc.returncode is None}
+    alive = {a.name for a in run.agents if not a.ended}
     want = [n for n in names if n in alive]
     acks: dict[str, OrderAck] = {}
     for _ in range(ORDER_TRIES):

@@ -79,10 +79,13 @@ def pack_tick(tick: Any) -> PackedTick:
         q = tick.q_wxyz.get(name)
         if q is not None:
             arrays.append(q)
+        peers = getattr(tick, "guard_peers", None) or {}
+        for kin in peers.values():
+            arrays += (kin.pos_m, kin.vel_m_s)
         agents.append(
             (name, predicted, compensated, guarded, layout, scalars, received, q is not None,
              tick.thrust.get(name), tick.limited.get(name),
-             None if tick.sample_age_s is None else tick.sample_age_s.get(name))
+             None if tick.sample_age_s is None else tick.sample_age_s.get(name), list(peers))
         )  # fmt: skip
     flat = np.concatenate(arrays, dtype=np.float64) if arrays else np.empty(0)
     return agents, flat.tobytes()
@@ -102,7 +105,7 @@ def tick_messages(t_s: float, tau_s: float, packed: PackedTick) -> Iterator[Json
     batch_size = len(agents)  # the rows of this tick's attitude_setpoint call, in order
     for index, agent in enumerate(agents):
         name, predicted, compensated, guarded, layout, scalars, received, has_setpoint, thrust = agent[:9]
-        limited, age = agent[9:]
+        limited, age, peer_names = agent[9:]
         measured = (take(3), take(3)) if predicted else None
         compensation = take(3) if compensated else None
         guard = take(3) if guarded else None
@@ -134,15 +137,18 @@ def tick_messages(t_s: float, tau_s: float, packed: PackedTick) -> Iterator[Json
             sender: {"pos_m": take(3), "vel_m_s": take(3), "u_m_s2": take(3), "stamp_s": s, "stale": stale}
             for sender, s, stale in received
         }  # fmt: skip
-        yield f"/agent/{name}/bus", "gcs.BusInbox", schemas.BUS_INBOX, t_s, {"t_s": t_s, "received": inbox}
+        bus: dict[str, Any] = {"t_s": t_s, "received": inbox}
+        setpoint = None
         if has_setpoint:
-            yield (
-                f"/agent/{name}/setpoint", "gcs.AttitudeSetpoint", schemas.SETPOINT, t_s,
-                {
-                    "t_s": t_s, "q_wxyz": take(4), "thrust": thrust, "limited": limited,
-                    "batch_index": index, "batch_size": batch_size,
-                },
-            )  # fmt: skip
+            setpoint = {
+                "t_s": t_s, "q_wxyz": take(4), "thrust": thrust, "limited": limited,
+                "batch_index": index, "batch_size": batch_size,
+            }  # fmt: skip
+        if peer_names:  # `gcs agent`: the others as its guard saw them (replay guards it against these)
+            bus["guard_peers"] = {p: {"pos_m": take(3), "vel_m_s": take(3)} for p in peer_names}
+        yield f"/agent/{name}/bus", "gcs.BusInbox", schemas.BUS_INBOX, t_s, bus
+        if setpoint is not None:
+            yield f"/agent/{name}/setpoint", "gcs.AttitudeSetpoint", schemas.SETPOINT, t_s, setpoint
     if at != len(values):  # the packing and this disagree: no message of this tick is written
         raise ValueError(f"tick at t = {t_s} s: {len(values)} values packed, {at} taken")
 

@@ -58,8 +58,15 @@ AGENT_CONTROL["description"] = (
     "prediction stage, as predicted: the law's input), its (3.1) input u (output, saturated for "
     "followers) and the law's internals."
 )
-BUS_INBOX = _obj({"t_s": NUM, "received": {"type": "object", "additionalProperties": NEIGHBOUR_STATE}})
-BUS_INBOX["description"] = "The neighbour states an agent received over the bus for this tick."
+GUARD_PEER = _obj({"pos_m": VEC3, "vel_m_s": VEC3})
+BUS_INBOX = _obj(
+    {"t_s": NUM, "received": {"type": "object", "additionalProperties": NEIGHBOUR_STATE}},
+    {"guard_peers": {"type": "object", "additionalProperties": GUARD_PEER}},
+)
+BUS_INBOX["description"] = (
+    "The neighbour states an agent received over the bus for this tick; guard_peers (an agent "
+    "process of its own): the other aircraft's states its separation guard kept clear of."
+)
 SETPOINT = _obj(
     {
         "t_s": NUM, "q_wxyz": QUAT, "thrust": NUM, "limited": {"type": "boolean"},

@@ -20,7 +20,6 @@ import numpy as np
 
 from flightmath.thrust_attitude import ThrustLimits
 from gcs.agents.controllers import agent_commands, build_agents
-from gcs.agents.kinematics import Kinematics
 from gcs.control.hierarchy import build_hierarchy
 from gcs.control.separation import GuardParams
 from gcs.control.setpoint import attitude_setpoint, thrust_limits
@@ -99,12 +98,8 @@ def replay(path: Path, law: str | None = None, gains: dict[str, float] | None = 
             while holds and holds[0][0] <= tick.tau_s:  # applied before the tick, as in flight
                 tau, command = holds.pop(0)
                 getattr(reference, command)(tau)  # hold or resume
-            if tick.separate:
-                for one in _alone(tick):
-                    peers = _others(tick, one, mission.agent_names)
-                    _replay_tick(one, agents, mission.yaw_ned_rad, limits, guard, diffs, peers)
-            else:
-                _replay_tick(tick, agents, mission.yaw_ned_rad, limits, guard, diffs)
+            for one in _alone(tick) if tick.separate else [tick]:
+                _replay_tick(one, agents, mission.yaw_ned_rad, limits, guard, diffs)
             count, last_tau = count + 1, tick.tau_s
     except RecordingTruncated as exc:
         truncated = str(exc)
@@ -136,16 +131,9 @@ def _alone(tick: RecordedTick) -> list[RecordedTick]:
     return [dataclasses.replace(tick, agents=(a,), separate=False) for a in tick.agents]
 
 
-def _others(tick: RecordedTick, one: RecordedTick, order: tuple[str, ...]) -> dict[str, Kinematics]:
-    """What the agent's guard kept clear of: the others' states of the tick, in mission order
-    (`gcs.flight.formation_step`: the peers that published that tick)."""
-    me, there = one.agents[0].name, {a.name: a.own for a in tick.agents}
-    return {n: there[n] for n in order if n != me and n in there}
-
-
 def _replay_tick(
     tick: RecordedTick, agents: dict[str, Any], yaw_ned_rad: float, limits: ThrustLimits,
-    guard: GuardParams, diffs: dict[str, VehicleDiff], peers: dict[str, Kinematics] | None = None,
+    guard: GuardParams, diffs: dict[str, VehicleDiff],
 ) -> None:  # fmt: skip
     own = {a.name: a.own for a in tick.agents}
     seen = {a.name: a.seen for a in tick.agents}
@@ -156,6 +144,8 @@ def _replay_tick(
     u_sent = u
     if all(a.guard_m_s2 is not None for a in tick.agents):  # the flight flew u + Δu
         nominal = {a.name: u[i] for i, a in enumerate(tick.agents)}
+        # an agent process of its own guarded its aircraft against the others' states it recorded
+        peers = tick.agents[0].guard_peers if len(tick.agents) == 1 else None
         u_sent = u + guard_tick(guard, own, nominal, peers).delta_m_s2
     if all(a.disturbance_m_s2 is not None for a in tick.agents):  # the flight sent u − d̂
         u_sent = u_sent - np.stack([a.disturbance_m_s2 for a in tick.agents])  # type: ignore[misc]

@@ -37,6 +37,7 @@ class AgentTick:
     measured: Kinematics | None = None  # the vehicle's, when the law acted on a prediction
     disturbance_m_s2: F64 | None = None  # d̂, when u − d̂ was sent
     guard_m_s2: F64 | None = None  # the separation guard's Δu, when u + Δu was flown
+    guard_peers: dict[str, Kinematics] | None = None  # `gcs agent`: the others its guard kept clear of
 
 
 @dataclass(frozen=True)
@@ -86,6 +87,9 @@ def _agent(name: str, parts: dict[str, dict[str, Any]]) -> tuple[int, int, Agent
         name, own, seen, _vec(c["u_m_s2"]), c.get("internals", {}), _vec(s["q_wxyz"]), s["thrust"],
         s["limited"], measured_kin, _vec(c["disturbance_m_s2"]) if "disturbance_m_s2" in c else None,
         _vec(c["guard_m_s2"]) if "guard_m_s2" in c else None,
+        {n: Kinematics(_vec(v["pos_m"]), _vec(v["vel_m_s"])) for n, v in b["guard_peers"].items()}
+        if "guard_peers" in b
+        else None,
     )  # fmt: skip
     return s["batch_index"], s["batch_size"], tick
 

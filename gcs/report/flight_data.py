@@ -17,7 +17,7 @@ from gcs.flight.runner import FlightResult
 from gcs.flight.trace_builder import TraceBuilder
 from gcs.record.reader import RecordedMessage, RecordingTruncated, read_messages
 from gcs.replay.recorded import RecordedFlight, ReplayError, open_recording
-from gcs.replay.ticks import ticks_of
+from gcs.replay.ticks import RecordedTick, ticks_of
 
 log = logging.getLogger(__name__)
 JUDGED_COUNTS = ("lost", "reordered", "duplicated", "stale")  # per vehicle, from the recorded summary
@@ -73,6 +73,30 @@ class _Side:
         }  # fmt: skip
 
 
+def one_per_period(ticks: Iterable[RecordedTick], period_s: float) -> Iterator[RecordedTick]:
+    """The fleet's ticks, one per control period: agent processes of their own running on the
+    wall clock (`gcs fly --distributed --clock realtime`) tick each at its own instant, so the
+    ticks of different agents within one period make one (stamped with the first's time); ticks
+    that already hold everyone (one process, lockstep) pass as they are."""
+    group: list[RecordedTick] = []
+    for tick in ticks:
+        names = {a.name for g in group for a in g.agents}
+        joins = group and tick.t_s - group[0].t_s < period_s and not names & {a.name for a in tick.agents}
+        if group and not joins:
+            yield _joined(group)
+            group = []
+        group.append(tick)
+    if group:
+        yield _joined(group)
+
+
+def _joined(group: list[RecordedTick]) -> RecordedTick:
+    if len(group) == 1:
+        return group[0]
+    first = group[0]
+    return RecordedTick(first.t_s, first.tau_s, tuple(a for g in group for a in g.agents), separate=True)
+
+
 def load_flight(path: Path) -> FlightData:
     return flight_data_of(open_recording(path), read_messages(path, strict=True), path)
 
@@ -85,7 +109,7 @@ def flight_data_of(flight: RecordedFlight, messages: Iterable[RecordedMessage], 
     truncated = None
     start = None
     try:
-        for tick in ticks_of(side.watch(messages)):
+        for tick in one_per_period(ticks_of(side.watch(messages)), 1.0 / mission.control_rate_hz):
             start = tick.t_s - tick.tau_s
             builder.add(tick.tau_s, tick.as_tick_result())
     except RecordingTruncated as exc:

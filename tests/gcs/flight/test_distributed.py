@@ -23,6 +23,7 @@ from gcs.bus.supervision import OrderServer, ask_all, ask_one
 from gcs.bus.zenoh_bus import BusConfig, ZenohSession
 from gcs.flight.agent_runner import AgentRefused, fly_agent
 from gcs.flight.fleet_orders import Supervised
+from gcs.flight.free_ports import free_port_run
 from gcs.flight.operator import OperatorInbox
 from gcs.flight.runner import FlyOptions
 from gcs.mission import load_mission
@@ -31,7 +32,8 @@ from gcs.record.reader import read_messages
 from gcs.replay.engine import replay
 from gcs.replay.ticks import read_ticks
 
-pytestmark = pytest.mark.timeout(240)
+# one worker flies the module's flight (its fixture), the tests read it
+pytestmark = [pytest.mark.timeout(240), pytest.mark.xdist_group("distributed")]
 
 
 def _client(prefix: str, router: str) -> BusConfig:
@@ -108,13 +110,16 @@ def distributed_flight(tmp_path_factory: pytest.TempPathFactory) -> dict[str, ob
     mission_path.write_text(generate_mission_toml(1, 1))
     record, summary = work / "flight.mcap", work / "summary.json"
     router = f"tcp/127.0.0.1:{_free_tcp_port()}"
+    api, fleet = free_port_run(3), free_port_run(3)
     cmd = [
         sys.executable, "-m", "gcs.cli", "fly", "--distributed", "--mission", str(mission_path),
         "--duration", "4", "--record", str(record), "--summary-json", str(summary),
-        "--base-port", "26540", "--fleet-base-port", "26580", "--no-qgc-link", "--zenoh-listen", router,
+        "--base-port", str(api), "--fleet-base-port", str(fleet), "--no-qgc-link", "--zenoh-listen", router,
     ]  # fmt: skip
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=200)
-    return {"rc": done.returncode, "out": done.stdout + done.stderr, "record": record,
+    out = done.stdout + done.stderr
+    assert summary.exists(), out
+    return {"rc": done.returncode, "out": out, "record": record,
             "summary": json.loads(summary.read_text()), "agents": work / "flight-agents"}  # fmt: skip
 
 

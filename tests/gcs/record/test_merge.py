@@ -90,7 +90,9 @@ def _owner(topic: str) -> str:
     return name
 
 
-def commands_alone(original: Path) -> dict[tuple[str, float], tuple[dict[str, Any], dict[str, Any]]]:
+def commands_alone(
+    original: Path,
+) -> dict[tuple[str, float], tuple[dict[str, Any], dict[str, Any], dict[str, Any]]]:
     """Per (agent, tick t_s): what its own process computes alone from the recorded inputs, as
     changes to its control and setpoint messages.
 
@@ -112,16 +114,19 @@ def commands_alone(original: Path) -> dict[tuple[str, float], tuple[dict[str, An
         own = {a.name: a.own for a in tick.agents}
         for a in tick.agents:
             control: dict[str, Any] = {}
+            bus: dict[str, Any] = {}
             sent = a.u_m_s2
             if a.guard_m_s2 is not None:
                 peers = {n: own[n] for n in mission.agent_names if n != a.name and n in own}
                 delta = guard_tick(guard, {a.name: a.own}, {a.name: a.u_m_s2}, peers).delta_m_s2[0]
                 sent, control["guard_m_s2"] = sent + delta, delta.tolist()
+                bus["guard_peers"] = {n: {"pos_m": k.pos_m.tolist(), "vel_m_s": k.vel_m_s.tolist()}
+                                      for n, k in peers.items()}  # fmt: skip
             if a.disturbance_m_s2 is not None:
                 sent = sent - a.disturbance_m_s2
             q, thrust, limited = attitude_setpoint(sent[None, :], mission.yaw_ned_rad, limits)
             setpoint = {"q_wxyz": q[0].tolist(), "thrust": float(thrust[0]), "limited": bool(limited[0])}
-            out[a.name, tick.t_s] = control, setpoint
+            out[a.name, tick.t_s] = control, setpoint, bus
     return out
 
 
@@ -171,11 +176,14 @@ def split_by_aircraft(original: Path, folder: Path) -> list[Path]:
                 data = msg.data
                 if topic.endswith("/setpoint"):  # computed alone: one row of one
                     obj = json.loads(data)
-                    _, setpoint = alone[name, obj["t_s"]]
+                    setpoint = alone[name, obj["t_s"]][1]
                     data = _json({**obj, **setpoint, "batch_index": 0, "batch_size": 1})
                 elif topic.endswith("/control"):
                     obj = json.loads(data)
                     data = _json({**obj, **alone[name, obj["t_s"]][0]})
+                elif topic.endswith("/bus"):  # the agent records whom its guard kept clear of
+                    obj = json.loads(data)
+                    data = _json({**obj, **alone[name, obj["t_s"]][2]})
                 elif topic.endswith("/telemetry"):
                     tel = json.loads(data)
                     if tel["pos_ned_m"] is not None and tel["q_wxyz"] is not None:

@@ -1,0 +1,241 @@
+"""The issue's "Across networks" flight: the triangle with its router, its fleet and two groups of
+agents in network namespaces of their own, 20-30 ms one way and 2 % loss between them.
+
+Topology (tools/netns_flight/netns.py): a hub namespace, "relay", wired by a veth pair each to
+"router" (`gcs router` and `gcs supervise`), "fleet" (the mock fleet on the wall clock),
+"agents-a" and "agents-b" (6 and 5 `gcs agent` processes). The hub forwards nothing itself: the
+relay process in it (tools/netns_flight/relay.py) carries, impaired, one UDP route per aircraft's
+MAVLink link (vehicle i <-> its agent) and one TCP route per agent's zenoh connection (agent <->
+router). The supervisor meets the router inside "router", unimpaired, as on one ground station.
+
+By default the mission is cut to SHORT_DURATION_S; GCS_NETNS_FULL=1 flies the whole triangle
+(40 s of mission, about 86 s in the air). The figures measured (rates per aircraft from the
+relay's counters, over the agents' lifetime) go to bench/netns_flight.json under "short" or
+"full". Root only, and `ip netns`: skipped without either.
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from gcs.mission import load_mission
+from tools.netns_flight.netns import HUB, StarNetwork, star_network
+
+FULL = os.environ.get("GCS_NETNS_FULL") == "1"
+SHORT_DURATION_S = 10.0
+FLIGHT_BUDGET_S = 480.0 if FULL else 240.0  # the supervisor's whole run, on two shared cores
+LATENCY_MS, JITTER_MS, LOSS, SEED = 20.0, 10.0, 0.02, 1
+API_BASE, FLEET_BASE, BUS_BASE, ROUTER_PORT = 14540, 14580, 7450, 7447
+GROUPS = ("agents-a", "agents-b")
+BENCH = Path(__file__).resolve().parents[2] / "bench" / "netns_flight.json"
+
+pytestmark = [pytest.mark.xdist_group("netns"), pytest.mark.timeout(FLIGHT_BUDGET_S + 120)]
+
+
+def _netns_unavailable() -> str | None:
+    if os.geteuid() != 0:
+        return "needs root (ip netns, veth pairs)"
+    if shutil.which("ip") is None:
+        return "no `ip` command (iproute2)"
+    probe = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True, timeout=10)
+    return None if probe.returncode == 0 else f"`ip netns` unavailable: {probe.stderr.strip()}"
+
+
+def _wait_for(what: str, ready, proc: subprocess.Popen[bytes], log: Path, timeout_s: float) -> None:  # type: ignore[no-untyped-def]
+    deadline = time.monotonic() + timeout_s
+    while not ready():
+        if proc.poll() is not None or time.monotonic() > deadline:
+            pytest.fail(f"{what} not ready (exit {proc.poll()}); its log:\n{_tail(log)}")
+        time.sleep(0.1)
+
+
+def _tail(path: Path, lines: int = 40) -> str:
+    return "\n".join(path.read_text(errors="replace").splitlines()[-lines:]) if path.exists() else "(no log)"
+
+
+def _group_of(index: int, count: int) -> str:
+    return GROUPS[0] if index < (count + 1) // 2 else GROUPS[1]
+
+
+def _fly(net: StarNetwork, work: Path, duration: list[str]) -> dict[str, Any]:
+    """Everything started in order, the supervisor waited for; what it and the relay measured."""
+    names = load_mission("triangle").agent_names  # vehicle i flies names[i]
+    agents_dir, logs = work / "agents", work / "logs"
+    agents_dir.mkdir()
+    logs.mkdir()
+    router_url = _start_router(net, logs)
+    stats = work / "relay-stats.json"
+    relay = _start_relay(net, len(names), stats, logs)
+    fleet = net.leaves["fleet"]
+    fleet_argv = [
+        "-m", "tools.netns_flight.fleet_process", "--mission", "triangle", "--host", fleet.hub_address,
+        "--bind", fleet.address, "--api-base-port", str(API_BASE), "--fleet-base-port", str(FLEET_BASE),
+        "--seed", str(SEED),
+    ]  # fmt: skip
+    net.start("fleet", [sys.executable, *fleet_argv], logs / "fleet.log")
+    agents_started = time.time()
+    agents = {name: _start_agent(net, i, name, agents_dir, duration, logs) for i, name in enumerate(names)}
+    summary = work / "summary.json"
+    supervise_argv = [
+        "-m", "gcs.cli", "supervise", "--mission", "triangle", "--zenoh-connect", router_url,
+        "--clock", "realtime", *duration, "--agents-dir", str(agents_dir),
+        "--record", str(work / "merged.mcap"), "--summary-json", str(summary),
+    ]  # fmt: skip
+    supervise = net.start("router", [sys.executable, *supervise_argv], logs / "supervise.log")
+
+    agents_ended = None
+    deadline = time.monotonic() + FLIGHT_BUDGET_S
+    while supervise.poll() is None and time.monotonic() < deadline:
+        if agents_ended is None and all(p.poll() is not None for p in agents.values()):
+            agents_ended = time.time()
+        time.sleep(0.2)
+    supervise_rc = net.stop(supervise)  # still running at the deadline: stopped, and a failure
+    agents_ended = agents_ended or time.time()
+    agent_rcs = {n: net.stop(p) for n, p in agents.items()}
+    net.stop(relay)  # its counters are written as it stops
+    return {
+        "names": names, "supervise_rc": supervise_rc, "agent_rcs": agent_rcs, "logs": logs,
+        "window": (agents_started, agents_ended), "relay": json.loads(stats.read_text()),
+        "summary": json.loads(summary.read_text()) if summary.exists() else None,
+    }  # fmt: skip
+
+
+def _start_router(net: StarNetwork, logs: Path) -> str:
+    url = f"tcp/{net.leaves['router'].address}:{ROUTER_PORT}"
+    log = logs / "router.log"
+    proc = net.start("router", [sys.executable, "-m", "gcs.cli", "router", "--listen", url], log)
+    _wait_for("router", lambda: "listening on" in log.read_text(), proc, log, 30)
+    return url
+
+
+def _start_relay(net: StarNetwork, aircraft: int, stats: Path, logs: Path) -> subprocess.Popen[bytes]:
+    """Per aircraft: its MAVLink link, fleet <-> its agent's group; its agent's zenoh connection,
+    its group <-> the router."""
+    fleet, router = net.leaves["fleet"], net.leaves["router"]
+    routes = []
+    for i in range(aircraft):
+        group = net.leaves[_group_of(i, aircraft)]
+        routes += ["--udp", f"{fleet.hub_address}:{API_BASE + i}={group.address}:{API_BASE + i}"]
+        routes += ["--tcp", f"{group.hub_address}:{BUS_BASE + i}={router.address}:{ROUTER_PORT}"]
+    ready, log = stats.with_name("relay-ready"), logs / "relay.log"
+    impairment = ["--latency-ms", str(LATENCY_MS), "--jitter-ms", str(JITTER_MS), "--loss", str(LOSS)]
+    argv = [sys.executable, "-m", "tools.netns_flight.relay", *routes, *impairment, "--seed", str(SEED),
+            "--stats-json", str(stats), "--ready-file", str(ready)]  # fmt: skip
+    proc = net.start(HUB, argv, log)
+    _wait_for("relay", ready.exists, proc, log, 30)
+    return proc
+
+
+def _start_agent(
+    net: StarNetwork, index: int, name: str, agents_dir: Path, duration: list[str], logs: Path
+) -> subprocess.Popen[bytes]:
+    group = net.leaves[_group_of(index, len(load_mission("triangle").agent_names))]
+    argv = [
+        sys.executable, "-m", "gcs.cli", "agent", "--mission", "triangle", "--aircraft", name,
+        "--connect", f"udpin://{group.address}:{API_BASE + index}",
+        "--zenoh-connect", f"tcp/{group.hub_address}:{BUS_BASE + index}", "--clock", "realtime",
+        "--record", str(agents_dir / f"{name}.mcap"), "--summary-json", str(agents_dir / f"{name}.json"),
+        *duration,
+    ]  # fmt: skip
+    return net.start(group.role, argv, logs / f"{name}.log")
+
+
+def _rate(direction: dict[str, Any], started_unix: float, window: tuple[float, float]) -> float:
+    """Bytes/s of one direction over the window (whole seconds of the relay's per-second counts)."""
+    first, last = math.floor(window[0] - started_unix), math.ceil(window[1] - started_unix)
+    return sum(direction["bytes_per_second"][max(first, 0) : last]) / max(last - first, 1)
+
+
+def _figures(flight: dict[str, Any], wall_s: float, duration_s: float) -> dict[str, Any]:
+    relay, names, window = flight["relay"], flight["names"], flight["window"]
+    started = relay["started_unix"]
+    per_aircraft = {}
+    for name, (_, u), (_, t) in zip(names, relay["udp"].items(), relay["tcp"].items(), strict=True):
+        per_aircraft[name] = {
+            "mavlink_to_agent_B_s": round(_rate(u["to_target"], started, window)),
+            "mavlink_to_vehicle_B_s": round(_rate(u["to_source"], started, window)),
+            "bus_to_router_B_s": round(_rate(t["to_target"], started, window)),
+            "bus_to_agent_B_s": round(_rate(t["to_source"], started, window)),
+            "mavlink_datagrams": {d: u[d]["packets"] for d in ("to_target", "to_source")},
+            "mavlink_dropped": {d: u[d]["dropped"] for d in ("to_target", "to_source")},
+            "bus_stalls": {d: t[d]["stalls"] for d in ("to_target", "to_source")},
+        }
+    summary = flight["summary"] or {}
+    return {
+        "date_utc": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "mission": "triangle", "mission_duration_s": duration_s, "aircraft": len(names),
+        "mission_sim_time_s": summary.get("sim_time_s"), "flight_wall_time_s": summary.get("wall_time_s"),
+        "test_wall_time_s": round(wall_s, 1), "rate_window_s": round(window[1] - window[0], 1),
+        "rate_window": "first agent started to last agent exited",
+        "impairment": relay["settings"], "supervise_exit": flight["supervise_rc"],
+        "agent_exits": flight["agent_rcs"], "per_aircraft": per_aircraft,
+        "mavlink_loss_measured": _loss(relay["udp"].values()),
+        "bus_stall_fraction": _stall_fraction(relay["tcp"].values()),
+    }  # fmt: skip
+
+
+def _loss(routes) -> dict[str, float]:  # type: ignore[no-untyped-def]
+    out = {}
+    for d in ("to_target", "to_source"):
+        dropped, passed = sum(r[d]["dropped"] for r in routes), sum(r[d]["packets"] for r in routes)
+        out[d] = dropped / max(dropped + passed, 1)
+        out[f"{d}_datagrams"] = dropped + passed
+    return out
+
+
+def _stall_fraction(routes) -> dict[str, float]:  # type: ignore[no-untyped-def]
+    return {d: sum(r[d]["stalls"] for r in routes) / max(sum(r[d]["packets"] for r in routes), 1)
+            for d in ("to_target", "to_source")}  # fmt: skip
+
+
+def _write_bench(variant: str, figures: dict[str, Any]) -> None:
+    existing = json.loads(BENCH.read_text()) if BENCH.exists() else {}
+    existing[variant] = figures
+    existing["about"] = (
+        "tests/tools/test_netns_flight.py: the triangle across network namespaces through a user-space "
+        "relay; 'short' is its default run, 'full' GCS_NETNS_FULL=1 (the mission's own duration)"
+    )
+    BENCH.write_text(json.dumps(existing, indent=2) + "\n", encoding="utf-8")
+
+
+def test_the_triangle_flies_to_its_objectives_across_impaired_namespaces(tmp_path: Path):
+    if (reason := _netns_unavailable()) is not None:
+        pytest.skip(reason)
+    started = time.monotonic()
+    mission = load_mission("triangle")
+    duration_s = mission.duration_s if FULL else SHORT_DURATION_S
+    with star_network(["router", "fleet", *GROUPS]) as net:
+        flight = _fly(net, tmp_path, [] if FULL else ["--duration", str(SHORT_DURATION_S)])
+    figures = _figures(flight, time.monotonic() - started, duration_s)
+    _write_bench("full" if FULL else "short", figures)
+
+    logs = flight["logs"]
+    assert flight["supervise_rc"] == 0, (
+        f"gcs supervise exited {flight['supervise_rc']}; agents {flight['agent_rcs']}\n"
+        f"{_tail(logs / 'supervise.log', 60)}"
+    )
+    assert all(rc == 0 for rc in flight["agent_rcs"].values()), flight["agent_rcs"]
+    relay = flight["relay"]
+    for d, measured in figures["mavlink_loss_measured"].items():
+        if d.endswith("_datagrams"):
+            continue
+        n = figures["mavlink_loss_measured"][f"{d}_datagrams"]
+        assert n > 1000, (d, n)  # enough datagrams for the bound to mean something
+        assert abs(measured - LOSS) <= 4 * math.sqrt(LOSS * (1 - LOSS) / n), (d, measured, n)
+    for name, route in zip(flight["names"], relay["udp"].values(), strict=True):
+        assert route["to_target"]["packets"] > 0 and route["to_source"]["packets"] > 0, name
+    for name, route in zip(flight["names"], relay["tcp"].values(), strict=True):
+        assert route["to_target"]["bytes"] > 0 and route["to_source"]["bytes"] > 0, name
+        assert route["connections"] >= 1 and route["refused"] == 0, name
+    assert sum(figures["bus_stall_fraction"].values()) > 0  # the segments' losses held the bus up

@@ -1,0 +1,1 @@
+"""A flight across network namespaces: impairment relay, namespace topology, the mock fleet's process."""

@@ -38,7 +38,17 @@ class BusConfig:
                 {
                     "mode": self.mode,
                     "listen": {"endpoints": list(self.listen)},
-                    "connect": {"endpoints": list(self.connect)},
+                    # A router that went away is tried again every 0.2 s, then at most every
+                    # second (zenoh: from 1 s, doubling to 4 s): a router restarted within the
+                    # silent-peer bound (gcs.flight.silent_peers) must be met again within it.
+                    "connect": {
+                        "endpoints": list(self.connect),
+                        "retry": {
+                            "period_init_ms": 200,
+                            "period_max_ms": 1000,
+                            "period_increase_factor": 1.5,
+                        },
+                    },
                     # Multicast scouting would join 224.0.0.224 on every interface and gossip
                     # would spread our locators: neither may happen unless configured.
                     "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},

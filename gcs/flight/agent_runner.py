@@ -27,6 +27,7 @@ from gcs.flight.operator import OperatorInbox
 from gcs.flight.plan import flight_plan
 from gcs.flight.result import FlightResult, ProgressFn
 from gcs.flight.runner import FlyOptions, message_counts, mission_site, open_vehicle_link
+from gcs.flight.silent_peers import SilentPeerWatch
 from gcs.flight.zenoh_exchange import ZenohExchange
 from gcs.vehicle.driver import LockstepDriver, RealtimeDriver
 
@@ -74,11 +75,17 @@ async def fly_agent(opts: FlyOptions, aircraft: str, progress: ProgressFn | None
         agent = build_agents(mission, hierarchy, opts.law)[aircraft]
         peers = tuple(n for n in mission.agent_names if n != aircraft)
         guarded = (mission.safety.separation_guard and opts.separation_guard) or mission.geofence.bend
-        listens = tuple(dict.fromkeys((*agent.neighbours, *peers)))  # the guard and the spots: all
+        silent = SilentPeerWatch(
+            aircraft, mission.agent_names, mission.exogenous.name, hierarchy,
+            lambda n: exchange.latest(aircraft, n), mission.link.lost_after_s,
+        )  # fmt: skip
+        listens = tuple(
+            dict.fromkeys((*agent.neighbours, *silent.steers_by, *peers))
+        )  # the guard, spots: all
         exchange = ZenohExchange(session, {aircraft: listens}, LOCKSTEP_WAIT_S if opts.lockstep else 0.005)
         flight = FlightLoop(
             opts, hierarchy, {aircraft: agent}, duration, driver, vehicles, exchange, None, progress,
-            decisions=decisions, guard_peers=peers if guarded else (),
+            decisions=decisions, guard_peers=peers if guarded else (), silent_peers=silent,
         )  # fmt: skip
         flight.spot_inputs = _spots_from_the_bus(flight, exchange, aircraft, mission.agent_names)
         log.info("agent for %s on %s, bus %s", aircraft, opts.connect[0], session.config.connect)

@@ -44,12 +44,25 @@ def agent_args(settings: FlySettings, law: str) -> tuple[str, ...]:
     return tuple(args)
 
 
-def run_distributed(console: Console, mission: Mission, mission_ref: str, settings: FlySettings,
-                    router: str, verbose: bool = False) -> int:  # fmt: skip
+def run_distributed(
+    console: Console, mission: Mission, mission_ref: str, settings: FlySettings, router: str,
+    verbose: bool = False, kill_agent_at_s: dict[str, float] | None = None,
+    router_outage: tuple[float, float] | None = None,
+) -> int:  # fmt: skip
+    """Tests: `kill_agent_at_s`, these agents' processes SIGKILLed at these mission times;
+    `router_outage`, the router closed at a mission time for some seconds."""
     law = settings.laws[0]
     path = settings.log_path(mission, law)
     work = path.with_name(f"{path.stem}-agents")
-    launch = AgentLaunch(mission_ref, agent_args(settings, law), work, router, verbose)
+    launch = AgentLaunch(
+        mission_ref,
+        agent_args(settings, law),
+        work,
+        router,
+        verbose,
+        dict(kill_agent_at_s or {}),
+        router_outage,
+    )
     summary = asyncio.run(_flight(console, mission, law, settings, launch, path))
     return _verdict(console, mission, law, settings, summary, f"{path} (agents' own in {work})")
 

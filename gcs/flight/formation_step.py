@@ -66,14 +66,20 @@ def _kinematics(vehicles: dict[str, Vehicle], flying: set[str], frame: MissionFr
 
 
 def _peers_of_this_tick(
-    gathered: dict[str, dict[str, NeighbourState]], peers: tuple[str, ...], stamp_s: float
+    gathered: dict[str, dict[str, NeighbourState]], peers: tuple[str, ...], stamp_s: float, memory_s: float
 ) -> dict[str, Kinematics]:
-    """The peers heard from lately (in lockstep: this very tick; on the wall clock, where every
-    agent ticks at its own instant: within the bus's stale bound), in `peers`' order (the
-    mission's); the tick's record keeps them for `gcs replay`."""
+    """The peers heard from within `memory_s`, in `peers`' order (the mission's), each carried
+    at its last velocity from its state's stamp to this tick (in lockstep usually this very
+    tick's state: nothing to carry). A peer is kept clear of while the bus is out (a router
+    restarting) rather than dropped: blind, the guard let two aircraft come 0.17 m apart in a
+    1.5 s outage (2026-12-16). The tick's record keeps them for `gcs replay`."""
     states = {n: s for got in gathered.values() for n, s in got.items() if n in peers}
-    return {n: Kinematics(states[n].pos_m, states[n].vel_m_s) for n in peers
-            if n in states and not states[n].stale}  # fmt: skip
+    out = {}
+    for n in peers:
+        if n in states and (age := stamp_s - states[n].stamp_s) <= memory_s:
+            s = states[n]
+            out[n] = Kinematics(s.pos_m + s.vel_m_s * age if age > 0 else s.pos_m, s.vel_m_s)
+    return out
 
 
 async def formation_tick(
@@ -91,13 +97,15 @@ async def formation_tick(
     compensator: DisturbanceCompensator | None = None,
     guard: SeparationGuard | None = None,
     guard_peers: tuple[str, ...] = (),
+    guard_peer_memory_s: float = 0.0,
 ) -> TickResult:
     """Publish, gather, compute and hand each flying vehicle its attitude setpoint.
 
     l0 needs no one, so it computes first and publishes its current input (the leaders'
     feedforward); every other agent publishes its kinematics, then waits for its neighbours'
     states of this same tick, so a lockstep flight is deterministic. `guard_peers`: aircraft
-    flown by other processes (`gcs agent`) whose states of this tick the guard keeps clear of.
+    flown by other processes (`gcs agent`) whose states the guard keeps clear of, for up to
+    `guard_peer_memory_s` after the last one heard.
     """
     measured = _kinematics(vehicles, flying, frame)
     d_hat = None if compensator is None else compensator.update(measured, stamp_s)
@@ -127,7 +135,7 @@ async def formation_tick(
         seen.update(
             {a.name: {n: s for n, s in gathered[a.name].items() if n in a.neighbours} for a in others}
         )
-        peers = _peers_of_this_tick(gathered, guard_peers, stamp_s)
+        peers = _peers_of_this_tick(gathered, guard_peers, stamp_s, guard_peer_memory_s)
     else:
         seen.update(await exchange.gather_all(requests, stamp_s))
     outputs.update(agent_commands(others, t_mission_s, own, seen))  # leaders, followers: one call each

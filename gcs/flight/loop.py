@@ -35,6 +35,7 @@ from gcs.flight.preflight_gate import PreflightGate, Verdict, plan_failures
 from gcs.flight.result import FlightResult, ProgressFn
 from gcs.flight.separation_stage import SeparationGuard
 from gcs.flight.separation_watch import SeparationWatch
+from gcs.flight.silent_peers import SilentPeerWatch
 from gcs.flight.trace_builder import TraceBuilder
 from gcs.flight.truth_watch import TruthWatch
 from gcs.mission.model import Mission, Prediction
@@ -68,12 +69,13 @@ class FlightLoop:
         driver: Any, vehicles: dict[str, Vehicle], exchange: StateExchange, fleet: Any,
         progress: ProgressFn | None, truth: TruthWatch | None = None,
         decisions: FleetDecisions | None = None, guard_peers: tuple[str, ...] = (),
-        spot_inputs: SpotInputs | None = None,
+        spot_inputs: SpotInputs | None = None, silent_peers: SilentPeerWatch | None = None,
     ) -> None:  # fmt: skip
         """`decisions`: who arms and starts the fleet (`gcs.flight.fleet_orders`; default: this
         loop, which flies it all); `guard_peers`: aircraft flown by other processes that the
         separation guard keeps clear of; `spot_inputs`: where everyone is for the landing spots,
-        when other processes fly some (default: this loop's vehicles)."""
+        when other processes fly some (default: this loop's vehicles); `silent_peers`: the
+        aircraft flown elsewhere that this loop's steer by, landed on when silent."""
         mission: Mission = opts.mission
         self.opts, self.mission, self.agents = opts, mission, agents
         self.duration_s, self.driver, self.vehicles = duration_s, driver, vehicles
@@ -128,6 +130,7 @@ class FlightLoop:
         self.decisions = decisions or WholeFleet()
         self.guard_peers = guard_peers
         self.spot_inputs = spot_inputs
+        self.silent_peers = silent_peers
         self.last_tick: TickResult | None = None  # the mission's latest, and its time
         self.last_tick_s = 0.0
 
@@ -330,10 +333,11 @@ class FlightLoop:
         tick = await formation_tick(
             tau, t, self.agents, self.vehicles, flying, self.frame, self.exchange, self.limits,
             self.mission.yaw_ned_rad, self.last_u, self.predictor, self.compensator,
-            self.guard, self.guard_peers,
+            self.guard, self.guard_peers, self.mission.link.lost_after_s,
         )  # fmt: skip
         self.last_tick, self.last_tick_s = tick, t
         self._land_who_steers_by_the_lost(t)
+        self._land_if_a_peer_fell_silent(t)
         if tau >= self.duration_s or not flying:
             self._land_all()
             log.info("mission time %.1f s reached: landing", tau)
@@ -393,6 +397,20 @@ class FlightLoop:
                 spots = self._spots(steer_by)
                 for n in steer_by:
                     self.vehicles[n].request_land(spots.get(n))
+
+    def _land_if_a_peer_fell_silent(self, t: float) -> None:
+        """`gcs.flight.silent_peers`: an agent process lands if an aircraft it steers by is silent."""
+        watch, s = self.silent_peers, self.state
+        if watch is None or s.landing or s.mission_start_s is None:
+            return
+        found = watch.silent(t, s.mission_start_s)
+        if found is None:
+            return
+        name, silent_s = found
+        why = f"{name} silent on the bus for {silent_s:.1f} s"
+        log.warning("%s: %s lands", why, watch.aircraft)
+        self.flog.event(t, "land", watch.aircraft, why, silent=name)
+        self._land_all()
 
     def _land_all(self) -> None:
         spots = self._spots(list(self.vehicles))

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from gcs.bus.operator_channel import CommandServer
+from gcs.bus.router import ZenohRouter
 from gcs.bus.supervision import AgentStatus, OrderAck, StatusBoard, ask_all
 from gcs.bus.zenoh_bus import BusConfig, ZenohSession
 from gcs.flight.operator import Ack, OperatorInbox
@@ -111,6 +112,8 @@ class AgentLaunch:
     work_dir: Path
     router: str  # the router's endpoint, as the agents connect to it
     verbose: bool = False
+    kill_at_s: dict[str, float] = field(default_factory=dict)  # tests: SIGKILL this agent at mission time
+    router_outage: tuple[float, float] | None = None  # tests: the router down at mission time, for s
 
 
 async def supervise(
@@ -124,9 +127,7 @@ async def supervise(
     plan = flight_plan(mission)
     wall0 = time.perf_counter()
     async with contextlib.AsyncExitStack() as stack:
-        from gcs.bus.router import ZenohRouter
-
-        stack.enter_context(ZenohRouter(listen=[launch.router]))
+        router = stack.enter_context(ZenohRouter(listen=[launch.router]))
         bus = BusConfig(
             prefix=(opts.bus or BusConfig()).prefix, mode="client", listen=(), connect=(launch.router,)
         )
@@ -141,9 +142,59 @@ async def supervise(
         agents = [await _start_agent(launch, p.name, url) for p, url in zip(plan, fleet.urls, strict=True)]
         run = SupervisorRun(agents)
         stack.push_async_callback(_stop_agents, agents, run)
-        await _drive(run, board, session, bus.prefix, inbox, opts, stop, progress)
+        faults = [_Killer(run, launch.kill_at_s).check]
+        if launch.router_outage is not None:
+            faults.append(_Outage(run, router, *launch.router_outage).check)
+
+        def each_poll(st: dict[str, AgentStatus]) -> None:
+            for check in faults:
+                check(st)
+
+        await _drive(run, board, session, bus.prefix, inbox, opts, stop, progress, each_poll)
         run.wall_time_s = time.perf_counter() - wall0
         return run
+
+
+class _Outage:
+    """Tests: the router closed at a mission time and opened again some wall seconds later."""
+
+    def __init__(self, run: SupervisorRun, router: ZenohRouter, at_s: float, for_s: float) -> None:
+        self._run, self._router, self._at_s, self._for_s = run, router, at_s, for_s
+        self._down_since: float | None = None
+        self._done = False
+
+    def check(self, st: dict[str, AgentStatus]) -> None:
+        if self._done:
+            return
+        if self._down_since is None:
+            if any(
+                s.mission_start_s is not None and s.t_s - s.mission_start_s >= self._at_s for s in st.values()
+            ):
+                self._run.note(f"router down at mission time {self._at_s:g} s for {self._for_s:g} s (test)")
+                self._router.close()
+                self._down_since = time.monotonic()
+        elif time.monotonic() - self._down_since >= self._for_s:
+            self._router.open()
+            self._run.note("router up again (test)")
+            self._done = True
+
+
+class _Killer:
+    """Tests: an agent's process killed (SIGKILL, by its PID) at a mission time, as a companion
+    computer that dies in flight."""
+
+    def __init__(self, run: SupervisorRun, kill_at_s: dict[str, float]) -> None:
+        self._run, self._pending = run, dict(kill_at_s)
+
+    def check(self, st: dict[str, AgentStatus]) -> None:
+        for name, at in list(self._pending.items()):
+            s = st.get(name)
+            if s is not None and s.mission_start_s is not None and s.t_s - s.mission_start_s >= at:
+                agent = next(a for a in self._run.agents if a.name == name)
+                self._run.note(f"killing agent {name} (pid {agent.pid}) at mission time {at:g} s (test)")
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(agent.pid, signal.SIGKILL)
+                del self._pending[name]
 
 
 async def supervise_remote(
@@ -219,7 +270,7 @@ class _Phases:
 
 async def _drive(
     run: SupervisorRun, board: StatusBoard, session: ZenohSession, prefix: str, inbox: OperatorInbox,
-    opts: FlyOptions, stop: asyncio.Event, progress,  # type: ignore[no-untyped-def]
+    opts: FlyOptions, stop: asyncio.Event, progress, each_poll=None,  # type: ignore[no-untyped-def]
 ) -> None:  # fmt: skip
     names = [a.name for a in run.agents]
     stage = _Phases.GATE
@@ -233,6 +284,8 @@ async def _drive(
         for a in run.agents:
             a.observe(st.get(a.name))
         _report_exits(run, st)
+        if each_poll is not None:
+            each_poll(st)
         if progress is not None:
             progress(stage, st)
         if stop.is_set() and stage != _Phases.LANDING:

@@ -8,10 +8,12 @@ relay process in it (tools/netns_flight/relay.py) carries, impaired, one UDP rou
 MAVLink link (vehicle i <-> its agent) and one TCP route per agent's zenoh connection (agent <->
 router). The supervisor meets the router inside "router", unimpaired, as on one ground station.
 
-By default the mission is cut to SHORT_DURATION_S; GCS_NETNS_FULL=1 flies the whole triangle
-(40 s of mission, about 86 s in the air). The figures measured (rates per aircraft from the
-relay's counters, over the agents' lifetime) go to bench/netns_flight.json under "short" or
-"full". Root only, and `ip netns`: skipped without either.
+By default it flies the whole mission (40 s of mission, about two minutes from take-off to
+landing). GCS_NETNS_DURATION=S cuts the mission to S seconds; below about 30 s the triangle's
+objectives cannot hold (it settles within 20 s, then is judged over its last 10 s), so that is
+for measuring, not for passing. The figures (rates per aircraft from the relay's counters, over
+the agents' lifetime) go to bench/netns_flight.json, under "full" or "duration_<S>s". Root only,
+and `ip netns`: skipped without either.
 """
 
 from __future__ import annotations
@@ -29,18 +31,19 @@ from typing import Any
 
 import pytest
 
+from gcs.flight.objectives import failed_objectives
 from gcs.mission import load_mission
 from tools.netns_flight.netns import HUB, StarNetwork, star_network
 
-FULL = os.environ.get("GCS_NETNS_FULL") == "1"
-SHORT_DURATION_S = 10.0
-FLIGHT_BUDGET_S = 480.0 if FULL else 240.0  # the supervisor's whole run, on two shared cores
+DURATION_S = float(os.environ["GCS_NETNS_DURATION"]) if os.environ.get("GCS_NETNS_DURATION") else None
+FLIGHT_BUDGET_S = 210.0  # the supervisor's whole run, on two shared cores: about twice the flight
+MERGE_GRACE_S = 90.0
 LATENCY_MS, JITTER_MS, LOSS, SEED = 20.0, 10.0, 0.02, 1
 API_BASE, FLEET_BASE, BUS_BASE, ROUTER_PORT = 14540, 14580, 7450, 7447
 GROUPS = ("agents-a", "agents-b")
 BENCH = Path(__file__).resolve().parents[2] / "bench" / "netns_flight.json"
 
-pytestmark = [pytest.mark.xdist_group("netns"), pytest.mark.timeout(FLIGHT_BUDGET_S + 120)]
+pytestmark = [pytest.mark.xdist_group("netns"), pytest.mark.timeout(FLIGHT_BUDGET_S + 90)]
 
 
 def _netns_unavailable() -> str | None:
@@ -99,6 +102,9 @@ def _fly(net: StarNetwork, work: Path, duration: list[str]) -> dict[str, Any]:
     while supervise.poll() is None and time.monotonic() < deadline:
         if agents_ended is None and all(p.poll() is not None for p in agents.values()):
             agents_ended = time.time()
+            # An agent that died without reporting its aircraft down leaves the supervisor waiting
+            # for it: once every agent has ended, it has this long to merge and judge.
+            deadline = min(deadline, time.monotonic() + MERGE_GRACE_S)
         time.sleep(0.2)
     supervise_rc = net.stop(supervise)  # still running at the deadline: stopped, and a failure
     agents_ended = agents_ended or time.time()
@@ -157,29 +163,40 @@ def _rate(direction: dict[str, Any], started_unix: float, window: tuple[float, f
     return sum(direction["bytes_per_second"][max(first, 0) : last]) / max(last - first, 1)
 
 
+RATES = {"mavlink_to_agent_B_s": ("udp", "to_target"), "mavlink_to_vehicle_B_s": ("udp", "to_source"),
+         "bus_to_router_B_s": ("tcp", "to_target"), "bus_to_agent_B_s": ("tcp", "to_source")}  # fmt: skip
+
+
 def _figures(flight: dict[str, Any], wall_s: float, duration_s: float) -> dict[str, Any]:
     relay, names, window = flight["relay"], flight["names"], flight["window"]
-    started = relay["started_unix"]
+    routes = {kind: dict(zip(names, relay[kind].values(), strict=True)) for kind in ("udp", "tcp")}
     per_aircraft = {}
-    for name, (_, u), (_, t) in zip(names, relay["udp"].items(), relay["tcp"].items(), strict=True):
+    for name in names:
+        u, t = routes["udp"][name], routes["tcp"][name]
         per_aircraft[name] = {
-            "mavlink_to_agent_B_s": round(_rate(u["to_target"], started, window)),
-            "mavlink_to_vehicle_B_s": round(_rate(u["to_source"], started, window)),
-            "bus_to_router_B_s": round(_rate(t["to_target"], started, window)),
-            "bus_to_agent_B_s": round(_rate(t["to_source"], started, window)),
+            key: round(_rate(routes[kind][name][d], relay["started_unix"], window))
+            for key, (kind, d) in RATES.items()
+        } | {
             "mavlink_datagrams": {d: u[d]["packets"] for d in ("to_target", "to_source")},
             "mavlink_dropped": {d: u[d]["dropped"] for d in ("to_target", "to_source")},
             "bus_stalls": {d: t[d]["stalls"] for d in ("to_target", "to_source")},
         }
     summary = flight["summary"] or {}
+    failed = failed_objectives(load_mission("triangle"), summary) if summary else ["no summary written"]
     return {
         "date_utc": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "mission": "triangle", "mission_duration_s": duration_s, "aircraft": len(names),
-        "mission_sim_time_s": summary.get("sim_time_s"), "flight_wall_time_s": summary.get("wall_time_s"),
+        "formation_sim_time_s": summary.get("sim_time_s"),
+        "flight_sim_time_s": summary.get("flight_sim_time_s"),
+        "flight_wall_time_s": summary.get("wall_time_s"),
         "test_wall_time_s": round(wall_s, 1), "rate_window_s": round(window[1] - window[0], 1),
         "rate_window": "first agent started to last agent exited",
-        "impairment": relay["settings"], "supervise_exit": flight["supervise_rc"],
-        "agent_exits": flight["agent_rcs"], "per_aircraft": per_aircraft,
+        "impairment": relay["settings"], "relay_cpu_s": relay.get("cpu_s"),
+        "supervise_exit": flight["supervise_rc"], "agent_exits": flight["agent_rcs"],
+        "objectives_failed": failed, "geofence_breaches": summary.get("geofence_breaches"),
+        "mean_per_aircraft_B_s": {key: round(sum(a[key] for a in per_aircraft.values()) / len(names))
+                                  for key in RATES},
+        "per_aircraft": per_aircraft,
         "mavlink_loss_measured": _loss(relay["udp"].values()),
         "bus_stall_fraction": _stall_fraction(relay["tcp"].values()),
     }  # fmt: skip
@@ -204,7 +221,7 @@ def _write_bench(variant: str, figures: dict[str, Any]) -> None:
     existing[variant] = figures
     existing["about"] = (
         "tests/tools/test_netns_flight.py: the triangle across network namespaces through a user-space "
-        "relay; 'short' is its default run, 'full' GCS_NETNS_FULL=1 (the mission's own duration)"
+        "relay; 'full': the mission's own duration (the default), 'duration_<S>s': GCS_NETNS_DURATION=S"
     )
     BENCH.write_text(json.dumps(existing, indent=2) + "\n", encoding="utf-8")
 
@@ -214,11 +231,11 @@ def test_the_triangle_flies_to_its_objectives_across_impaired_namespaces(tmp_pat
         pytest.skip(reason)
     started = time.monotonic()
     mission = load_mission("triangle")
-    duration_s = mission.duration_s if FULL else SHORT_DURATION_S
+    duration = [] if DURATION_S is None else ["--duration", str(DURATION_S)]
     with star_network(["router", "fleet", *GROUPS]) as net:
-        flight = _fly(net, tmp_path, [] if FULL else ["--duration", str(SHORT_DURATION_S)])
-    figures = _figures(flight, time.monotonic() - started, duration_s)
-    _write_bench("full" if FULL else "short", figures)
+        flight = _fly(net, tmp_path, duration)
+    figures = _figures(flight, time.monotonic() - started, DURATION_S or mission.duration_s)
+    _write_bench("full" if DURATION_S is None else f"duration_{DURATION_S:g}s", figures)
 
     logs = flight["logs"]
     assert flight["supervise_rc"] == 0, (

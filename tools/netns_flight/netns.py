@@ -28,6 +28,7 @@ import secrets
 import signal
 import subprocess
 import threading
+import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -95,10 +96,21 @@ class StarNetwork:
         return proc.returncode
 
     def stop_all(self, timeout_s: float = STOP_TIMEOUT_S) -> None:
-        """Every started process still running, the last started first (the relay outlives
-        what it carries only if started first)."""
-        for proc in reversed(self.started):
-            self.stop(proc, timeout_s)
+        """Every started process still running: SIGTERM to all, SIGKILL to those still running
+        `timeout_s` later, so the clean-up takes one timeout, not one per process."""
+        running = [p for p in self.started if p.poll() is None]
+        for proc in running:
+            with contextlib.suppress(ProcessLookupError):
+                proc.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + timeout_s
+        for proc in running:
+            try:
+                proc.wait(max(deadline - time.monotonic(), 0.0))
+            except subprocess.TimeoutExpired:
+                log.warning("pid %d did not stop within %.0f s: SIGKILL", proc.pid, timeout_s)
+                with contextlib.suppress(ProcessLookupError):
+                    proc.kill()
+                proc.wait()
 
 
 def _die_with_parent() -> None:

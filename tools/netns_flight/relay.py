@@ -34,6 +34,7 @@ import json
 import logging
 import math
 import random
+import resource
 import signal
 import time
 from collections.abc import Callable
@@ -349,6 +350,7 @@ class Relay:
 
     def stats(self) -> dict[str, Any]:
         imp = self.impairment
+        usage = resource.getrusage(resource.RUSAGE_SELF)
         settings = {
             "latency_ms": imp.latency_s * 1e3, "jitter_ms": imp.jitter_s * 1e3, "loss": imp.loss,
             "seed": self.seed, "one_way": True, "tcp_retransmit_ms": imp.stall_s * 1e3,
@@ -358,6 +360,8 @@ class Relay:
             "settings": settings,
             "started_unix": self.started_unix,
             "written_unix": time.time(),
+            # Its own CPU: a relay short of it would add delay that is not the impairment's.
+            "cpu_s": round(usage.ru_utime + usage.ru_stime, 2),
             "udp": {str(u.route): u.stats() for u in self.udp},
             "tcp": {str(t.route): t.stats() for t in self.tcp},
         }

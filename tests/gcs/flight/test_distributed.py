@@ -167,3 +167,72 @@ def test_the_merged_record_holds_the_fleets_events_once_and_its_verdict(distribu
     assert kinds.count("mission_start") == 1  # every agent recorded it: kept once
     verdicts = [k for k in kinds if k in ("objective_failed", "objectives_met")]
     assert verdicts and (distributed_flight["rc"] == 0) == (verdicts == ["objectives_met"])
+
+
+def test_an_agent_killed_in_flight_its_follower_lands_the_rest_fly_on(tmp_path: Path):
+    """SIGKILL l1's agent at mission time 1 s: l1's vehicle is left to its failsafe, f1_1 (which
+    steers by l1) lands once l1 has been silent for [link] lost_after_s, l0 flies its mission to
+    the end; the supervisor names the dead agent; the merged record replays exactly."""
+    from rich.console import Console
+
+    from gcs.flight.distributed_session import run_distributed
+    from gcs.flight.session import FlySettings
+
+    mission_path = tmp_path / "three.toml"
+    mission_path.write_text(generate_mission_toml(1, 1))
+    mission = load_mission(str(mission_path))
+    record, summary = tmp_path / "kill.mcap", tmp_path / "kill.json"
+    settings = FlySettings(
+        duration_s=8.0, record=record, summary_json=summary, api_base_port=free_port_run(3),
+        fleet_base_port=free_port_run(3), qgc_link=False,
+    )  # fmt: skip
+    router = f"tcp/127.0.0.1:{_free_tcp_port()}"
+    rc = run_distributed(Console(), mission, str(mission_path), settings, router, kill_agent_at_s={"l1": 1.0})
+    s = json.loads(summary.read_text())
+    assert rc == 1  # l1 never landed under its agent: an objective failed, said so
+    assert s["phases"]["l0"] == "done" and s["phases"]["f1_1"] == "done"
+    assert s["distributed"]["agents"]["l1"]["exit_code"] == -9
+    assert "exit code -9" in s["errors"]["l1"]
+    assert any("agent l1" in e and "exit code -9" in e for e in s["distributed"]["events"])
+    lands = {}
+    for m in read_messages(record):
+        e = json.loads(m.data) if m.topic == "/events" else None
+        if e and e["kind"] in ("land", "mission_start"):
+            lands[e["vehicle"] or e["kind"]] = (e["t_s"], e["detail"])
+    start = lands["mission_start"][0]
+    t_f, why = lands["f1_1"]
+    assert why.startswith("l1 silent on the bus") and 3.9 < t_f - start < 4.5  # killed at 1 s, lost after 3 s
+    t_end, why_end = lands["land"]  # the fleet-wide one: l0 flew on to the mission's end
+    assert why_end == "mission time reached" and abs(t_end - start - 8.0) < 0.05
+    assert replay(record).largest == 0.0
+
+
+def test_a_router_restarted_within_the_silent_bound_loses_nobody(tmp_path: Path):
+    """The router down 1.5 s in the mission (on the wall clock, as a real field's would be):
+    agents fly on their last states, the clients meet the restarted router again and nobody
+    lands early; the merged record still replays exactly."""
+    from rich.console import Console
+
+    from gcs.flight.distributed_session import run_distributed
+    from gcs.flight.session import FlySettings
+
+    mission_path = tmp_path / "three.toml"
+    mission_path.write_text(generate_mission_toml(1, 1))
+    mission = load_mission(str(mission_path))
+    record, summary = tmp_path / "outage.mcap", tmp_path / "outage.json"
+    settings = FlySettings(
+        lockstep=False, duration_s=5.0, record=record, summary_json=summary,
+        api_base_port=free_port_run(3), fleet_base_port=free_port_run(3), qgc_link=False,
+    )  # fmt: skip
+    router = f"tcp/127.0.0.1:{_free_tcp_port()}"
+    run_distributed(Console(), mission, str(mission_path), settings, router, router_outage=(1.5, 1.5))
+    s = json.loads(summary.read_text())
+    assert any("router down" in e for e in s["distributed"]["events"])
+    assert any("router up again" in e for e in s["distributed"]["events"])
+    assert s["phases"] == {"l0": "done", "l1": "done", "f1_1": "done"}
+    details = [json.loads(m.data)["detail"] for m in read_messages(record) if m.topic == "/events"]
+    assert not [d for d in details if "silent on the bus" in d]  # nobody taken for lost
+    # Not asserted: the separation. Through an outage the guard keeps clear of where the others
+    # were last heard, carried at their velocity; in the l0/l1 crossing that is not enough
+    # (measured 0.275 and 0.545 m, docs/deployment.md).
+    assert replay(record).largest == 0.0

@@ -61,10 +61,14 @@ def send_command(
     try:
         # A query sent before the session has met the flight's peer, and learnt its queryable,
         # reaches nobody: wait for the peer, then for its declarations.
+        # ... a peer (`gcs fly`), or the router a distributed flight's supervisor is met at
+        def met() -> bool:
+            return bool(list(session.info.peers_zid()) or list(session.info.routers_zid()))
+
         deadline = time.monotonic() + timeout_s
-        while not list(session.info.peers_zid()) and time.monotonic() < deadline:
+        while not met() and time.monotonic() < deadline:
             time.sleep(0.02)
-        if not list(session.info.peers_zid()):
+        if not met():
             return None
         time.sleep(DECLARATIONS_S)
         for reply in session.get(command_key(config.prefix, mission), payload=command, timeout=timeout_s):

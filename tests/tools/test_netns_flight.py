@@ -202,12 +202,11 @@ def _figures(flight: dict[str, Any], wall_s: float, duration_s: float) -> dict[s
     }  # fmt: skip
 
 
-def _loss(routes) -> dict[str, float]:  # type: ignore[no-untyped-def]
+def _loss(routes) -> dict[str, dict[str, float]]:  # type: ignore[no-untyped-def]
     out = {}
     for d in ("to_target", "to_source"):
         dropped, passed = sum(r[d]["dropped"] for r in routes), sum(r[d]["packets"] for r in routes)
-        out[d] = dropped / max(dropped + passed, 1)
-        out[f"{d}_datagrams"] = dropped + passed
+        out[d] = {"fraction": dropped / max(dropped + passed, 1), "datagrams": dropped + passed}
     return out
 
 
@@ -237,22 +236,20 @@ def test_the_triangle_flies_to_its_objectives_across_impaired_namespaces(tmp_pat
     figures = _figures(flight, time.monotonic() - started, DURATION_S or mission.duration_s)
     _write_bench("full" if DURATION_S is None else f"duration_{DURATION_S:g}s", figures)
 
-    logs = flight["logs"]
-    assert flight["supervise_rc"] == 0, (
-        f"gcs supervise exited {flight['supervise_rc']}; agents {flight['agent_rcs']}\n"
-        f"{_tail(logs / 'supervise.log', 60)}"
-    )
-    assert all(rc == 0 for rc in flight["agent_rcs"].values()), flight["agent_rcs"]
-    relay = flight["relay"]
-    for d, measured in figures["mavlink_loss_measured"].items():
-        if d.endswith("_datagrams"):
-            continue
-        n = figures["mavlink_loss_measured"][f"{d}_datagrams"]
+    relay = flight["relay"]  # the network first: a flight judged on a relay that did not work means nothing
+    for d, loss in figures["mavlink_loss_measured"].items():
+        n = loss["datagrams"]
         assert n > 1000, (d, n)  # enough datagrams for the bound to mean something
-        assert abs(measured - LOSS) <= 4 * math.sqrt(LOSS * (1 - LOSS) / n), (d, measured, n)
+        assert abs(loss["fraction"] - LOSS) <= 4 * math.sqrt(LOSS * (1 - LOSS) / n), (d, loss)
     for name, route in zip(flight["names"], relay["udp"].values(), strict=True):
         assert route["to_target"]["packets"] > 0 and route["to_source"]["packets"] > 0, name
     for name, route in zip(flight["names"], relay["tcp"].values(), strict=True):
         assert route["to_target"]["bytes"] > 0 and route["to_source"]["bytes"] > 0, name
         assert route["connections"] >= 1 and route["refused"] == 0, name
     assert sum(figures["bus_stall_fraction"].values()) > 0  # the segments' losses held the bus up
+    logs = flight["logs"]
+    assert flight["supervise_rc"] == 0, (
+        f"gcs supervise exited {flight['supervise_rc']}: {figures['objectives_failed']}; "
+        f"agents {flight['agent_rcs']}\n{_tail(logs / 'supervise.log', 60)}"
+    )
+    assert all(rc == 0 for rc in flight["agent_rcs"].values()), flight["agent_rcs"]

@@ -274,10 +274,10 @@ def fly_command(
     if distributed:
         from gcs.flight.distributed_session import run_distributed
 
-        if compare or connect or autopilot != "mock":
+        if compare or connect or positioning != "gps":
             _fail(
-                "--distributed flies the built-in mock fleet, one law: "
-                "not with --compare, --connect or px4-sih"
+                "--distributed starts its own vehicles (the mock fleet or PX4 SIH) and flies one law: "
+                "not with --compare, --connect or --positioning mocap"
             )
         raise typer.Exit(run_distributed(console, m, mission, settings, bus.listen[0], verbose))
     raise typer.Exit(run_fly(console, m, settings))

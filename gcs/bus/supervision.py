@@ -48,6 +48,8 @@ class AgentStatus:
     mission_start_s: float | None = None
     pid: int = 0
     host: str = ""
+    link_quality: float | None = None  # its MAVLink link's (gcs.vehicle.link_quality)
+    guard_ticks: int = 0  # ticks its separation guard changed its command
 
     def encode(self) -> bytes:
         return json.dumps(asdict(self)).encode()

@@ -12,7 +12,10 @@ from pathlib import Path
 from typing import Any
 
 from rich.console import Console
+from rich.live import Live
+from rich.table import Table
 
+from gcs.bus.supervision import AgentStatus
 from gcs.flight.fleet_summary import fleet_summary
 from gcs.flight.objectives import failed_objectives
 from gcs.flight.session import FlySettings, flight_metadata, summary_table
@@ -93,20 +96,35 @@ async def _flight(
         loop.add_signal_handler(sig, stop.set)
     opts = settings.options(mission, law, None, stop)
     try:
-        with console.status("distributed: starting") as status:
+        with Live(
+            fleet_table("starting", {}, mission.agent_names), console=console, refresh_per_second=4
+        ) as live:
 
-            def progress(stage: str, statuses: dict[str, Any]) -> None:
-                counts: dict[str, int] = {}
-                for s in statuses.values():
-                    counts[s.phase] = counts.get(s.phase, 0) + 1
-                shown = ", ".join(f"{k} {n}" for k, n in sorted(counts.items()))
-                status.update(f"distributed ({stage}): {shown or 'agents starting'}")
+            def progress(stage: str, statuses: dict[str, AgentStatus]) -> None:
+                live.update(fleet_table(stage, statuses, mission.agent_names))
 
             run = await supervise(opts, launch, stop, progress)
     finally:
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.remove_signal_handler(sig)
     return _judged(mission, law, settings, run, path, stop.is_set())
+
+
+def fleet_table(stage: str, statuses: dict[str, AgentStatus], names: tuple[str, ...]) -> Table:
+    """The supervisor's live view: one row per aircraft, as its agent last reported."""
+    table = Table(title=f"distributed flight: {stage}", title_justify="left")
+    for column in ("aircraft", "phase", "pre-flight", "mission τ", "link", "guard ticks", "agent"):
+        table.add_column(column, justify="left" if column in ("aircraft", "phase", "agent") else "right")
+    for name in names:
+        s = statuses.get(name)
+        if s is None:
+            table.add_row(name, "[dim]not heard[/dim]", "", "", "", "", "")
+            continue
+        tau = "" if s.mission_start_s is None else f"{s.t_s - s.mission_start_s:.1f} s"
+        link = "" if s.link_quality is None else f"{s.link_quality:.0%}"
+        phase = f"[red]{s.phase}[/red]" if s.phase in ("failed", "lost", "unseen") else s.phase
+        table.add_row(name, phase, s.gate, tau, link, str(s.guard_ticks), f"{s.pid}@{s.host}")
+    return table
 
 
 def run_supervise(console: Console, mission: Mission, settings: FlySettings, router: str,
@@ -122,7 +140,13 @@ def run_supervise(console: Console, mission: Mission, settings: FlySettings, rou
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.add_signal_handler(sig, stop.set)
         try:
-            run = await supervise_remote(settings.options(mission, law, None, stop), router, agents_dir, stop)
+            with Live(fleet_table("waiting for agents", {}, mission.agent_names), console=console) as live:
+
+                def progress(stage: str, statuses: dict[str, AgentStatus]) -> None:
+                    live.update(fleet_table(stage, statuses, mission.agent_names))
+
+                opts = settings.options(mission, law, None, stop)
+                run = await supervise_remote(opts, router, agents_dir, stop, progress)
         finally:
             for sig in (signal.SIGINT, signal.SIGTERM):
                 loop.remove_signal_handler(sig)

@@ -45,7 +45,8 @@ class FleetDecisions(Protocol):
         ...
 
     def report(self, t_s: float, vehicles: dict[str, Vehicle], gate: str, failures: list[str],
-               mission_start_s: float | None) -> None:  # fmt: skip
+               mission_start_s: float | None, link_quality: float | None = None,
+               guard_ticks: int = 0) -> None:  # fmt: skip
         """Once a period, after the period's tick."""
         ...
 
@@ -60,7 +61,8 @@ class WholeFleet:
         return t_s
 
     def report(self, t_s: float, vehicles: dict[str, Vehicle], gate: str, failures: list[str],
-               mission_start_s: float | None) -> None:  # fmt: skip
+               mission_start_s: float | None, link_quality: float | None = None,
+               guard_ticks: int = 0) -> None:  # fmt: skip
         return None
 
 
@@ -126,7 +128,8 @@ class Supervised:
         return start
 
     def report(self, t_s: float, vehicles: dict[str, Vehicle], gate: str, failures: list[str],
-               mission_start_s: float | None) -> None:  # fmt: skip
+               mission_start_s: float | None, link_quality: float | None = None,
+               guard_ticks: int = 0) -> None:  # fmt: skip
         if self.publish is None:
             return
         v = vehicles[self.aircraft]
@@ -137,4 +140,5 @@ class Supervised:
         self.publish(AgentStatus(
             self.aircraft, t_s, v.phase.value, gate, tuple(failures),
             None if v.error is None else str(v.error), mission_start_s, self._pid, self._host,
+            link_quality, guard_ticks,
         ))  # fmt: skip

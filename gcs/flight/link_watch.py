@@ -48,6 +48,11 @@ class LinkWatch:
                 log.info("vehicle %s: %s", name, text)
             self._flog.event(t_s, "link", name, text, quality=round(change.quality, 4))
 
+    def quality(self, name: str) -> float | None:
+        """The link's latest quality (None: not measured yet)."""
+        q = self._quality.get(name)
+        return None if q is None else q.quality
+
     @property
     def degraded(self) -> list[str]:
         return [n for n, q in self._quality.items() if q.degraded]

@@ -233,7 +233,9 @@ class FlightLoop:
     def _report(self, t: float) -> None:
         gate = "off" if self.gate is None else self.gate.verdict.value
         failures = [] if self.gate is None else [str(f) for f in self.gate.failures]
-        self.decisions.report(t, self.vehicles, gate, failures, self.state.mission_start_s)
+        quality = self.link_watch.quality(self._names[0]) if len(self._names) == 1 else None
+        guarded = 0 if self.guard is None else self.guard.counts.ticks
+        self.decisions.report(t, self.vehicles, gate, failures, self.state.mission_start_s, quality, guarded)
 
     def _through_the_gate(self, t: float) -> None:
         """`gcs.flight.preflight_gate`: all arm together once every check passed; a failed

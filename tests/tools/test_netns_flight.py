@@ -18,6 +18,7 @@ and `ip netns`: skipped without either.
 
 from __future__ import annotations
 
+import contextlib
 import datetime
 import json
 import math
@@ -77,7 +78,7 @@ def _fly(net: StarNetwork, work: Path, duration: list[str]) -> dict[str, Any]:
     agents_dir, logs = work / "agents", work / "logs"
     agents_dir.mkdir()
     logs.mkdir()
-    router_url = _start_router(net, logs)
+    router_url, router_proc = _start_router(net, logs)
     stats = work / "relay-stats.json"
     relay = _start_relay(net, len(names), stats, logs)
     fleet = net.leaves["fleet"]
@@ -86,7 +87,7 @@ def _fly(net: StarNetwork, work: Path, duration: list[str]) -> dict[str, Any]:
         "--bind", fleet.address, "--api-base-port", str(API_BASE), "--fleet-base-port", str(FLEET_BASE),
         "--seed", str(SEED),
     ]  # fmt: skip
-    net.start("fleet", [sys.executable, *fleet_argv], logs / "fleet.log")
+    fleet_proc = net.start("fleet", [sys.executable, *fleet_argv], logs / "fleet.log")
     agents_started = time.time()
     agents = {name: _start_agent(net, i, name, agents_dir, duration, logs) for i, name in enumerate(names)}
     summary = work / "summary.json"
@@ -99,7 +100,11 @@ def _fly(net: StarNetwork, work: Path, duration: list[str]) -> dict[str, Any]:
 
     agents_ended = None
     deadline = time.monotonic() + FLIGHT_BUDGET_S
+    cpu = _CpuSampler(
+        {"router": router_proc, "relay": relay, "fleet": fleet_proc, **agents, "supervise": supervise}
+    )
     while supervise.poll() is None and time.monotonic() < deadline:
+        cpu.sample()
         if agents_ended is None and all(p.poll() is not None for p in agents.values()):
             agents_ended = time.time()
             # An agent that died without reporting its aircraft down leaves the supervisor waiting
@@ -113,16 +118,32 @@ def _fly(net: StarNetwork, work: Path, duration: list[str]) -> dict[str, Any]:
     return {
         "names": names, "supervise_rc": supervise_rc, "agent_rcs": agent_rcs, "logs": logs,
         "window": (agents_started, agents_ended), "relay": json.loads(stats.read_text()),
-        "summary": json.loads(summary.read_text()) if summary.exists() else None,
+        "summary": json.loads(summary.read_text()) if summary.exists() else None, "cpu_s": cpu.seconds,
     }  # fmt: skip
 
 
-def _start_router(net: StarNetwork, logs: Path) -> str:
+class _CpuSampler:
+    """Each process's CPU time (user + system), last seen while it ran: on two cores, whether the
+    flight had the CPU it needed to keep real time."""
+
+    def __init__(self, procs: dict[str, subprocess.Popen[bytes]]) -> None:
+        self.procs = procs
+        self.seconds: dict[str, float] = {}
+        self._tick = os.sysconf("SC_CLK_TCK")
+
+    def sample(self) -> None:
+        for name, proc in self.procs.items():
+            with contextlib.suppress(OSError, IndexError, ValueError):
+                fields = Path(f"/proc/{proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
+                self.seconds[name] = round((int(fields[11]) + int(fields[12])) / self._tick, 2)
+
+
+def _start_router(net: StarNetwork, logs: Path) -> tuple[str, subprocess.Popen[bytes]]:
     url = f"tcp/{net.leaves['router'].address}:{ROUTER_PORT}"
     log = logs / "router.log"
     proc = net.start("router", [sys.executable, "-m", "gcs.cli", "router", "--listen", url], log)
     _wait_for("router", lambda: "listening on" in log.read_text(), proc, log, 30)
-    return url
+    return url, proc
 
 
 def _start_relay(net: StarNetwork, aircraft: int, stats: Path, logs: Path) -> subprocess.Popen[bytes]:
@@ -191,7 +212,8 @@ def _figures(flight: dict[str, Any], wall_s: float, duration_s: float) -> dict[s
         "flight_wall_time_s": summary.get("wall_time_s"),
         "test_wall_time_s": round(wall_s, 1), "rate_window_s": round(window[1] - window[0], 1),
         "rate_window": "first agent started to last agent exited",
-        "impairment": relay["settings"], "relay_cpu_s": relay.get("cpu_s"),
+        "impairment": relay["settings"], "cpu_s": flight["cpu_s"],
+        "cpu_cores_mean": round(sum(flight["cpu_s"].values()) / max(window[1] - window[0], 1.0), 2),
         "supervise_exit": flight["supervise_rc"], "agent_exits": flight["agent_rcs"],
         "objectives_failed": failed, "geofence_breaches": summary.get("geofence_breaches"),
         "mean_per_aircraft_B_s": {key: round(sum(a[key] for a in per_aircraft.values()) / len(names))

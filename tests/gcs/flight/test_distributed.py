@@ -201,7 +201,10 @@ def test_an_agent_killed_in_flight_its_follower_lands_the_rest_fly_on(tmp_path: 
             lands[e["vehicle"] or e["kind"]] = (e["t_s"], e["detail"])
     start = lands["mission_start"][0]
     t_f, why = lands["f1_1"]
-    assert why.startswith("l1 silent on the bus") and 3.9 < t_f - start < 4.5  # killed at 1 s, lost after 3 s
+    l1_last = max(t.t_s for t in read_ticks(record) if any(a.name == "l1" for a in t.agents))
+    # killed once its status said 1 s; its recorder's last batch (50 ms of wall) may be lost with it
+    assert l1_last - start >= 0.5
+    assert why.startswith("l1 silent on the bus") and 2.7 < t_f - l1_last < 3.2, (t_f, l1_last)  # 3 s
     t_end, why_end = lands["land"]  # the fleet-wide one: l0 flew on to the mission's end
     assert why_end == "mission time reached" and abs(t_end - start - 8.0) < 0.05
     assert replay(record).largest == 0.0

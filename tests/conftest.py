@@ -22,9 +22,20 @@ def px4_sih_dir() -> Path:
         pytest.skip(str(exc))
 
 
+WALL_CLOCK_GROUP = "wall-clock"
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line(
+        "markers", "wall_clock: flies on the wall clock with many processes (run one at a time)"
+    )
+
+
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Under pytest-xdist, every test that starts PX4 SIH runs on the same worker, one after
-    another: the instances of two such tests would otherwise share PX4's ports and the cores."""
+    """Under pytest-xdist, every test that starts PX4 SIH, or flies many processes on the wall
+    clock (`wall_clock`), runs on the same worker, one after another: PX4's instances of two
+    such tests would share its ports, and two such flights the cores, each starving the other's
+    real-time loop (a PX4 SIH flight beside the namespaced distributed one lost all its links)."""
     for item in items:
-        if "px4_sih_dir" in getattr(item, "fixturenames", ()):
-            item.add_marker(pytest.mark.xdist_group("px4-sih"))
+        if "px4_sih_dir" in getattr(item, "fixturenames", ()) or item.get_closest_marker("wall_clock"):
+            item.add_marker(pytest.mark.xdist_group(WALL_CLOCK_GROUP))

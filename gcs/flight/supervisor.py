@@ -72,21 +72,27 @@ class AgentProcess:
 @dataclass
 class RemoteAgent:
     """An agent someone else started (`gcs supervise`): it has ended when it reports its
-    aircraft down for good; its exit code is not known here."""
+    aircraft down for good, or has said nothing for `gone_after_s` (never started, or its
+    computer died); its exit code is not known here."""
 
     name: str
     record: Path
     summary: Path
+    gone_after_s: float = 60.0
     log: Path | None = None
     reported_exit: bool = False
     pid: int = 0
     exit_code: int | None = None
     ended: bool = False
+    _heard_s: float = field(default_factory=time.monotonic)
+    _last: AgentStatus | None = None
 
     def observe(self, status: AgentStatus | None) -> None:
-        if status is not None:
-            self.pid = status.pid
-            self.ended = status.phase in TERMINAL
+        now = time.monotonic()
+        if status is not None and status is not self._last:
+            self._last, self._heard_s, self.pid = status, now, status.pid
+        terminal = self._last is not None and self._last.phase in TERMINAL
+        self.ended = terminal or now - self._heard_s > self.gone_after_s
 
 
 @dataclass
@@ -215,8 +221,9 @@ async def supervise_remote(
         server = CommandServer(session, opts.mission.name, inbox)
         try:
             names = opts.mission.agent_names
+            silent_s = opts.discovery_timeout_s + 30.0  # as long as a start-up may take, and then some
             run = SupervisorRun(
-                [RemoteAgent(n, agents_dir / f"{n}.mcap", agents_dir / f"{n}.json") for n in names]
+                [RemoteAgent(n, agents_dir / f"{n}.mcap", agents_dir / f"{n}.json", silent_s) for n in names]
             )
             await _drive(run, board, session, prefix, inbox, opts, stop, progress)
         finally:

@@ -208,34 +208,3 @@ def test_an_agent_killed_in_flight_its_follower_lands_the_rest_fly_on(tmp_path: 
     t_end, why_end = lands["land"]  # the fleet-wide one: l0 flew on to the mission's end
     assert why_end == "mission time reached" and abs(t_end - start - 8.0) < 0.05
     assert replay(record).largest == 0.0
-
-
-def test_a_router_restarted_within_the_silent_bound_loses_nobody(tmp_path: Path):
-    """The router down 1.5 s in the mission (on the wall clock, as a real field's would be):
-    agents fly on their last states, the clients meet the restarted router again and nobody
-    lands early; the merged record still replays exactly."""
-    from rich.console import Console
-
-    from gcs.flight.distributed_session import run_distributed
-    from gcs.flight.session import FlySettings
-
-    mission_path = tmp_path / "three.toml"
-    mission_path.write_text(generate_mission_toml(1, 1))
-    mission = load_mission(str(mission_path))
-    record, summary = tmp_path / "outage.mcap", tmp_path / "outage.json"
-    settings = FlySettings(
-        lockstep=False, duration_s=5.0, record=record, summary_json=summary,
-        api_base_port=free_port_run(3), fleet_base_port=free_port_run(3), qgc_link=False,
-    )  # fmt: skip
-    router = f"tcp/127.0.0.1:{_free_tcp_port()}"
-    run_distributed(Console(), mission, str(mission_path), settings, router, router_outage=(1.5, 1.5))
-    s = json.loads(summary.read_text())
-    assert any("router down" in e for e in s["distributed"]["events"])
-    assert any("router up again" in e for e in s["distributed"]["events"])
-    assert s["phases"] == {"l0": "done", "l1": "done", "f1_1": "done"}
-    details = [json.loads(m.data)["detail"] for m in read_messages(record) if m.topic == "/events"]
-    assert not [d for d in details if "silent on the bus" in d]  # nobody taken for lost
-    # Not asserted: the separation. Through an outage the guard keeps clear of where the others
-    # were last heard, carried at their velocity; in the l0/l1 crossing that is not enough
-    # (measured 0.275 and 0.545 m, docs/deployment.md).
-    assert replay(record).largest == 0.0

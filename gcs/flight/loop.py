@@ -366,8 +366,9 @@ class FlightLoop:
             self.flog.event(t, "land", None, why)
             self._land_all()
             return
+        # those flown here (an agent process flies one; the others hear of it by its silence)
         landing = [name, *(n for n in dependents(name, self.mission.exogenous.name, self._hierarchy)
-                           if not self.vehicles[n].phase.terminal)]  # fmt: skip
+                           if n in self.vehicles and not self.vehicles[n].phase.terminal)]  # fmt: skip
         log.warning("%s: landing %s", why, ", ".join(landing))
         self.flog.event(t, "land", None, why, vehicles=landing)
         spots = self._spots(landing)
@@ -392,7 +393,7 @@ class FlightLoop:
                 continue
             self._losses_seen.add(name)
             steer_by = [n for n in dependents(name, self.mission.exogenous.name, self._hierarchy)
-                        if not self.vehicles[n].phase.terminal]  # fmt: skip
+                        if n in self.vehicles and not self.vehicles[n].phase.terminal]  # fmt: skip
             if steer_by:
                 log.warning("%s lost: landing %s, which steer by it", name, ", ".join(steer_by))
                 self.flog.event(t, "land", None, f"{name} lost: its dependents land", vehicles=steer_by)

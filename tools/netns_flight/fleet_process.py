@@ -15,6 +15,7 @@ import argparse
 import asyncio
 import logging
 import signal
+import time
 
 from gcs.autopilot.mock import mission_fleet
 from gcs.flight.plan import flight_plan
@@ -34,6 +35,7 @@ async def run_fleet(args: argparse.Namespace) -> None:
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, stop.set)
+    started = time.monotonic()
     async with fleet:
         log.info("%d vehicles of %s on %s:%d+, sending to %s:%d+", len(plan), mission.name, args.bind,
                  args.fleet_base_port, args.host, args.api_base_port)  # fmt: skip
@@ -47,7 +49,10 @@ async def run_fleet(args: argparse.Namespace) -> None:
         finally:
             for task in (stopped, crashed):
                 task.cancel()
-    log.info("fleet stopped at simulated %.1f s", fleet.sim_time_s)
+    # Starved of CPU, the simulation falls behind the wall clock and never catches up: the
+    # difference is the time its vehicles stood still while their agents' clocks ran on.
+    log.info("fleet stopped at simulated %.1f s after %.1f s of wall clock", fleet.sim_time_s,
+             time.monotonic() - started)  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:

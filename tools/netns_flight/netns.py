@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import functools
 import logging
 import os
 import re
@@ -66,16 +67,19 @@ class StarNetwork:
         return self.hub if where == HUB else self.leaves[where].namespace
 
     def start(
-        self, where: str, argv: Sequence[str], log_path: Path, env: dict[str, str] | None = None
-    ) -> subprocess.Popen[bytes]:
+        self, where: str, argv: Sequence[str], log_path: Path, env: dict[str, str] | None = None,
+        nice: int = 0,
+    ) -> subprocess.Popen[bytes]:  # fmt: skip
         """Run `argv` in the namespace of `where` (a leaf's role, or "relay": the hub), its output
-        to `log_path`; in a session of its own, so the terminal's Ctrl-C reaches only this
-        process, which then stops it in order."""
+        to `log_path`, at scheduling priority `nice`; in a session of its own, so the terminal's
+        Ctrl-C reaches only this process, which then stops it in order."""
+        # Wide lines for Rich's log handler: a log file is read whole, not in an 80-column terminal.
+        env = {**os.environ, "COLUMNS": "200"} if env is None else env
         with log_path.open("wb") as out:
             proc = subprocess.Popen(
                 ["ip", "netns", "exec", self.namespace(where), *argv], stdin=subprocess.DEVNULL,
                 stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True,
-                preexec_fn=_die_with_parent,
+                preexec_fn=functools.partial(_in_child, nice),
             )  # fmt: skip
         self.started.append(proc)
         log.info("started pid %d in %s: %s", proc.pid, where, " ".join(argv))
@@ -113,9 +117,15 @@ class StarNetwork:
                 proc.wait()
 
 
-def _die_with_parent() -> None:
-    """In the child before exec: SIGKILL when the test process dies, even by SIGKILL."""
+def _in_child(nice: int) -> None:
+    """In the child before exec: SIGKILL when the test process dies, even by SIGKILL; its priority."""
     _LIBC.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    if nice:
+        os.setpriority(os.PRIO_PROCESS, 0, nice)
+        # Its own session is its own autogroup (kernel.sched_autogroup_enabled): the CPU is shared
+        # between groups first, so a process's nice counts only once its group's is set too.
+        with contextlib.suppress(OSError), open("/proc/self/autogroup", "w") as group:
+            group.write(str(nice))
 
 
 def _ip(*args: str) -> None:

@@ -238,7 +238,7 @@ class TcpRoute:
         for task in list(self._serving):
             task.cancel()
         for task in list(self._serving):
-            with contextlib.suppress(asyncio.CancelledError):
+            with contextlib.suppress(asyncio.CancelledError, OSError):
                 await task
 
     def stats(self) -> dict[str, Any]:

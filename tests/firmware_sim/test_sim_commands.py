@@ -257,7 +257,9 @@ def test_home_termination_and_capability_commands(sim) -> None:
     assert client.command(M.MAV_CMD_DO_FLIGHTTERMINATION, 1) == ACCEPTED
     client.wait_armed(False)
     fleet.wait_sim(2.0)
-    assert fleet.fleet.truth(0).pos_ned_m[2] == 0.0  # motors off: it fell
+    # motors off: it fell. Within 0.1 mm: the fleet runs on its own thread and this read can fall
+    # between a step's integration (a resting vehicle sinks g·dt² = 61 µm) and its ground clamp
+    assert fleet.fleet.truth(0).pos_ned_m[2] == pytest.approx(0.0, abs=1e-4)
 
 
 @pytest.mark.parametrize("sim", [{"prearm_delay_s": 5.0}], indirect=True)

@@ -94,7 +94,7 @@ async def _flight(
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, stop.set)
-    opts = settings.options(mission, law, None, stop)
+    opts = settings.options(mission, law, None, stop, path)  # PX4 SIH keeps its folders beside the record
     try:
         with Live(
             fleet_table("starting", {}, mission.agent_names), console=console, refresh_per_second=4
@@ -145,7 +145,9 @@ def run_supervise(console: Console, mission: Mission, settings: FlySettings, rou
                 def progress(stage: str, statuses: dict[str, AgentStatus]) -> None:
                     live.update(fleet_table(stage, statuses, mission.agent_names))
 
-                opts = settings.options(mission, law, None, stop)
+                opts = settings.options(
+                    mission, law, None, stop, path
+                )  # PX4 SIH keeps its folders beside the record
                 run = await supervise_remote(opts, router, agents_dir, stop, progress)
         finally:
             for sig in (signal.SIGINT, signal.SIGTERM):

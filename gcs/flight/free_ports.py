@@ -1,4 +1,4 @@
-"""Free loopback UDP port ranges, for tests and benchmarks that must not use PX4's defaults."""
+"""Free loopback ports (UDP ranges, a TCP port), for tests and benchmarks that must not use the defaults."""
 
 from __future__ import annotations
 
@@ -24,3 +24,10 @@ def free_port_run(count: int) -> int:
             for s in socks:
                 s.close()
     raise RuntimeError("no free UDP port range on 127.0.0.1")
+
+
+def free_tcp_port() -> int:
+    """A TCP port free on 127.0.0.1 now (a zenoh endpoint's)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]

@@ -7,23 +7,16 @@ from __future__ import annotations
 
 import json
 import os
-import socket
 import subprocess
 import sys
 
 import pytest
 from test_px4_sih_flight import _processes_under
 
-from gcs.flight.free_ports import free_port_run
+from gcs.flight.free_ports import free_port_run, free_tcp_port
 
 GCS = [sys.executable, "-m", "gcs.cli"]
 pytestmark = pytest.mark.timeout(300)
-
-
-def _free_tcp_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def test_four_px4_sih_instances_each_flown_by_its_own_agent(px4_sih_dir, tmp_path):
@@ -36,7 +29,7 @@ def test_four_px4_sih_instances_each_flown_by_its_own_agent(px4_sih_dir, tmp_pat
         [*GCS, "fly", "--distributed", "--mission", str(mission), "--autopilot", "px4-sih",
          "--separation-guard", "--duration", "20",
          "--base-port", str(free_port_run(4)), "--fleet-base-port", str(free_port_run(4)), "--no-qgc-link",
-         "--zenoh-listen", f"tcp/127.0.0.1:{_free_tcp_port()}",
+         "--zenoh-listen", f"tcp/127.0.0.1:{free_tcp_port()}",
          "--record", str(record), "--summary-json", str(summary_json)],
         capture_output=True, text=True, env=env, timeout=260,
     )  # fmt: skip

@@ -1,21 +1,15 @@
 """Two zenoh sessions on loopback (ephemeral ports, no scouting), as two processes would be."""
 
 import asyncio
-import socket
 
 import pytest
 
 from gcs.bus.payload import AgentState
 from gcs.bus.zenoh_bus import BusConfig, ZenohSession, state_key
+from gcs.flight.free_ports import free_tcp_port
 
 pytestmark = pytest.mark.timeout(30)
 Z = (0.0, 0.0, 0.0)
-
-
-def free_tcp_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def configs(prefix: str) -> tuple[BusConfig, BusConfig]:

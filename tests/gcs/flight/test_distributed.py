@@ -23,7 +23,7 @@ from gcs.bus.supervision import OrderServer, ask_all, ask_one
 from gcs.bus.zenoh_bus import BusConfig, ZenohSession
 from gcs.flight.agent_runner import AgentRefused, fly_agent
 from gcs.flight.fleet_orders import Supervised
-from gcs.flight.free_ports import free_port_run
+from gcs.flight.free_ports import free_port_run, free_tcp_port
 from gcs.flight.operator import OperatorInbox
 from gcs.flight.runner import FlyOptions
 from gcs.mission import load_mission
@@ -109,7 +109,7 @@ def distributed_flight(tmp_path_factory: pytest.TempPathFactory) -> dict[str, ob
     mission_path = work / "three.toml"
     mission_path.write_text(generate_mission_toml(1, 1))
     record, summary = work / "flight.mcap", work / "summary.json"
-    router = f"tcp/127.0.0.1:{_free_tcp_port()}"
+    router = f"tcp/127.0.0.1:{free_tcp_port()}"
     api, fleet = free_port_run(3), free_port_run(3)
     cmd = [
         sys.executable, "-m", "gcs.cli", "fly", "--distributed", "--mission", str(mission_path),
@@ -153,14 +153,6 @@ def test_the_merged_recording_replays_exactly_each_agent_alone(distributed_fligh
     assert result.largest == 0.0
 
 
-def _free_tcp_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def test_the_merged_record_holds_the_fleets_events_once_and_its_verdict(distributed_flight):
     kinds = [json.loads(m.data)["kind"] for m in read_messages(Path(distributed_flight["record"]))
              if m.topic == "/events"]  # fmt: skip
@@ -186,7 +178,7 @@ def test_an_agent_killed_in_flight_its_follower_lands_the_rest_fly_on(tmp_path: 
         duration_s=8.0, record=record, summary_json=summary, api_base_port=free_port_run(3),
         fleet_base_port=free_port_run(3), qgc_link=False,
     )  # fmt: skip
-    router = f"tcp/127.0.0.1:{_free_tcp_port()}"
+    router = f"tcp/127.0.0.1:{free_tcp_port()}"
     rc = run_distributed(Console(), mission, str(mission_path), settings, router, kill_agent_at_s={"l1": 1.0})
     s = json.loads(summary.read_text())
     assert rc == 1  # l1 never landed under its agent: an objective failed, said so

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import json
-import socket
 from pathlib import Path
 
 import pytest
 from rich.console import Console
 
 from gcs.flight.distributed_session import run_distributed
-from gcs.flight.free_ports import free_port_run
+from gcs.flight.free_ports import free_port_run, free_tcp_port
 from gcs.flight.session import FlySettings
 from gcs.mission import load_mission
 from gcs.mission.generate import generate_mission_toml
@@ -18,12 +17,6 @@ from gcs.record.reader import read_messages
 from gcs.replay.engine import replay
 
 pytestmark = [pytest.mark.timeout(240), pytest.mark.wall_clock]
-
-
-def _free_tcp_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def test_a_router_restarted_within_the_silent_bound_loses_nobody(tmp_path: Path):
@@ -38,7 +31,7 @@ def test_a_router_restarted_within_the_silent_bound_loses_nobody(tmp_path: Path)
         lockstep=False, duration_s=5.0, record=record, summary_json=summary,
         api_base_port=free_port_run(3), fleet_base_port=free_port_run(3), qgc_link=False,
     )  # fmt: skip
-    router = f"tcp/127.0.0.1:{_free_tcp_port()}"
+    router = f"tcp/127.0.0.1:{free_tcp_port()}"
     run_distributed(Console(), mission, str(mission_path), settings, router, router_outage=(1.5, 1.5))
     s = json.loads(summary.read_text())
     assert any("router down" in e for e in s["distributed"]["events"])

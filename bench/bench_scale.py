@@ -46,8 +46,9 @@ def _stop(proc: subprocess.Popen[bytes], name: str) -> None:
 
 
 def fly_size(n_aircraft: int, mission_s: float, folder: Path, record: bool = True,
-             uvloop: bool = False) -> dict[str, Any]:  # fmt: skip
-    clusters, followers = SIZES[n_aircraft]
+             uvloop: bool = False, shape: tuple[int, int] | None = None) -> dict[str, Any]:  # fmt: skip
+    """`shape`: (clusters, followers per cluster), by default this benchmark's for the size."""
+    clusters, followers = shape or SIZES[n_aircraft]
     mission_path = generated_mission(clusters, followers, folder)
     mission = load_mission(str(mission_path))
     plan = flight_plan(mission)

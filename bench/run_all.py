@@ -2,7 +2,8 @@
 
     .venv/bin/python -m bench.run_all [--quick] [--only NAME ...] [--json bench/results.json]
 
-Names: control, codec, fleet, mavsdk, loop (benchmarks 1 and 5), scale (benchmark 2).
+Names: control, codec, fleet, mavsdk, loop (benchmarks 1 and 5), scale (benchmark 2),
+scale-modes (benchmark 2 in one process and distributed, side by side).
 Every figure carries the 1-minute load average when it was taken; see docs/benchmarks.md.
 """
 
@@ -25,7 +26,15 @@ Benchmark = Callable[[bool], list[Figure]]
 
 
 def _registry(record: bool, uvloop: bool) -> dict[str, tuple[str, Benchmark]]:
-    from bench import bench_codec, bench_control, bench_fleet_figures, bench_loop, bench_mavsdk, bench_scale
+    from bench import (
+        bench_codec,
+        bench_control,
+        bench_fleet_figures,
+        bench_loop,
+        bench_mavsdk,
+        bench_scale,
+        bench_scale_modes,
+    )
 
     return {
         "control": ("4: one control step, vectorised", bench_control.run),
@@ -36,6 +45,10 @@ def _registry(record: bool, uvloop: bool) -> dict[str, tuple[str, Benchmark]]:
         "scale": (
             "2: real-time scale, ground station and fleet in separate processes",
             functools.partial(bench_scale.run, record=record, uvloop=uvloop),
+        ),
+        "scale-modes": (
+            "2, both modes: one process and one agent process per aircraft (--distributed), recording on",
+            bench_scale_modes.run,
         ),
     }
 

@@ -20,6 +20,10 @@ console = Console()
 # Errors go to stderr, each on one line however long (soft wrap): scripts and logs read them whole.
 err_console = Console(stderr=True, soft_wrap=True)
 MissionOpt = Annotated[str, typer.Option("--mission", help="Name in configs/missions/ or a path.")]
+TIMING_HELP = (
+    "Measure the control loop on the wall clock (rate, missed deadlines, telemetry → setpoint"
+    " latency, CPU per period; gcs.flight.timing) into the summary: for benchmarks."
+)
 
 
 @app.callback()
@@ -207,6 +211,7 @@ def fly_command(
             help="One `gcs agent` process per aircraft, through a zenoh router (docs/deployment.md)."
         ),
     ] = False,
+    timing: Annotated[bool, typer.Option(help=TIMING_HELP)] = False,
     verbose: bool = False,
 ) -> None:
     """Fly the formation over MAVLink: the mock PX4 fleet, PX4 SIH (--autopilot px4-sih), or --connect."""
@@ -270,6 +275,7 @@ def fly_command(
         discovery_timeout_s=discovery_timeout,
         latency_compensation=latency_compensation, link_impairment=link,
         separation_guard=separation_guard, preflight_gate=preflight_gate, positioning=positioning,
+        timing=timing,
     )  # fmt: skip
     if distributed:
         from gcs.flight.distributed_session import run_distributed
@@ -308,6 +314,7 @@ def agent_command(
     separation_guard: Annotated[bool, typer.Option(help="The mission's [safety] guard.")] = True,
     gcs_sysid: Annotated[int, typer.Option(help="Our MAVLink system id.")] = 255,
     gcs_compid: Annotated[int, typer.Option(help="Our MAVLink component id.")] = 190,
+    timing: Annotated[bool, typer.Option(help=TIMING_HELP)] = False,
     verbose: bool = False,
 ) -> None:
     """Fly one aircraft of a mission as its own process (started by `gcs fly --distributed`)."""
@@ -328,7 +335,7 @@ def agent_command(
         bus=BusConfig(mode="client", listen=(), connect=tuple(zenoh_connect)),
         prediction=prediction, disturbance_observer=disturbance_observer,
         latency_compensation=latency_compensation, preflight_gate=preflight_gate,
-        separation_guard=separation_guard, discovery_timeout_s=discovery_timeout,
+        separation_guard=separation_guard, discovery_timeout_s=discovery_timeout, timing=timing,
     )  # fmt: skip
     raise typer.Exit(run_agent(m, aircraft, settings))
 

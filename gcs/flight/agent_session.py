@@ -53,10 +53,13 @@ async def _agent_flight(mission: Mission, aircraft: str, settings: FlySettings) 
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, stop.set)
     try:
-        result = await fly_agent(settings.options(mission, law, recorder, stop, path), aircraft)
+        opts = settings.options(mission, law, recorder, stop, path)
+        result = await fly_agent(opts, aircraft)
         result.trace = None  # one aircraft's share of the formation: the supervisor judges the whole
         summary = flight_summary(mission, result, str(path), metadata["autopilot"], settings.positioning)
         summary |= {"aircraft": aircraft, "interrupted": stop.is_set(), "command_line": " ".join(sys.argv)}
+        if opts.timing is not None:
+            summary["timing"] = opts.timing.report().as_dict()
     finally:
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.remove_signal_handler(sig)

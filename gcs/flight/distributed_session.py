@@ -40,6 +40,8 @@ def agent_args(settings: FlySettings, law: str) -> tuple[str, ...]:
         "separation-guard": settings.separation_guard,
     }
     args += [f"--{name}" if on else f"--no-{name}" for name, on in flags.items()]
+    if settings.timing:
+        args.append("--timing")
     if settings.latency_compensation is not None:
         args.append(
             "--latency-compensation" if settings.latency_compensation else "--no-latency-compensation"

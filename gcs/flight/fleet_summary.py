@@ -68,12 +68,45 @@ def fleet_summary(
     summary["wall_time_s"] = run.wall_time_s
     sim = summary.get("flight_sim_time_s") or 0.0
     summary["real_time_factor"] = sim / run.wall_time_s if run.wall_time_s else None
+    timing = fleet_timing({n: s["timing"] for n, s in own.items() if "timing" in s})
+    if timing is not None:
+        summary["timing"] = timing
     summary["distributed"] = {
         "agents": {a.name: {"pid": a.pid, "exit_code": a.exit_code} for a in run.agents},
         "orders": [{"order": o, "acknowledged": sorted(acks)} for _, o, acks in run.orders],
         "events": list(run.events),
     }
     return summary
+
+
+def fleet_timing(agents: dict[str, dict[str, Any]]) -> dict[str, Any] | None:
+    """The agents' `--timing` reports as one (gcs.flight.timing): each agent runs its own loop,
+    so the fleet's rate is the lowest agent's, its p99 latency the worst agent's (a bound on the
+    p99 of all setpoints together), its missed deadlines and periods everyone's; CPU per period
+    is the median agent's (each process flies one aircraft); every agent's own report is kept."""
+    if not agents:
+        return None
+    reports = list(agents.values())
+
+    def worst(key: str) -> float | None:
+        values = [r[key] for r in reports if r.get(key) is not None]
+        return max(values) if values else None
+
+    cpu = [r["cpu_ms_per_period"] for r in reports if r.get("cpu_ms_per_period") is not None]
+    return {
+        "rate_hz": min(r["rate_hz"] for r in reports),
+        "rate_hz_median": float(np.median([r["rate_hz"] for r in reports])),
+        "periods": sum(r["periods"] for r in reports),
+        "missed_deadlines": sum(r["missed_deadlines"] for r in reports),
+        "setpoints": sum(r["setpoints"] for r in reports),
+        "latency_median_ms": float(np.median([r["latency_median_ms"] for r in reports
+                                              if r.get("latency_median_ms") is not None] or [np.nan])),
+        "latency_p99_ms": worst("latency_p99_ms"),
+        "latency_max_ms": worst("latency_max_ms"),
+        "cpu_ms_per_period": float(np.median(cpu)) if cpu else None,
+        "cpu_ms_per_period_total": float(sum(cpu)) if cpu else None,
+        "agents": agents,
+    }  # fmt: skip
 
 
 def closest_pair_of(messages: Iterable[RecordedMessage], period_s: float) -> dict[str, object] | None:

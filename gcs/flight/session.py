@@ -20,6 +20,7 @@ from gcs.autopilot.px4_sih import Px4SihError
 from gcs.bus.zenoh_bus import BusConfig
 from gcs.flight.objectives import failed_objectives, flight_summary
 from gcs.flight.runner import FlyOptions, default_log_path, fly
+from gcs.flight.timing import TickTiming
 from gcs.mission.model import Mission
 from gcs.record.flight_log import record_outcome
 from gcs.record.recorder import FlightRecorder
@@ -59,6 +60,7 @@ class FlySettings:
     ideal_mock: bool = False
     discovery_timeout_s: float = 30.0  # on the flight's clock; lockstep's first period: wall time
     link_impairment: LinkImpairment | None = None  # the mock fleet's impaired links (--link-*)
+    timing: bool = False  # the loop's wall-clock timing and CPU into the summary (gcs.flight.timing)
 
     judged_as: str | None = None  # `gcs supervise`: what the agents fly, for the objectives
 
@@ -88,6 +90,7 @@ class FlySettings:
             gcs_sysid=self.gcs_sysid, gcs_compid=self.gcs_compid, bus=self.bus,
             seed=self.seed, recorder=recorder, stop=stop, discovery_timeout_s=self.discovery_timeout_s,
             link_impairment=self.link_impairment, positioning=self.positioning,  # type: ignore[arg-type]
+            timing=TickTiming(1.0 / mission.control_rate_hz) if self.timing else None,
         )  # fmt: skip
 
     def log_path(self, mission: Mission, law: str) -> Path:
@@ -163,6 +166,8 @@ async def _one_flight(console: Console, mission: Mission, law: str, settings: Fl
             result = await fly(opts, progress)
         summary = flight_summary(mission, result, str(path), metadata["autopilot"], settings.positioning)
         summary["interrupted"] = stop.is_set()
+        if opts.timing is not None:
+            summary["timing"] = opts.timing.report().as_dict()
         record_outcome(recorder, result.end_clock_s, summary, failed_objectives(mission, summary))
     finally:
         for sig in (signal.SIGINT, signal.SIGTERM):
@@ -201,6 +206,11 @@ def summary_table(mission: str, summaries: dict[str, dict[str, Any]]) -> Table:
     for label in labels:
         table.add_row(label, *(rows[law].get(label, "") for law in summaries))
     table.add_row("real-time factor", *(_factor(s["real_time_factor"]) for s in summaries.values()))
+    if any("timing" in s for s in summaries.values()):
+        distributed = "agents" in first.get("timing", {})
+        for label, of_agents, cell in TIMING_ROWS:
+            label += f" ({of_agents})" if distributed else ""
+            table.add_row(label, *(cell(s["timing"]) if "timing" in s else "-" for s in summaries.values()))
     table.add_row(
         "follower ticks saturated", *(str(s["saturated_follower_ticks"]) for s in summaries.values())
     )
@@ -218,6 +228,20 @@ def summary_table(mission: str, summaries: dict[str, dict[str, Any]]) -> Table:
         table.add_row(f"{name}: {' / '.join(MESSAGE_COUNTS)}", *cells)
     table.add_row("final phases", *(_phases(s["phases"]) for s in summaries.values()))
     return table
+
+
+def _ms(value: float | None) -> str:
+    return "-" if value is None else f"{value:.2f} ms"
+
+
+# --timing: one process's figures, or the agents' (gcs.flight.fleet_summary.fleet_timing): the
+# lowest agent's rate, the worst agent's latency, the median agent's CPU
+TIMING_ROWS = (
+    ("control rate, wall clock", "lowest agent", lambda t: f"{t['rate_hz']:.1f} Hz"),
+    ("missed deadlines", "all agents", lambda t: f"{t['missed_deadlines']} of {t['periods']}"),
+    ("telemetry → setpoint p99", "worst agent", lambda t: _ms(t["latency_p99_ms"])),
+    ("CPU per control period, per process", "median agent", lambda t: _ms(t["cpu_ms_per_period"])),
+)
 
 
 def _guard(summary: dict[str, Any]) -> str:

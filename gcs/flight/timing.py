@@ -12,7 +12,10 @@ Latency is, per setpoint sent, the time since its vehicle's newest LOCAL_POSITIO
 datagram). A period misses its deadline when it ends more than one period after it started,
 or when the driver skipped it (its start came more than 1.5 periods after the previous one).
 Only mission periods (the formation computing) are counted. Stamps come from `now`, a wall
-clock, whatever clock the flight itself runs on.
+clock, whatever clock the flight itself runs on. `cpu` is the process's CPU clock (all its
+threads: zenoh's and the sockets' too): its time from the first mission period's start to the
+last one's end, per period, is what the process costs per control period (with the built-in
+mock fleet in the same process, the fleet's share too).
 """
 
 from __future__ import annotations
@@ -53,15 +56,22 @@ class TimingReport:
     latency_max_ms: float | None
     period_work_median_ms: float | None  # start → end of a period
     period_work_max_ms: float | None
+    cpu_ms_per_period: float | None  # the process's CPU over the mission periods, per period
 
     def as_dict(self) -> dict[str, float | int | None]:
         return dict(self.__dict__)
 
 
 class TickTiming:
-    def __init__(self, period_s: float, now: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self, period_s: float, now: Callable[[], float] = time.monotonic,
+        cpu: Callable[[], float] = time.process_time,
+    ) -> None:  # fmt: skip
         self.period_s = period_s
         self._now = now
+        self._cpu = cpu
+        self._cpu_first_s: float | None = None
+        self._cpu_last_s = 0.0
         self._last_rx: dict[str, float] = {}
         self._latency_s = array("d")
         self._starts = array("d")
@@ -85,6 +95,10 @@ class TickTiming:
 
     def period(self, start_s: float, end_s: float, mission: bool) -> None:
         if mission:
+            cpu_s = self._cpu()
+            if self._cpu_first_s is None:  # the first period's own work is not counted, as its start
+                self._cpu_first_s = cpu_s
+            self._cpu_last_s = cpu_s
             self._starts.append(start_s)
             self._ends.append(end_s)
 
@@ -114,7 +128,13 @@ class TickTiming:
             latency_max_ms=float(lat_ms.max()) if len(lat_ms) else None,
             period_work_median_ms=stat(work * 1e3, 0.5),
             period_work_max_ms=float(work.max() * 1e3) if n else None,
+            cpu_ms_per_period=self._cpu_ms_per_period(n),
         )
+
+    def _cpu_ms_per_period(self, n: int) -> float | None:
+        if n < 2 or self._cpu_first_s is None:
+            return None
+        return (self._cpu_last_s - self._cpu_first_s) * 1e3 / (n - 1)
 
 
 def compose_taps(*taps: FrameTap | None) -> FrameTap | None:

@@ -58,6 +58,20 @@ def test_overruns_and_skipped_periods_are_missed_deadlines():
     assert (r.periods, r.overruns, r.skipped, r.missed_deadlines) == (3, 1, 2, 3)
 
 
+def test_cpu_per_period_counts_the_mission_periods_only():
+    cpu = FakeWall()
+    timing = TickTiming(0.02, now=FakeWall(), cpu=cpu)
+    cpu.t = 5.0
+    timing.period(0.0, 0.0, False)  # take-off: not counted
+    for k in range(4):  # 1.5 ms of CPU per mission period, measured from the first one's end
+        cpu.t += 0.0015
+        timing.period(k * 0.02, k * 0.02, True)
+    cpu.t += 1.0
+    timing.period(0.1, 0.1, False)  # landing: not counted
+    assert abs(timing.report().cpu_ms_per_period - 1.5) < 1e-9
+    assert TickTiming(0.02).report().cpu_ms_per_period is None
+
+
 def test_compose_taps_calls_each_and_none_is_none():
     seen: list[str] = []
     assert compose_taps(None, None) is None

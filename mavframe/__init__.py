@@ -49,24 +49,26 @@ def pack(msg_id: int, wire_values: Sequence[Any], sysid: int, compid: int, seq: 
 
 
 def unpack(data: bytes, accept: Container[int]) -> Unpacked | None:
-    """`data` taken apart if it is exactly one unsigned frame of an accepted message id with a
-    good CRC and no more payload than the dialect knows; None for anything else."""
+    """`data` taken apart if it is exactly one MAVLink 2 frame of an accepted message id with a
+    good CRC and no more payload than the dialect knows; None for anything else. A signed frame's
+    signature is not checked here: that is the link's signing gate's (`mavframe.signing`)."""
     n = len(data)
-    if n < HEADER_LEN + CHECKSUM_LEN or data[0] != MAGIC or data[2] != 0:
+    if n < HEADER_LEN + CHECKSUM_LEN or data[0] != MAGIC or data[2] & ~SIGNED:
         return None
     plen = data[1]
-    if n != HEADER_LEN + plen + CHECKSUM_LEN:
+    end = HEADER_LEN + plen + CHECKSUM_LEN  # the CRC's end: the signature follows it
+    if n != end + (SIGNATURE_LEN if data[2] else 0):
         return None
     msg_id = data[7] | data[8] << 8 | data[9] << 16
     if msg_id not in accept:
         return None
     cls = dialect.mavlink_map[msg_id]
-    if crc(data[1 : n - CHECKSUM_LEN], cls.crc_extra) != data[n - 2] | data[n - 1] << 8:
+    if crc(data[1 : end - CHECKSUM_LEN], cls.crc_extra) != data[end - 2] | data[end - 1] << 8:
         return None
     missing = cls.unpacker.size - plen
     if missing < 0:
         return None
-    payload = data[HEADER_LEN : n - CHECKSUM_LEN] + bytes(missing)  # trimmed zeros put back
+    payload = data[HEADER_LEN : end - CHECKSUM_LEN] + bytes(missing)  # trimmed zeros put back
     return msg_id, cls.unpacker.unpack(payload), data[5], data[6], data[4]
 
 

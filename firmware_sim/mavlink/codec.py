@@ -81,16 +81,17 @@ HOT_INBOUND = frozenset({
 
 
 def _decode_single(data: bytes) -> Message | None:
-    """The message if data is exactly one unsigned MAVLink 2 frame of a HOT_INBOUND type with a
+    """The message if data is exactly one MAVLink 2 frame of a HOT_INBOUND type with a
     good CRC, as pymavlink would decode it (fields, header); None for anything else."""
     unpacked = mavframe.unpack(data, HOT_INBOUND)
     if unpacked is None:
         return None
     msg_id, values, sysid, compid, seq = unpacked
     msg = message_of(msg_id, values)
-    plen, n = data[1], len(data)
-    msg._header = mavlink.MAVLink_header(msg_id, 0, data[3], plen, seq, sysid, compid)
-    msg._msgbuf, msg._crc = bytearray(data), data[n - 2] | data[n - 1] << 8
+    plen = data[1]
+    end = mavframe.HEADER_LEN + plen + mavframe.CHECKSUM_LEN  # a signature may follow the CRC
+    msg._header = mavlink.MAVLink_header(msg_id, data[2], data[3], plen, seq, sysid, compid)
+    msg._msgbuf, msg._crc = bytearray(data), data[end - 2] | data[end - 1] << 8
     return msg
 
 

@@ -84,7 +84,7 @@ def split_frames(data: bytes) -> list[bytes] | None:
 
 
 def decode_one(data: bytes) -> tuple[Any, str, int, int, int] | None:
-    """(message, type name, sysid, compid, seq) if `data` is exactly one unsigned MAVLink 2
+    """(message, type name, sysid, compid, seq) if `data` is exactly one MAVLink 2 (signed or not)
     frame of a hot type with a good CRC; None for anything else (the caller falls back)."""
     unpacked = mavframe.unpack(data, _SPECS)
     if unpacked is None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import dataclasses
 import logging
 import signal
 import sys
@@ -26,6 +27,7 @@ from firmware_sim.config import (
 from firmware_sim.config_toml import ConfigError, load
 from firmware_sim.fleet import Fleet
 from firmware_sim.impairment_config import ImpairmentError, link_impairment
+from mavframe.signing import load_key
 
 log = logging.getLogger("firmware_sim")
 app = typer.Typer(add_completion=False, help=__doc__)
@@ -141,6 +143,10 @@ def run(
         bool, typer.Option(help="lockstep: simulate nothing until every vehicle's client answers")
     ] = False,
     physics_step_us: Annotated[int, typer.Option(min=100, max=4000)] = 2500,
+    signing_key: Annotated[
+        Path | None,
+        typer.Option(help="MAVLink 2 signing on every link: a file of 64 hex characters, mode 600"),
+    ] = None,
     log_level: Annotated[str, typer.Option()] = "INFO",
 ) -> None:
     """Run N mock PX4 vehicles (MAVLink 2 over UDP, PX4 SITL ports) until Ctrl-C / SIGTERM.
@@ -184,7 +190,9 @@ def run(
     )
     try:
         config = build_config(vehicles, vehicle_config, network, clock_config, seed, link)
-    except (ConfigError, ValueError) as exc:
+        if signing_key is not None:
+            config = dataclasses.replace(config, signing_key=load_key(signing_key))
+    except (ConfigError, ValueError) as exc:  # SigningKeyError included
         log.error("%s", exc)
         raise typer.Exit(2) from None
     asyncio.run(_serve(config))

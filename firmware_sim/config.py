@@ -94,10 +94,15 @@ class FleetConfig:
     # Standard deviation of each vehicle's EKF origin from its spawn point, (horizontal per
     # axis, vertical), metres: PX4 SIH's boot-time GPS sets its origins up to ~2 m apart.
     origin_noise_m: tuple[float, float] = (0.5, 0.3)
+    # MAVLink 2 signing on every link of every vehicle (mavframe.signing): the 32-byte secret;
+    # None: no signing, as PX4 out of the box
+    signing_key: bytes | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if not self.vehicles:
             raise ValueError("a fleet needs at least one vehicle")
+        if self.signing_key is not None and len(self.signing_key) != 32:
+            raise ValueError("a signing key is 32 bytes")
         period_us = self.clock.lockstep_period_ms * 1000
         if period_us % self.clock.physics_step_us:
             raise ValueError("lockstep_period_ms must be a whole number of physics steps")

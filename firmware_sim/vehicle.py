@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import math
+import time
 from collections.abc import Callable
 
 import numpy as np
@@ -25,6 +26,7 @@ from firmware_sim.mavlink.streams import GCS_RATES_HZ, ONBOARD_RATES_HZ, StreamS
 from firmware_sim.mavlink.telemetry import BUILDERS, WIRE_FIELDS, Fields
 from firmware_sim.physics.state import FleetState, PhysicalParams
 from flightmath.geodesy import GeoPoint
+from mavframe.signing import Signing, SigningGate
 
 log = logging.getLogger(__name__)
 COMPID = mavlink.MAV_COMP_ID_AUTOPILOT1
@@ -83,8 +85,11 @@ class SimVehicle:
         clock: SimClock,
         on_lockstep_answer: Callable[[int, int], None],
         wake: Callable[[], None] = lambda: None,
+        now_unix_s: Callable[[], float] = time.time,
     ):
+        """`now_unix_s`: the wall clock that signing timestamps count from (the spec's clock)."""
         self.index = index
+        self._now_unix_s = now_unix_s
         self.sysid = index + 1
         self.config = fleet.vehicles[index]
         self.site = fleet.home  # the world frame's origin
@@ -105,6 +110,7 @@ class SimVehicle:
         self.tilt_error: Callable[[int], tuple[float, float, float, float] | None] = lambda _i: None
         self.alive = True
         net, self._seed, self._lockstep = fleet.network, fleet.seed, fleet.clock.mode == "lockstep"
+        self._signing_key = fleet.signing_key
         self.api_link = self._link(
             API_LINK,
             (net.bind_host, net.api_local_base_port + index),
@@ -128,8 +134,9 @@ class SimVehicle:
     def _link(self, number: int, local: Address, remote: Address) -> UdpLink:
         """The API or the GCS link, impaired both ways as the vehicle's config says."""
         key = (self._seed, self.index, number)
+        name = f"v{self.sysid}/{('api', 'gcs')[number]}"
         return UdpLink(
-            f"v{self.sysid}/{('api', 'gcs')[number]}",
+            name,
             local,
             remote,
             outbox=ImpairedQueue(self.config.impairment, (*key, DOWN)),
@@ -139,7 +146,14 @@ class SimVehicle:
             wake=self._wake,
             # Lockstep answers are the clock, not data: delaying them would stall the fleet.
             rx_exempt=codec.is_timesync if self._lockstep else None,
+            signing=self._signing_gate(number, name),
         )
+
+    def _signing_gate(self, number: int, name: str) -> SigningGate | None:
+        if self._signing_key is None:
+            return None
+        # link id: the link's number (0 API, 1 GCS), as PX4 signs with its MAVLink channel's
+        return SigningGate(Signing(self._signing_key, number, self._now_unix_s), name, log)
 
     @property
     def now_us(self) -> int:

@@ -20,6 +20,7 @@ console = Console()
 # Errors go to stderr, each on one line however long (soft wrap): scripts and logs read them whole.
 err_console = Console(stderr=True, soft_wrap=True)
 MissionOpt = Annotated[str, typer.Option("--mission", help="Name in configs/missions/ or a path.")]
+SIGNING_HELP = "MAVLink 2 signing on every vehicle link: a key file of 64 hex characters, mode 600."
 TIMING_HELP = (
     "Measure the control loop on the wall clock (rate, missed deadlines, telemetry → setpoint"
     " latency, CPU per period; gcs.flight.timing) into the summary: for benchmarks."
@@ -46,6 +47,15 @@ def _fail(message: str) -> NoReturn:
     """Bad input: one line on stderr naming the problem, exit status 2."""
     err_console.print(f"[red]error:[/red] {escape(message)}")  # escaped: "[leaders]" is no markup
     raise typer.Exit(2)
+
+
+def _check_signing_key(path: Path) -> None:
+    from mavframe.signing import SigningKeyError, load_key
+
+    try:
+        load_key(path)
+    except SigningKeyError as exc:
+        _fail(str(exc))
 
 
 def _mission(name: str):  # type: ignore[no-untyped-def]
@@ -212,6 +222,7 @@ def fly_command(
         ),
     ] = False,
     timing: Annotated[bool, typer.Option(help=TIMING_HELP)] = False,
+    signing_key: Annotated[Path | None, typer.Option(help=SIGNING_HELP)] = None,
     verbose: bool = False,
 ) -> None:
     """Fly the formation over MAVLink: the mock PX4 fleet, PX4 SIH (--autopilot px4-sih), or --connect."""
@@ -240,6 +251,10 @@ def fly_command(
         _fail("--gcs-sysid is 1..255 and --gcs-compid 0..255")
     if not discovery_timeout > 0:
         _fail(f"--discovery-timeout is a number of seconds > 0, not {discovery_timeout:g}")
+    if signing_key is not None:
+        _check_signing_key(signing_key)
+        if autopilot == "px4-sih":
+            _fail("the PX4 SIH build here has no MAVLink signing (docs/security.md): not with --signing-key")
     link = _link_impairment(
         link_direction, loss=link_loss, burst_len=link_burst_len, latency_ms=link_latency_ms,
         jitter_ms=link_jitter_ms, duplicate=link_duplicate, reorder=link_reorder,
@@ -275,7 +290,7 @@ def fly_command(
         discovery_timeout_s=discovery_timeout,
         latency_compensation=latency_compensation, link_impairment=link,
         separation_guard=separation_guard, preflight_gate=preflight_gate, positioning=positioning,
-        timing=timing,
+        timing=timing, signing_key_file=signing_key,
     )  # fmt: skip
     if distributed:
         from gcs.flight.distributed_session import run_distributed
@@ -315,6 +330,7 @@ def agent_command(
     gcs_sysid: Annotated[int, typer.Option(help="Our MAVLink system id.")] = 255,
     gcs_compid: Annotated[int, typer.Option(help="Our MAVLink component id.")] = 190,
     timing: Annotated[bool, typer.Option(help=TIMING_HELP)] = False,
+    signing_key: Annotated[Path | None, typer.Option(help=SIGNING_HELP)] = None,
     verbose: bool = False,
 ) -> None:
     """Fly one aircraft of a mission as its own process (started by `gcs fly --distributed`)."""
@@ -326,6 +342,8 @@ def agent_command(
     _connect_urls([connect])
     if law not in ("finite-time", "pd") or clock not in ("lockstep", "realtime"):
         _fail("--law is finite-time or pd; --clock is lockstep or realtime")
+    if signing_key is not None:
+        _check_signing_key(signing_key)
     m = _mission(mission)
     if aircraft not in m.agent_names:
         _fail(f"{m.source}: no aircraft {aircraft!r} (its aircraft: {', '.join(m.agent_names)})")
@@ -336,6 +354,7 @@ def agent_command(
         prediction=prediction, disturbance_observer=disturbance_observer,
         latency_compensation=latency_compensation, preflight_gate=preflight_gate,
         separation_guard=separation_guard, discovery_timeout_s=discovery_timeout, timing=timing,
+        signing_key_file=signing_key,
     )  # fmt: skip
     raise typer.Exit(run_agent(m, aircraft, settings))
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 from firmware_sim.clock.sim_clock import SimClock
 from firmware_sim.mavlink.impairments import ImpairedQueue
+from mavframe.signing import SigningGate
 
 log = logging.getLogger(__name__)
 Address = tuple[str, int]
@@ -52,11 +53,13 @@ class UdpLink(asyncio.DatagramProtocol):
         on_datagram: Callable[[UdpLink, bytes], None],
         wake: Callable[[], None],
         rx_exempt: Callable[[bytes], bool] | None = None,
+        signing: SigningGate | None = None,
     ):
         """`on_datagram` gets every datagram as the vehicle receives it (after the inbox's
         delay); `wake` is called when a datagram waits in the inbox to be released sooner than
         anything it held, which the fleet's loop may not have planned for; `rx_exempt` picks
-        the datagrams that skip the inbox (the lockstep clock's TIMESYNC answers)."""
+        the datagrams that skip the inbox (the lockstep clock's TIMESYNC answers); `signing`:
+        every frame sent signed, and only frames it accepts received (the rest counted there)."""
         self.name = name
         self.local = local
         self.remote = remote
@@ -69,6 +72,7 @@ class UdpLink(asyncio.DatagramProtocol):
         self._on_datagram = on_datagram
         self._wake = wake
         self._rx_exempt = rx_exempt
+        self.signing = signing
         self._transport: asyncio.DatagramTransport | None = None
 
     async def open(self) -> None:
@@ -100,6 +104,11 @@ class UdpLink(asyncio.DatagramProtocol):
                 self._deliver(data, addr)
 
     def _deliver(self, data: bytes, addr: Address) -> None:
+        if self.signing is not None:
+            accepted = self.signing.inbound(data)
+            if accepted is None:  # nothing signed with the key: it must not move the reply address
+                return
+            data = accepted
         # A datagram lost on the way never arrived: only delivered ones move the reply address.
         self.remote = addr[:2]
         self.counters.rx_datagrams += 1
@@ -119,6 +128,8 @@ class UdpLink(asyncio.DatagramProtocol):
         released sooner than anything the outbox held (the fleet's loop must look then)."""
         if not self.alive or self._transport is None:
             return False
+        if self.signing is not None:
+            frame = self.signing.outbound(frame)
         self.counters.tx_messages += 1
         if not impaired or self.outbox.clean:
             self._sendto(frame)

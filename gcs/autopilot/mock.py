@@ -93,6 +93,7 @@ def mission_fleet(
     params: Mapping[str, Mapping[str, float]] | None = None,
     host: str = NetworkConfig.host,
     bind_host: str = NetworkConfig.bind_host,
+    signing_key: bytes | None = None,
 ) -> Fleet:
     """One simulated PX4 per aircraft, spawned on the ground below its start point.
 
@@ -100,7 +101,8 @@ def mission_fleet(
     flies the paper's model instead of PX4 SIH's measured airframe and estimator;
     `link_impairment` impairs every aircraft's links, seeded by `seed`; `params`: per aircraft,
     PX4 parameters as if stored in its flash (a test's low battery, say); `host`: where the
-    vehicles' API links send until their ground station talks, `bind_host`: where they listen.
+    vehicles' API links send until their ground station talks, `bind_host`: where they listen;
+    `signing_key`: MAVLink 2 signing on every vehicle's links (firmware_sim.config.FleetConfig).
     """
     vehicles = fleet_vehicles(mission, plan, refuse_arm, ideal, params)
     if link_impairment is not None:
@@ -125,6 +127,7 @@ def mission_fleet(
                 lockstep_hold_at_start=True,
             ),
             seed=seed,
+            signing_key=signing_key,
         )
     )
 

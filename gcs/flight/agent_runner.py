@@ -26,7 +26,7 @@ from gcs.flight.loop import FlightLoop
 from gcs.flight.operator import OperatorInbox
 from gcs.flight.plan import flight_plan
 from gcs.flight.result import FlightResult, ProgressFn
-from gcs.flight.runner import FlyOptions, message_counts, mission_site, open_vehicle_link
+from gcs.flight.runner import FlyOptions, message_counts, mission_site, open_vehicle_link, signing_counts
 from gcs.flight.silent_peers import SilentPeerWatch
 from gcs.flight.zenoh_exchange import ZenohExchange
 from gcs.vehicle.driver import LockstepDriver, RealtimeDriver
@@ -92,6 +92,7 @@ async def fly_agent(opts: FlyOptions, aircraft: str, progress: ProgressFn | None
         result = await flight.run()
         link.channel.close()
         result.messages = {aircraft: message_counts(link)}
+        result.signing = signing_counts([link])
         return result
 
 

@@ -42,6 +42,8 @@ def agent_args(settings: FlySettings, law: str) -> tuple[str, ...]:
     args += [f"--{name}" if on else f"--no-{name}" for name, on in flags.items()]
     if settings.timing:
         args.append("--timing")
+    if settings.signing_key_file is not None:
+        args += ["--signing-key", str(settings.signing_key_file.resolve())]
     if settings.latency_compensation is not None:
         args.append(
             "--latency-compensation" if settings.latency_compensation else "--no-latency-compensation"

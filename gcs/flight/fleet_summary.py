@@ -63,6 +63,13 @@ def fleet_summary(
     summary["geofence_breaches"] = _union(s.get("geofence_breaches") for s in own.values())
     summary["battery_landed"] = _union(s.get("battery_landed") for s in own.values())
     summary["preflight_failures"] = [f for s in own.values() for f in s.get("preflight_failures") or []]
+    signed = {
+        n: c
+        for s in own.values()
+        if (s.get("signing") or {}).get("on")
+        for n, c in s["signing"]["received"].items()
+    }
+    summary["signing"] = {"on": True, "received": signed} if signed else {"on": False}
     summary["closest_pair"] = closest_pair_of(interleaved(parts.values()), 1.0 / mission.control_rate_hz)
     summary["autopilot"] = autopilot
     summary["wall_time_s"] = run.wall_time_s

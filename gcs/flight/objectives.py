@@ -44,6 +44,7 @@ def flight_summary(
         geofence_breaches=result.geofence_breaches,
         battery_landed=result.battery_landed,
         preflight_failures=result.preflight_failures,
+        signing={"on": True, "received": result.signing} if result.signing else {"on": False},
     )
     return summary
 

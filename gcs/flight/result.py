@@ -27,6 +27,7 @@ class FlightResult:
     battery_landed: dict[str, object] | None = None  # gcs.flight.battery_watch; None: off
     geofence_breaches: dict[str, object] | None = None  # gcs.flight.fence_watch; None: no fence
     separation_guard: dict[str, object] | None = None  # gcs.flight.separation_stage; None: off
+    signing: dict[str, dict[str, int]] | None = None  # frames received by verdict; None: unsigned
 
 
 ProgressFn = Callable[[str, float, float | None], None]

@@ -36,6 +36,8 @@ from gcs.mavlink import ids
 from gcs.mavlink.channel import MavlinkChannel
 from gcs.mavlink.codec import Encoder
 from gcs.mavlink.links import open_link
+from gcs.mavlink.signed_link import SignedLink
+from gcs.mavlink.transport import Link
 from gcs.mission.model import LeaderLaw, Mission
 from gcs.vehicle.commands import CommandPolicy
 from gcs.vehicle.config import VehicleConfig
@@ -95,6 +97,7 @@ class FlyOptions:
     timing: TickTiming | None = None  # wall-clock stamps of the loop, for benchmarks
     exchange: StateExchange | None = None  # None: the zenoh bus of the mission
     stop: asyncio.Event | None = None  # set (e.g. on Ctrl-C): land everyone, then return
+    signing_key: bytes | None = field(default=None, repr=False)  # MAVLink 2 signing on every link
 
 
 async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightResult:
@@ -141,6 +144,7 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
         for lk in links:  # the fleet still talks until it stops: what is counted is what is recorded
             lk.channel.close()
         result.messages = {lk.vehicle.name: message_counts(lk) for lk in links}
+        result.signing = signing_counts(links)
         return result
 
 
@@ -152,8 +156,9 @@ async def open_vehicle_link(
     mission = opts.mission
     udp = await open_link(url)
     stack.callback(udp.close)
+    link: Link = udp if opts.signing_key is None else SignedLink(udp, opts.signing_key, p.name)
     tap = compose_taps(_tap(opts.recorder, p.name), opts.timing.tap(p.name) if opts.timing else None)
-    channel = MavlinkChannel(udp, clock, tap=tap, vehicle_sysid=p.sysid)
+    channel = MavlinkChannel(link, clock, tap=tap, vehicle_sysid=p.sysid)
     config = VehicleConfig(
         name=p.name, start_ned_m=p.start_ned_m, sysid=p.sysid,
         start_yaw_ned_rad=mission.yaw_ned_rad, control_rate_hz=mission.control_rate_hz,
@@ -164,7 +169,7 @@ async def open_vehicle_link(
     )  # fmt: skip
     encoder = Encoder(opts.gcs_sysid, opts.gcs_compid)
     vehicle = Vehicle(config, clock, encoder, VehicleFrame(p.name, site))
-    return VehicleLink(vehicle, channel)
+    return VehicleLink(vehicle, channel, link.gate if isinstance(link, SignedLink) else None)
 
 
 def autopilots_for(opts: FlyOptions, plan: tuple[AircraftPlan, ...]) -> Autopilots:
@@ -195,6 +200,7 @@ def autopilots_for(opts: FlyOptions, plan: tuple[AircraftPlan, ...]) -> Autopilo
     fleet = mission_fleet(
         mission, plan, opts.lockstep, opts.api_base_port, opts.fleet_base_port, qgc, opts.seed,
         opts.refuse_arm, opts.ideal_mock, opts.link_impairment, opts.mock_params,
+        signing_key=opts.signing_key,
     )  # fmt: skip
     return MockFleet(fleet, opts.api_base_port)
 
@@ -224,6 +230,17 @@ def message_counts(link: VehicleLink) -> dict[str, int]:
         "reordered": own.reordered,
         "duplicated": own.duplicated,
         "stale": link.vehicle.stale_samples,
+    }
+
+
+def signing_counts(links: list[VehicleLink]) -> dict[str, dict[str, int]] | None:
+    """Per aircraft, its signing gate's frames by verdict (None: no signing on this flight)."""
+    if not any(lk.signing is not None for lk in links):
+        return None
+    return {
+        lk.vehicle.name: {v.value: n for v, n in lk.signing.counts.items()}
+        for lk in links
+        if lk.signing is not None
     }
 
 

@@ -24,6 +24,7 @@ from gcs.flight.timing import TickTiming
 from gcs.mission.model import Mission
 from gcs.record.flight_log import record_outcome
 from gcs.record.recorder import FlightRecorder
+from mavframe.signing import load_key
 
 if TYPE_CHECKING:
     from firmware_sim.config import LinkImpairment
@@ -61,6 +62,7 @@ class FlySettings:
     discovery_timeout_s: float = 30.0  # on the flight's clock; lockstep's first period: wall time
     link_impairment: LinkImpairment | None = None  # the mock fleet's impaired links (--link-*)
     timing: bool = False  # the loop's wall-clock timing and CPU into the summary (gcs.flight.timing)
+    signing_key_file: Path | None = None  # MAVLink 2 signing on every link (mavframe.signing)
 
     judged_as: str | None = None  # `gcs supervise`: what the agents fly, for the objectives
 
@@ -91,6 +93,7 @@ class FlySettings:
             seed=self.seed, recorder=recorder, stop=stop, discovery_timeout_s=self.discovery_timeout_s,
             link_impairment=self.link_impairment, positioning=self.positioning,  # type: ignore[arg-type]
             timing=TickTiming(1.0 / mission.control_rate_hz) if self.timing else None,
+            signing_key=None if self.signing_key_file is None else load_key(self.signing_key_file),
         )  # fmt: skip
 
     def log_path(self, mission: Mission, law: str) -> Path:
@@ -184,6 +187,7 @@ def flight_metadata(mission: Mission, law: str, settings: FlySettings) -> dict[s
         "autopilot": settings.autopilot_name, "positioning": settings.positioning,
         "link_impairment": settings.link_impairment.describe() if settings.link_impairment else "none",
         "separation_guard": "on" if settings.separation_guard and mission.safety.separation_guard else "off",
+        "signing": "off" if settings.signing_key_file is None else "on",
     }  # fmt: skip
 
 
@@ -215,6 +219,7 @@ def summary_table(mission: str, summaries: dict[str, dict[str, Any]]) -> Table:
         "follower ticks saturated", *(str(s["saturated_follower_ticks"]) for s in summaries.values())
     )
     table.add_row("separation guard: ticks changed", *(_guard(s) for s in summaries.values()))
+    table.add_row("MAVLink signing: frames dropped", *(_signing(s) for s in summaries.values()))
     closest = (_closest(s.get("closest_pair")) for s in summaries.values())
     table.add_row("closest pair, whole flight", *closest)
     if any(s.get("closest_pair_truth") for s in summaries.values()):
@@ -249,6 +254,18 @@ def _guard(summary: dict[str, Any]) -> str:
     if not g["on"]:
         return "off"
     return f"{g['intervention_ticks']} (at {g['min_separation_m']} m)"
+
+
+def _signing(summary: dict[str, Any]) -> str:
+    signing = summary.get("signing") or {"on": False}
+    if not signing["on"]:
+        return "off"
+    dropped: dict[str, int] = {}
+    for counts in signing["received"].values():
+        for verdict, n in counts.items():
+            if verdict not in ("accepted", "unsigned, allowed") and n:
+                dropped[verdict] = dropped.get(verdict, 0) + n
+    return "on, none dropped" if not dropped else "on: " + ", ".join(f"{n} {v}" for v, n in dropped.items())
 
 
 def _closest(pair: dict[str, Any] | None) -> str:

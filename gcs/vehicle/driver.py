@@ -24,6 +24,7 @@ from gcs.mavlink.transport import UdpLink
 from gcs.vehicle.config import VehicleConfig
 from gcs.vehicle.frames import VehicleFrame
 from gcs.vehicle.state_machine import Vehicle
+from mavframe.signing import SigningGate
 
 log = logging.getLogger(__name__)
 
@@ -35,9 +36,10 @@ class LockstepStalled(Exception):
 class VehicleLink:
     """One vehicle's state machine wired to its MAVLink channel."""
 
-    def __init__(self, vehicle: Vehicle, channel: MavlinkChannel) -> None:
+    def __init__(self, vehicle: Vehicle, channel: MavlinkChannel, signing: SigningGate | None = None) -> None:
         self.vehicle = vehicle
         self.channel = channel
+        self.signing = signing  # the link's MAVLink 2 signing gate, if it signs
         self._wake: asyncio.Event | None = None  # set on a lockstep period report
         self.on_position: Callable[[], None] | None = None  # called on each position frame
         channel.on_frame = self._on_frame

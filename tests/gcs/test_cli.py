@@ -88,3 +88,28 @@ def test_mission_errors_keep_their_brackets(tmp_path, no_flight):
     path.write_text(TRIANGLE.read_text().replace("k2 = 4.2", "k2 = 4.2\nk3 = 1.0", 1))
     line = one_error_line(run(["simulate", "--mission", str(path)]))
     assert line == f"error: {path}: unknown key(s) in [leaders]: k3"
+
+
+@pytest.mark.parametrize(
+    ("text", "mode", "problem"),
+    [
+        ("ab" * 32 + "\n", 0o644, "others may read this signing key"),
+        ("ab" * 31 + "\n", 0o600, "64 hex characters"),
+        ("xy" * 32 + "\n", 0o600, "64 hex characters"),
+    ],
+)
+def test_a_bad_signing_key_file_is_refused(tmp_path, text, mode, problem, no_flight):
+    key = tmp_path / "fleet.key"
+    key.write_text(text)
+    key.chmod(mode)
+    for command in (["fly"], ["agent", "--aircraft", "l0", "--connect", "udpin://0.0.0.0:14540",
+                              "--zenoh-connect", "tcp/127.0.0.1:7447"]):  # fmt: skip
+        assert problem in one_error_line(run([*command, "--signing-key", str(key)]))
+
+
+def test_signing_is_refused_on_a_px4_sih_build_without_it(tmp_path, no_flight):
+    key = tmp_path / "fleet.key"
+    key.write_text("ab" * 32 + "\n")
+    key.chmod(0o600)
+    line = one_error_line(run(["fly", "--autopilot", "px4-sih", "--signing-key", str(key)]))
+    assert "no MAVLink signing" in line

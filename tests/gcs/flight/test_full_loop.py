@@ -1,5 +1,7 @@
 """The triangle mission over real UDP MAVLink on loopback, lockstep, against the mock fleet flown
-as the paper's model (`ideal_mock`): the paper's centimetre formation through the whole loop."""
+as the paper's model (`ideal_mock`): the paper's centimetre formation through the whole loop.
+The finite-time flight is flown with MAVLink 2 signing on every link, both ways (mavframe.signing):
+signed, the triangle must hold every objective and neither side may drop a frame."""
 
 import asyncio
 
@@ -12,6 +14,7 @@ from gcs.mission import load_mission
 
 MISSION = load_mission("triangle")
 DURATION_S = 25.0
+SIGNING_KEY = bytes(range(7, 39))
 
 
 def _fly(law="finite-time", **kw):
@@ -25,7 +28,7 @@ def _fly(law="finite-time", **kw):
 
 @pytest.fixture(scope="module")
 def flights():
-    return {law: _fly(law)[1] for law in ("finite-time", "pd")}
+    return {"finite-time": _fly("finite-time", signing_key=SIGNING_KEY)[1], "pd": _fly("pd")[1]}
 
 
 def test_finite_time_formation_settles_and_holds(flights):
@@ -33,6 +36,15 @@ def test_finite_time_formation_settles_and_holds(flights):
     assert failed_objectives(MISSION, s) == []
     assert s["settle_time_s"]["0.01"] is not None and s["settle_time_s"]["0.01"] < 15
     assert s["steady_formation_error_m"] < 0.005
+
+
+def test_the_signed_flight_signed_everything_and_dropped_nothing(flights):
+    signed, unsigned = flights["finite-time"]["signing"], flights["pd"]["signing"]
+    assert unsigned == {"on": False}
+    assert signed["on"] and set(signed["received"]) == set(MISSION.agent_names)
+    for name, counts in signed["received"].items():
+        assert counts["accepted"] == flights["finite-time"]["messages"][name]["received"] > 0
+        assert sum(counts.values()) == counts["accepted"]  # nothing unsigned, forged or replayed
 
 
 def test_pd_settles_later_through_the_full_loop(flights):

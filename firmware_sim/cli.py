@@ -54,7 +54,7 @@ def build_config(
     """CLI options over the vehicle file over defaults; impairment options apply to all, in
     their direction(s)."""
     listed: tuple[VehicleConfig, ...] = ()
-    home, file_seed = HomeConfig(), None
+    home, file_seed, key_file = HomeConfig(), None, None
     make_default = lambda i: VehicleConfig(spawn_ned_m=default_spawn_ned_m(i))  # noqa: E731
     if vehicle_config is not None:
         loaded = load(vehicle_config)
@@ -64,11 +64,15 @@ def build_config(
             loaded.seed,
             loaded.default_vehicle,
         )
+        key_file = loaded.signing_key_file
     n = vehicles if vehicles is not None else max(len(listed), 1)
     fleet = tuple(listed[i] if i < len(listed) else make_default(i) for i in range(n))
     if link is not None:
         fleet = tuple(link.applied_to(v) for v in fleet)
-    return FleetConfig(fleet, home, network, clock, seed if seed is not None else file_seed or 0)
+    key = None if key_file is None else load_key(key_file)  # --signing-key, given, replaces it
+    return FleetConfig(
+        fleet, home, network, clock, seed if seed is not None else file_seed or 0, signing_key=key
+    )
 
 
 async def _serve(config: FleetConfig) -> None:

@@ -142,6 +142,7 @@ class VehicleFile:
     default_vehicle: Callable[[int], VehicleConfig]
     home: HomeConfig
     seed: int | None
+    signing_key_file: Path | None = None  # relative paths: from the vehicle file's folder
 
 
 def load(path: Path) -> VehicleFile:
@@ -149,7 +150,7 @@ def load(path: Path) -> VehicleFile:
         raw = tomllib.loads(path.read_text())
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise ConfigError(f"{path}: {exc}") from None
-    unknown = set(raw) - {"seed", "home", "defaults", "vehicles"}
+    unknown = set(raw) - {"seed", "home", "defaults", "vehicles", "signing_key_file"}
     if unknown:
         raise ConfigError(f"{path}: unknown top-level key(s) {sorted(unknown)}")
     seed = raw.get("seed")
@@ -164,4 +165,8 @@ def load(path: Path) -> VehicleFile:
         _merge(path, f"vehicles[{i}]", defaults, _vehicle(path, f"vehicles[{i}]", v), i)
         for i, v in enumerate(listed)
     )
-    return VehicleFile(vehicles, lambda i: _merge(path, "defaults", defaults, {}, i), home, seed)
+    key_file = raw.get("signing_key_file")
+    if key_file is not None and not isinstance(key_file, str):
+        raise ConfigError(f"{path}: signing_key_file: expected a path (a string), got {key_file!r}")
+    key_path = None if key_file is None else path.parent / Path(key_file).expanduser()
+    return VehicleFile(vehicles, lambda i: _merge(path, "defaults", defaults, {}, i), home, seed, key_path)

@@ -20,7 +20,10 @@ console = Console()
 # Errors go to stderr, each on one line however long (soft wrap): scripts and logs read them whole.
 err_console = Console(stderr=True, soft_wrap=True)
 MissionOpt = Annotated[str, typer.Option("--mission", help="Name in configs/missions/ or a path.")]
-SIGNING_HELP = "MAVLink 2 signing on every vehicle link: a key file of 64 hex characters, mode 600."
+SIGNING_HELP = (
+    "MAVLink 2 signing on every vehicle link: a key file of 64 hex characters, mode 600"
+    " (default: the mission's [link] signing_key_file; `gcs keygen` makes one)."
+)
 TIMING_HELP = (
     "Measure the control loop on the wall clock (rate, missed deadlines, telemetry → setpoint"
     " latency, CPU per period; gcs.flight.timing) into the summary: for benchmarks."
@@ -251,10 +254,6 @@ def fly_command(
         _fail("--gcs-sysid is 1..255 and --gcs-compid 0..255")
     if not discovery_timeout > 0:
         _fail(f"--discovery-timeout is a number of seconds > 0, not {discovery_timeout:g}")
-    if signing_key is not None:
-        _check_signing_key(signing_key)
-        if autopilot == "px4-sih":
-            _fail("the PX4 SIH build here has no MAVLink signing (docs/security.md): not with --signing-key")
     link = _link_impairment(
         link_direction, loss=link_loss, burst_len=link_burst_len, latency_ms=link_latency_ms,
         jitter_ms=link_jitter_ms, duplicate=link_duplicate, reorder=link_reorder,
@@ -270,6 +269,11 @@ def fly_command(
                 " (docs/safety.md); --separation-guard turns it on"
             )
     m = _mission(mission)
+    signing_key = signing_key or m.link.signing_key_file
+    if signing_key is not None:
+        _check_signing_key(signing_key)
+        if autopilot == "px4-sih":
+            _fail("the PX4 SIH build here has no MAVLink signing (docs/security.md): not with a signing key")
     if connect:
         try:
             check_connect_urls(connect, m.agent_names)
@@ -342,9 +346,10 @@ def agent_command(
     _connect_urls([connect])
     if law not in ("finite-time", "pd") or clock not in ("lockstep", "realtime"):
         _fail("--law is finite-time or pd; --clock is lockstep or realtime")
+    m = _mission(mission)
+    signing_key = signing_key or m.link.signing_key_file
     if signing_key is not None:
         _check_signing_key(signing_key)
-    m = _mission(mission)
     if aircraft not in m.agent_names:
         _fail(f"{m.source}: no aircraft {aircraft!r} (its aircraft: {', '.join(m.agent_names)})")
     settings = FlySettings(
@@ -465,6 +470,24 @@ def _link_impairment(direction: str | None, **values: float | None):  # type: ig
         return link_impairment(direction, **values)
     except ImpairmentError as exc:
         _fail(f"{LINK_OPTIONS[exc.key]}: expected {exc.expected}, got {exc.value!r}")
+
+
+@app.command("keygen")
+def keygen_command(
+    path: Annotated[Path, typer.Argument(help="The key file to write (it must not exist).")],
+) -> None:
+    """Write a new MAVLink 2 signing key: 32 random bytes as 64 hex characters, mode 600.
+
+    Give the same file to `gcs fly --signing-key` and to each vehicle (docs/security.md)."""
+    from mavframe.signing import write_new_key
+
+    try:
+        write_new_key(path)
+    except FileExistsError:
+        _fail(f"{path} exists: not overwriting a key (vehicles may hold it)")
+    except OSError as exc:
+        _fail(f"{path}: {exc.strerror or exc}")
+    typer.echo(f"signing key written to {path} (mode 600)")
 
 
 @app.command("router")

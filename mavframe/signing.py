@@ -17,6 +17,8 @@ from __future__ import annotations
 import enum
 import hashlib
 import logging
+import os
+import secrets
 import stat
 from collections.abc import Callable
 from pathlib import Path
@@ -54,6 +56,16 @@ def load_key(path: Path) -> bytes:
     if len(hex_key) != 2 * KEY_LEN or any(c not in "0123456789abcdefABCDEF" for c in hex_key):
         raise SigningKeyError(f"{path}: a signing key is 64 hex characters (32 bytes) on one line")
     return bytes.fromhex(hex_key)
+
+
+def write_new_key(path: Path) -> bytes:
+    """A new random key written as `load_key` reads it, created mode 600 (FileExistsError if
+    the file exists: a key vehicles hold is not replaced by accident)."""
+    key = secrets.token_bytes(KEY_LEN)
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "w", encoding="ascii") as out:
+        out.write(key.hex() + "\n")
+    return key
 
 
 def timestamp_of(unix_s: float) -> int:

@@ -292,6 +292,7 @@ def _link(t: Table) -> LinkConfig:
         quality_window_s=t.number("quality_window_s", d.quality_window_s),
         command_tries=t.integer("command_tries", d.command_tries),
         command_timeout_s=t.number("command_timeout_s", d.command_timeout_s),
+        signing_key_file=t.path_or_none("signing_key_file"),
     )
     if link.command_tries < 1:
         raise t.error("command_tries", "a number of tries >= 1", link.command_tries)

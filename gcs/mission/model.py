@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Literal
 
 Vec3 = tuple[float, float, float]
@@ -158,6 +159,9 @@ class LinkConfig:
     # so a command is sent up to this many times before the vehicle counts as refusing it.
     command_tries: int = 10
     command_timeout_s: float = 0.5
+    # MAVLink 2 signing on every vehicle link (mavframe.signing) unless --signing-key says
+    # otherwise: the key file, resolved from the mission file's folder
+    signing_key_file: Path | None = None
 
 
 @dataclass(frozen=True)

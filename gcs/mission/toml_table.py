@@ -65,6 +65,13 @@ class Table:
             raise self.error(key, want, value)
         return value
 
+    def path_or_none(self, key: str) -> Path | None:
+        """A file named relative to the mission file's folder (absolute or ~ as given); None if absent."""
+        if not self.has(key):
+            self._seen.add(key)
+            return None
+        return self._file.parent / Path(self.string(key)).expanduser()
+
     def boolean(self, key: str, default: object = _MISSING) -> bool:
         value = self._get(key, default)
         if not isinstance(value, bool):

@@ -169,3 +169,16 @@ def test_firmware_sim_process_serves_and_stops_cleanly_on_sigterm() -> None:
             proc.wait()
     assert proc.returncode == 0, output
     assert "stopped cleanly" in output
+
+
+def test_the_vehicle_file_names_the_signing_key_relative_to_itself(tmp_path: Path) -> None:
+    (tmp_path / "keys").mkdir()
+    key = tmp_path / "keys" / "fleet.key"
+    key.write_text("cd" * 32 + "\n")
+    key.chmod(0o600)
+    config = build_config(None, _write(tmp_path, 'signing_key_file = "keys/fleet.key"\n' + GOOD),
+                          NetworkConfig(), ClockConfig(), None, None)  # fmt: skip
+    assert config.signing_key == bytes.fromhex("cd" * 32)
+    assert "cd" not in repr(config)  # a key never reaches a log line through the config's repr
+    with pytest.raises(ConfigError, match="signing_key_file"):
+        load(_write(tmp_path, "signing_key_file = 3\n" + GOOD))

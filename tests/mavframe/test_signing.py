@@ -21,6 +21,7 @@ from mavframe.signing import (
     load_key,
     sign,
     timestamp_of,
+    write_new_key,
 )
 
 KEY = bytes(range(32))
@@ -158,3 +159,13 @@ def test_key_files(tmp_path: Path):
             load_key(bad)
     with pytest.raises(SigningKeyError, match="cannot read"):
         load_key(tmp_path / "missing.key")
+
+
+def test_a_new_key_file_reads_back_is_private_and_never_overwritten(tmp_path: Path):
+    path = tmp_path / "fleet.key"
+    key = write_new_key(path)
+    assert load_key(path) == key and len(key) == 32
+    assert path.stat().st_mode & 0o777 == 0o600
+    with pytest.raises(FileExistsError):
+        write_new_key(path)
+    assert load_key(path) == key

@@ -103,3 +103,11 @@ def test_per_autopilot_objectives_override_only_what_they_name(tmp_path):
     expected = r"unknown key\(s\) in \[objectives.ideal-mock\]: settle_whithin_s"
     with pytest.raises(MissionConfigError, match=expected):
         load_mission(typo)
+
+
+def test_link_names_a_signing_key_file_relative_to_the_mission(tmp_path):
+    assert load_mission("triangle").link.signing_key_file is None
+    mission = load_mission(variant(tmp_path, "[safety]", '[link]\nsigning_key_file = "fleet.key"\n[safety]'))
+    assert mission.link.signing_key_file == tmp_path / "fleet.key"
+    with pytest.raises(MissionConfigError, match="signing_key_file"):
+        load_mission(variant(tmp_path, "[safety]", "[link]\nsigning_key_file = 7\n[safety]"))

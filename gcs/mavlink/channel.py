@@ -110,8 +110,10 @@ class MavlinkChannel:
         self._link.set_receiver(None)
         self._link.close()
 
-    def _on_datagram(self, data: bytes) -> None:
-        for frame in self._decoder.decode(data):
+    def _on_datagram(self, data: bytes) -> bool:
+        """False when the datagram held no frame (garbage): the link must not answer its sender."""
+        frames = self._decoder.decode(data)
+        for frame in frames:
             self._received += 1
             self._count_sequence(frame)
             if self.vehicle_sysid == 0 and frame.compid == 1:
@@ -119,6 +121,7 @@ class MavlinkChannel:
             self._emit_tap("rx", frame.sysid, frame.raw)
             if self.on_frame is not None:
                 self.on_frame(frame)
+        return bool(frames)
 
     def _count_sequence(self, frame: Frame) -> None:
         # Sequence numbers run per sending component, so each (sys, comp) has its own counter.

@@ -38,7 +38,8 @@ class SignedLink:
     def close(self) -> None:
         self._link.close()
 
-    def _on_datagram(self, data: bytes) -> None:
+    def _on_datagram(self, data: bytes) -> bool | None:
         accepted = self.gate.inbound(data)
-        if accepted is not None and self._receiver is not None:
-            self._receiver(accepted)
+        if accepted is None:
+            return False  # nothing signed with the key in it: not an address to answer
+        return None if self._receiver is None else self._receiver(accepted)

@@ -17,7 +17,10 @@ from urllib.parse import SplitResult, urlsplit
 
 log = logging.getLogger(__name__)
 
-Receiver = Callable[[bytes], None]
+# A receiver may return False for a datagram it refused (no MAVLink in it, unsigned on a signed
+# link): a udpin link then does not start answering its sender, so one forged datagram cannot
+# turn the vehicle's setpoints to whoever sent it.
+Receiver = Callable[[bytes], bool | None]
 PX4_SITL_API_BASE_PORT = 14540
 
 
@@ -99,6 +102,7 @@ class UdpLink:
         if self._target.mode == "out":
             self._peer = (self._target.host, self._target.port)
         self.unsent_no_peer = 0  # udpin sends before the vehicle was heard from
+        self.refused = 0  # datagrams the receiver refused: they did not move the peer
 
     @classmethod
     async def open(cls, url: str) -> UdpLink:
@@ -137,7 +141,9 @@ class UdpLink:
             self._transport = None
 
     def _on_datagram(self, data: bytes, addr: tuple[str, int]) -> None:
+        before = self._peer
         if self._target.mode == "in":
-            self._peer = addr[:2]  # PX4 convention: answer whoever talked to us last
-        if self._receiver is not None:
-            self._receiver(data)
+            self._peer = addr[:2]  # PX4 convention: answer whoever talked to us last...
+        if self._receiver is not None and self._receiver(data) is False:
+            self._peer = before  # ...unless what it said was refused
+            self.refused += 1

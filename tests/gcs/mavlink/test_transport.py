@@ -157,3 +157,28 @@ def test_channel_counts_loss_reordering_and_duplication_per_sender():
     assert c.of(3).lost == 2 and c.of(3).reordered == 6 and c.of(3).duplicated == 2
     assert c.lost_by_sysid == {3: 2, 7: 0} and c.of(42).lost == 0
     assert (c.frames_lost, c.frames_reordered, c.frames_duplicated) == (2, 6, 2)
+
+
+def test_a_datagram_the_channel_refuses_does_not_move_the_reply_address():
+    asyncio.run(_refused_datagram_keeps_the_peer())
+
+
+async def _refused_datagram_keeps_the_peer():
+    server = await UdpLink.open("udpin://127.0.0.1:0")
+    port = server.local_address[1]
+    vehicle = await UdpLink.open(f"udpout://127.0.0.1:{port}")
+    stranger = await UdpLink.open(f"udpout://127.0.0.1:{port}")
+    channel = MavlinkChannel(server, SimClock())
+    try:
+        vehicle.send(Encoder(1, 1).heartbeat())
+        await _wait_for(lambda: server.peer is not None)
+        assert server.peer == vehicle.local_address
+        stranger.send(b"\xfd\x09 not a frame at all")  # garbage from elsewhere
+        await _wait_for(lambda: server.refused == 1)
+        assert server.peer == vehicle.local_address  # the setpoints still go to the vehicle
+        stranger.send(Encoder(1, 1).heartbeat())  # a frame: PX4's rule, answer who spoke last
+        await _wait_for(lambda: server.peer == stranger.local_address)
+    finally:
+        channel.close()
+        for link in (vehicle, stranger):
+            link.close()

@@ -25,7 +25,7 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import common as dialect
 
-from mavframe import CHECKSUM_LEN, HEADER_LEN, MAGIC, SIGNATURE_LEN, SIGNED, crc, split
+from mavframe import CHECKSUM_LEN, HEADER_LEN, MAGIC, SIGNATURE_LEN, SIGNED, crc, split, unpack
 
 KEY_LEN = 32
 EPOCH_2015_UNIX_S = 1_420_070_400
@@ -128,9 +128,9 @@ class Signing:
 
     def judge(self, frame: bytes) -> Verdict:
         """One whole frame's verdict; a signed one accepted moves its stream's timestamp."""
-        if frame[0] != MAGIC or not frame[2] & SIGNED:
-            msg_id = frame[7] | frame[8] << 8 | frame[9] << 16 if frame[0] == MAGIC else frame[5]
-            return Verdict.UNSIGNED_ALLOWED if msg_id in self._unsigned_allowed else Verdict.UNSIGNED
+        if frame[0] != MAGIC or not frame[2] & SIGNED:  # allowed: only whole, CRC-good frames
+            allowed = frame[0] == MAGIC and unpack(frame, self._unsigned_allowed) is not None
+            return Verdict.UNSIGNED_ALLOWED if allowed else Verdict.UNSIGNED
         part, sig = frame[:-6], frame[-6:]
         link_id = frame[-SIGNATURE_LEN]
         stamp = int.from_bytes(frame[-12:-6], "little")

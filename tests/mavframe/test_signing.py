@@ -88,6 +88,8 @@ def test_unsigned_wrong_key_and_allowed_unsigned():
     assert receiver.judge(_signing(OTHER_KEY).sign(_arm(_pymavlink()))) is Verdict.BAD_SIGNATURE
     radio = bytes(mav.MAVLink_radio_status_message(200, 190, 10, 90, 80, 0, 0).pack(_pymavlink(3, 68)))
     assert receiver.judge(radio) is Verdict.UNSIGNED_ALLOWED
+    broken = radio[:-1] + bytes((radio[-1] ^ 1,))  # found by the fuzz test: a bad CRC is no pass
+    assert receiver.judge(broken) is Verdict.UNSIGNED
     v1 = mav.MAVLink(None, srcSystem=255, srcComponent=190)
     v1.WIRE_PROTOCOL_VERSION = "1.0"
     heartbeat_v1 = bytes(mav.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3).pack(v1, force_mavlink1=True))

@@ -230,6 +230,7 @@ def message_counts(link: VehicleLink) -> dict[str, int]:
         "reordered": own.reordered,
         "duplicated": own.duplicated,
         "stale": link.vehicle.stale_samples,
+        "bad": counters.frames_bad,  # garbage and bad CRCs, counted by the decoder
     }
 
 

@@ -25,9 +25,18 @@ def valid_frames(sysid: int) -> list[bytes]:
     return [bytes(msg.pack(m)) for msg in msgs]
 
 
+def forged_telemetry(rng: random.Random, sysid: int) -> bytes:
+    """A position the vehicle never reported, stamped newer than anything it sent: a ground
+    station that took it would fly the formation from it."""
+    m = mav.MAVLink(None, srcSystem=sysid, srcComponent=1)
+    pos = [rng.uniform(-50, 50) for _ in range(3)]
+    stamp_ms = rng.randrange(10**7, 2**32 - 1)
+    return bytes(mav.MAVLink_local_position_ned_message(stamp_ms, *pos, 0.0, 0.0, 0.0).pack(m))
+
+
 def hostile_datagram(rng: random.Random, sysid: int, wrong_key: bytes) -> bytes:
     """One datagram of one of six kinds, none of which a signed link may act on."""
-    frames = valid_frames(sysid)
+    frames = [*valid_frames(sysid), forged_telemetry(rng, sysid)]
     frame = rng.choice(frames)
     kind = rng.randrange(6)
     if kind == 0:  # bytes

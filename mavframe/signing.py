@@ -31,8 +31,8 @@ KEY_LEN = 32
 EPOCH_2015_UNIX_S = 1_420_070_400
 TICKS_PER_S = 100_000  # the timestamp's unit is 10 µs
 NEW_STREAM_WINDOW = 60 * TICKS_PER_S  # the spec's "one minute"
-# Radios inject RADIO_STATUS unsigned into the link (the spec's example of an accepted unsigned
-# message; PX4 accepts it unsigned too).
+# Radios inject RADIO_STATUS unsigned into the link: the spec's example of a message a system
+# may accept unsigned.
 UNSIGNED_ALLOWED = frozenset({dialect.MAVLINK_MSG_ID_RADIO_STATUS})
 
 

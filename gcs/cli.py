@@ -24,6 +24,13 @@ SIGNING_HELP = (
     "MAVLink 2 signing on every vehicle link: a key file of 64 hex characters, mode 600"
     " (default: the mission's [link] signing_key_file; `gcs keygen` makes one)."
 )
+ZenohConfigOpt = Annotated[
+    Path | None,
+    typer.Option(
+        help="zenoh's own JSON5 configuration (TLS, authentication, access control; docs/security.md)"
+        ": our endpoints, mode and scouting are laid over it."
+    ),
+]
 TIMING_HELP = (
     "Measure the control loop on the wall clock (rate, missed deadlines, telemetry → setpoint"
     " latency, CPU per period; gcs.flight.timing) into the summary: for benchmarks."
@@ -50,6 +57,19 @@ def _fail(message: str) -> NoReturn:
     """Bad input: one line on stderr naming the problem, exit status 2."""
     err_console.print(f"[red]error:[/red] {escape(message)}")  # escaped: "[leaders]" is no markup
     raise typer.Exit(2)
+
+
+def _zenoh_config_file(path: Path | None) -> Path | None:
+    """A --zenoh-config file zenoh can read (or None); anything else is one error line."""
+    if path is None:
+        return None
+    from gcs.bus.zenoh_bus import BusConfig, BusConfigError
+
+    try:
+        BusConfig(listen=(), config_file=path).zenoh_config()
+    except BusConfigError as exc:
+        _fail(str(exc))
+    return path
 
 
 def _check_signing_key(path: Path) -> None:
@@ -226,6 +246,7 @@ def fly_command(
     ] = False,
     timing: Annotated[bool, typer.Option(help=TIMING_HELP)] = False,
     signing_key: Annotated[Path | None, typer.Option(help=SIGNING_HELP)] = None,
+    zenoh_config: ZenohConfigOpt = None,
     verbose: bool = False,
 ) -> None:
     """Fly the formation over MAVLink: the mock PX4 fleet, PX4 SIH (--autopilot px4-sih), or --connect."""
@@ -279,7 +300,11 @@ def fly_command(
             check_connect_urls(connect, m.agent_names)
         except ConnectError as exc:
             _fail(f"{m.source}: {exc}")
-    bus = BusConfig(listen=tuple(zenoh_listen or [_ctl_endpoint()]), connect=tuple(zenoh_connect or ()))
+    if zenoh_config is not None and distributed:
+        _fail("each agent has its own zenoh identity: with --zenoh-config, start `gcs router`, one"
+              " `gcs agent` per aircraft and `gcs supervise`, each with its own file")  # fmt: skip
+    bus = BusConfig(listen=tuple(zenoh_listen or [_ctl_endpoint()]), connect=tuple(zenoh_connect or ()),
+                    config_file=_zenoh_config_file(zenoh_config))  # fmt: skip
     logging.getLogger("gcs.flight").info(
         "operator commands: gcs ctl hold|resume|land|abort --mission %s --zenoh-connect %s",
         m.name, bus.listen[0].replace("0.0.0.0", "127.0.0.1"),
@@ -335,6 +360,7 @@ def agent_command(
     gcs_compid: Annotated[int, typer.Option(help="Our MAVLink component id.")] = 190,
     timing: Annotated[bool, typer.Option(help=TIMING_HELP)] = False,
     signing_key: Annotated[Path | None, typer.Option(help=SIGNING_HELP)] = None,
+    zenoh_config: ZenohConfigOpt = None,
     verbose: bool = False,
 ) -> None:
     """Fly one aircraft of a mission as its own process (started by `gcs fly --distributed`)."""
@@ -355,7 +381,8 @@ def agent_command(
     settings = FlySettings(
         laws=(law,), lockstep=clock == "lockstep", duration_s=duration, connect=(connect,), record=record,
         summary_json=summary_json, gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
-        bus=BusConfig(mode="client", listen=(), connect=tuple(zenoh_connect)),
+        bus=BusConfig(mode="client", listen=(), connect=tuple(zenoh_connect),
+                      config_file=_zenoh_config_file(zenoh_config)),
         prediction=prediction, disturbance_observer=disturbance_observer,
         latency_compensation=latency_compensation, preflight_gate=preflight_gate,
         separation_guard=separation_guard, discovery_timeout_s=discovery_timeout, timing=timing,
@@ -385,6 +412,7 @@ def supervise_command(
     discovery_timeout: Annotated[
         float, typer.Option(help="Seconds to wait for every agent's report.")
     ] = 30.0,
+    zenoh_config: ZenohConfigOpt = None,
     verbose: bool = False,
 ) -> None:
     """Drive agents started elsewhere (`gcs agent` on companion computers) through their phases."""
@@ -401,7 +429,8 @@ def supervise_command(
     m = _mission(mission)
     settings = FlySettings(
         laws=(law,), lockstep=clock == "lockstep", duration_s=duration, record=record,
-        summary_json=summary_json, bus=BusConfig(mode="client", listen=(), connect=tuple(zenoh_connect)),
+        summary_json=summary_json, bus=BusConfig(mode="client", listen=(), connect=tuple(zenoh_connect),
+                                                 config_file=_zenoh_config_file(zenoh_config)),
         judged_as=autopilot, discovery_timeout_s=discovery_timeout,
     )  # fmt: skip
     raise typer.Exit(run_supervise(console, m, settings, zenoh_connect[0], agents_dir))
@@ -431,6 +460,7 @@ def ctl_command(
         list[str] | None, typer.Option(help="The flight's zenoh endpoint (gcs fly logs it).")
     ] = None,
     timeout: Annotated[float, typer.Option(help="Seconds to wait for the flight's answer.")] = 10.0,
+    zenoh_config: ZenohConfigOpt = None,
 ) -> None:
     """Send an operator command to a flight over the zenoh bus; print its acknowledgement."""
     from gcs.bus.operator_channel import send_command
@@ -440,7 +470,7 @@ def ctl_command(
     if command not in {c.value for c in Command}:
         _fail(f"unknown command {command!r}: hold, resume, land or abort")
     endpoints = tuple(zenoh_connect or [f"tcp/127.0.0.1:{CTL_PORT}"])
-    config = BusConfig(listen=(), connect=endpoints)
+    config = BusConfig(listen=(), connect=endpoints, config_file=_zenoh_config_file(zenoh_config))
     try:
         ack = send_command(config, mission, command, timeout)
     except ValueError as exc:
@@ -499,6 +529,7 @@ def router_command(
             "Default: tcp/127.0.0.1:7447 (this machine only)."
         ),
     ] = None,
+    zenoh_config: ZenohConfigOpt = None,
     verbose: bool = False,
 ) -> None:
     """Run a zenoh router for agents on other machines to connect to, until Ctrl-C or SIGTERM."""
@@ -507,7 +538,7 @@ def router_command(
     _setup_logging(verbose)
     logging.getLogger("gcs.bus.router").setLevel(logging.INFO)  # its zid and endpoints, always
     try:
-        run_router(listen or [DEFAULT_ROUTER_ENDPOINT])
+        run_router(listen or [DEFAULT_ROUTER_ENDPOINT], _zenoh_config_file(zenoh_config))
     except RouterError as exc:
         _fail(str(exc))
 

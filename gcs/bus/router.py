@@ -20,6 +20,7 @@ import re
 import signal
 import threading
 from collections.abc import Sequence
+from pathlib import Path
 from types import FrameType
 
 import zenoh
@@ -45,16 +46,21 @@ class ZenohRouter:
     its zenoh id, which its clients see in their `session.info.routers_zid()`.
     """
 
-    def __init__(self, listen: Sequence[str] = (DEFAULT_ROUTER_ENDPOINT,)) -> None:
+    def __init__(
+        self, listen: Sequence[str] = (DEFAULT_ROUTER_ENDPOINT,), config_file: Path | None = None
+    ) -> None:
         if not listen:
             raise ValueError("a zenoh router needs at least one endpoint to listen on")
         self.listen = tuple(listen)
+        self.config_file = config_file
         self._session: zenoh.Session | None = None
         self._endpoints: tuple[str, ...] = ()
 
     def open(self) -> ZenohRouter:
         try:
-            config = BusConfig(mode="router", listen=self.listen, connect=()).zenoh_config()
+            config = BusConfig(
+                mode="router", listen=self.listen, connect=(), config_file=self.config_file
+            ).zenoh_config()
             config.insert_json5("adminspace", json.dumps({"enabled": True, "permissions": _READ_ONLY}))
             self._session = zenoh.open(config)
         except zenoh.ZError as exc:
@@ -114,8 +120,9 @@ def _reason(exc: zenoh.ZError) -> str:
     return _RUST_SOURCE.sub("", str(exc))
 
 
-def run_router(listen: Sequence[str]) -> None:
-    """`gcs router`: route until SIGINT or SIGTERM, then close cleanly."""
+def run_router(listen: Sequence[str], config_file: Path | None = None) -> None:
+    """`gcs router`: route until SIGINT or SIGTERM, then close cleanly; `config_file`: zenoh's
+    own configuration under ours (TLS, authentication, access control)."""
     stop = threading.Event()
 
     def on_signal(signum: int, _frame: FrameType | None) -> None:
@@ -124,7 +131,7 @@ def run_router(listen: Sequence[str]) -> None:
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        with ZenohRouter(listen):
+        with ZenohRouter(listen, config_file):
             # A timed wait: the signal handler runs on the main thread between waits, whatever
             # zenoh's own threads are doing.
             while not stop.wait(timeout=0.5):

@@ -14,6 +14,7 @@ import json
 import logging
 from collections.abc import Iterable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import zenoh
@@ -24,6 +25,10 @@ from gcs.bus.payload import AgentState, BusPayloadError, check_agent_name, decod
 log = logging.getLogger(__name__)
 
 
+class BusConfigError(ValueError):
+    """A `--zenoh-config` file zenoh cannot read; says which file and why."""
+
+
 @dataclass(frozen=True)
 class BusConfig:
     prefix: str = "formation"
@@ -31,30 +36,37 @@ class BusConfig:
     listen: tuple[str, ...] = ("tcp/127.0.0.1:0",)
     connect: tuple[str, ...] = ()
     stale_after_s: float = 0.1  # five 50 Hz periods
+    # zenoh's own JSON5 configuration (TLS, authentication, access control: docs/security.md);
+    # the settings above are laid over it
+    config_file: Path | None = None
 
     def zenoh_config(self) -> zenoh.Config:
-        return zenoh.Config.from_json5(
-            json.dumps(
-                {
-                    "mode": self.mode,
-                    "listen": {"endpoints": list(self.listen)},
-                    # A router that went away is tried again every 0.2 s, then at most every
-                    # second (zenoh: from 1 s, doubling to 4 s): a router restarted within the
-                    # silent-peer bound (gcs.flight.silent_peers) must be met again within it.
-                    "connect": {
-                        "endpoints": list(self.connect),
-                        "retry": {
-                            "period_init_ms": 200,
-                            "period_max_ms": 1000,
-                            "period_increase_factor": 1.5,
-                        },
-                    },
-                    # Multicast scouting would join 224.0.0.224 on every interface and gossip
-                    # would spread our locators: neither may happen unless configured.
-                    "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
-                }
-            )
-        )
+        ours = {
+            "mode": self.mode,
+            "listen/endpoints": list(self.listen),
+            # A router that went away is tried again every 0.2 s, then at most every
+            # second (zenoh: from 1 s, doubling to 4 s): a router restarted within the
+            # silent-peer bound (gcs.flight.silent_peers) must be met again within it.
+            "connect/endpoints": list(self.connect),
+            "connect/retry": {"period_init_ms": 200, "period_max_ms": 1000, "period_increase_factor": 1.5},
+            # Multicast scouting would join 224.0.0.224 on every interface and gossip would
+            # spread our locators: neither may happen, whatever a configuration file says.
+            "scouting/multicast/enabled": False,
+            "scouting/gossip/enabled": False,
+        }
+        config = zenoh.Config() if self.config_file is None else _config_file(self.config_file)
+        for key, value in ours.items():
+            config.insert_json5(key, json.dumps(value))
+        return config
+
+
+def _config_file(path: Path) -> zenoh.Config:
+    if not path.is_file():
+        raise BusConfigError(f"{path}: no such zenoh configuration file")
+    try:
+        return zenoh.Config.from_file(str(path))
+    except zenoh.ZError as exc:
+        raise BusConfigError(f"{path}: not a zenoh configuration zenoh can read: {exc}") from None
 
 
 def state_key(prefix: str, name: str) -> str:

@@ -214,8 +214,10 @@ async def supervise_remote(
     `router`; `agents_dir`: where their recordings and summaries are (NAME.mcap, NAME.json), if
     this machine sees them."""
     wall0 = time.perf_counter()
-    prefix = (opts.bus or BusConfig()).prefix
-    with ZenohSession(BusConfig(prefix=prefix, mode="client", listen=(), connect=(router,))) as session:
+    given = opts.bus or BusConfig()
+    prefix = given.prefix
+    own = BusConfig(prefix=prefix, mode="client", listen=(), connect=(router,), config_file=given.config_file)
+    with ZenohSession(own) as session:
         board = StatusBoard().listen(session.zenoh, prefix)
         inbox = opts.operator or OperatorInbox()
         server = CommandServer(session, opts.mission.name, inbox)

@@ -1,0 +1,77 @@
+"""zenoh configurations for a secured bus: mutual TLS and access control, for one mission.
+
+Every session proves who it is with a certificate of the mission's CA (mutual TLS: a session
+without one is not let in), and the router's access control, by the certificate's common name,
+lets each agent put only on its own aircraft's keys (`<prefix>/agent/<name>/**`: its state and
+its status) and only the supervisor (and operators) query the operator command key. What every
+admitted session may still do: subscribe, declare queryables, reply, and query the agents'
+order keys (agents ping each other's to refuse flying an aircraft twice), so the supervisor's
+orders are not yet reserved to it (docs/security.md). These are zenoh's own configuration
+files (JSON, which is JSON5), passed with `--zenoh-config`; `gcs bus-config` writes them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from gcs.bus.payload import check_agent_name
+
+SUPERVISOR_CN = "supervisor"
+OPERATOR_CN = "operator"
+_SERVING = ["declare_subscriber", "declare_queryable", "reply", "liveliness_token",
+            "declare_liveliness_subscriber", "liveliness_query"]  # fmt: skip
+
+
+def _tls(ca: Path, cert: Path, key: Path, side: str) -> dict[str, Any]:
+    return {"transport": {"link": {"tls": {
+        "root_ca_certificate": str(ca), f"{side}_certificate": str(cert), f"{side}_private_key": str(key),
+        "enable_mtls": True, "verify_name_on_connect": True,
+    }}}}  # fmt: skip
+
+
+def client_config(ca: Path, cert: Path, key: Path) -> dict[str, Any]:
+    """An agent's, the supervisor's or an operator's: who it is, and the CA it trusts."""
+    return _tls(ca, cert, key, "connect")
+
+
+def router_config(
+    prefix: str, aircraft: Iterable[str], ca: Path, cert: Path, key: Path, acl: bool = True
+) -> dict[str, Any]:  # fmt: skip
+    """The router's: its certificate, the CA its clients' certificates must come from, and
+    (unless `acl` is False) the access control above for these aircraft."""
+    config = _tls(ca, cert, key, "listen")
+    if acl:
+        config["access_control"] = access_control(prefix, aircraft)
+    return config
+
+
+def access_control(prefix: str, aircraft: Iterable[str]) -> dict[str, Any]:
+    names = [check_agent_name(n) for n in aircraft]
+    everything = [f"{prefix}/**"]
+    rules: list[dict[str, Any]] = [
+        {"id": "serve", "messages": _SERVING, "flows": ["ingress", "egress"], "permission": "allow",
+         "key_exprs": everything},
+        {"id": "deliver", "messages": ["put", "query"], "flows": ["egress"], "permission": "allow",
+         "key_exprs": everything},
+        {"id": "ping-agents", "messages": ["query"], "flows": ["ingress"], "permission": "allow",
+         "key_exprs": [f"{prefix}/agent/*/order"]},
+        {"id": "command", "messages": ["query"], "flows": ["ingress"], "permission": "allow",
+         "key_exprs": everything},
+    ]  # fmt: skip
+    subjects: list[dict[str, Any]] = [
+        {"id": "everyone", "cert_common_names": [*names, SUPERVISOR_CN, OPERATOR_CN]},
+        {"id": "supervisors", "cert_common_names": [SUPERVISOR_CN, OPERATOR_CN]},
+    ]
+    policies: list[dict[str, Any]] = [
+        {"id": "everyone", "rules": ["serve", "deliver", "ping-agents"], "subjects": ["everyone"]},
+        {"id": "supervisors", "rules": ["command"], "subjects": ["supervisors"]},
+    ]
+    for name in names:
+        rules.append({"id": f"own-{name}", "messages": ["put"], "flows": ["ingress"], "permission": "allow",
+                      "key_exprs": [f"{prefix}/agent/{name}/**"]})  # fmt: skip
+        subjects.append({"id": f"agent-{name}", "cert_common_names": [name]})
+        policies.append({"id": f"agent-{name}", "rules": [f"own-{name}"], "subjects": [f"agent-{name}"]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
+            "policies": policies}  # fmt: skip

@@ -72,6 +72,18 @@ def _zenoh_config_file(path: Path | None) -> Path | None:
     return path
 
 
+def _check_zenoh_config_dir(folder: Path, aircraft: tuple[str, ...], distributed: bool) -> None:
+    if not distributed:
+        _fail("--zenoh-config-dir is for --distributed (one process: --zenoh-config FILE)")
+    from gcs.bus.secure_config import SUPERVISOR_CN
+
+    for role in ("router", SUPERVISOR_CN, *aircraft):
+        path = folder / f"{role}.json5"
+        if not path.is_file():
+            _fail(f"{folder}: no {path.name} (gcs bus-config writes one per role)")
+        _zenoh_config_file(path)
+
+
 def _check_signing_key(path: Path) -> None:
     from mavframe.signing import SigningKeyError, load_key
 
@@ -247,6 +259,10 @@ def fly_command(
     timing: Annotated[bool, typer.Option(help=TIMING_HELP)] = False,
     signing_key: Annotated[Path | None, typer.Option(help=SIGNING_HELP)] = None,
     zenoh_config: ZenohConfigOpt = None,
+    zenoh_config_dir: Annotated[
+        Path | None,
+        typer.Option(help="--distributed, secured bus: every role's zenoh configuration (gcs bus-config)."),
+    ] = None,
     verbose: bool = False,
 ) -> None:
     """Fly the formation over MAVLink: the mock PX4 fleet, PX4 SIH (--autopilot px4-sih), or --connect."""
@@ -301,8 +317,10 @@ def fly_command(
         except ConnectError as exc:
             _fail(f"{m.source}: {exc}")
     if zenoh_config is not None and distributed:
-        _fail("each agent has its own zenoh identity: with --zenoh-config, start `gcs router`, one"
-              " `gcs agent` per aircraft and `gcs supervise`, each with its own file")  # fmt: skip
+        _fail("each agent has its own zenoh identity: with --distributed, give --zenoh-config-dir"
+              " (router.json5, supervisor.json5, one NAME.json5 per aircraft: gcs bus-config)")  # fmt: skip
+    if zenoh_config_dir is not None:
+        _check_zenoh_config_dir(zenoh_config_dir, m.agent_names, distributed)
     bus = BusConfig(listen=tuple(zenoh_listen or [_ctl_endpoint()]), connect=tuple(zenoh_connect or ()),
                     config_file=_zenoh_config_file(zenoh_config))  # fmt: skip
     logging.getLogger("gcs.flight").info(
@@ -329,7 +347,9 @@ def fly_command(
                 "--distributed starts its own vehicles (the mock fleet or PX4 SIH) and flies one law: "
                 "not with --compare, --connect or --positioning mocap"
             )
-        raise typer.Exit(run_distributed(console, m, mission, settings, bus.listen[0], verbose))
+        raise typer.Exit(run_distributed(
+            console, m, mission, settings, bus.listen[0], verbose, zenoh_config_dir=zenoh_config_dir
+        ))  # fmt: skip
     raise typer.Exit(run_fly(console, m, settings))
 
 
@@ -518,6 +538,27 @@ def keygen_command(
     except OSError as exc:
         _fail(f"{path}: {exc.strerror or exc}")
     typer.echo(f"signing key written to {path} (mode 600)")
+
+
+@app.command("bus-config")
+def bus_config_command(
+    ca: Annotated[Path, typer.Option(help="The CA certificate every session's certificate is signed by.")],
+    certs: Annotated[Path, typer.Option(help="NAME.pem and NAME.key for router, supervisor, each aircraft.")],
+    out: Annotated[Path, typer.Option(help="Where to write router.json5, supervisor.json5, NAME.json5.")],
+    mission: MissionOpt = "triangle",
+    acl: Annotated[bool, typer.Option(help="The router's access control (off: TLS only).")] = True,
+) -> None:
+    """Write a mission's secured-bus configurations: mutual TLS and access control (docs/security.md)."""
+    from gcs.bus.secure_config import write_configs
+    from gcs.bus.zenoh_bus import BusConfig
+
+    m = _mission(mission)
+    try:
+        written = write_configs(BusConfig().prefix, m.agent_names, ca, certs, out, acl)
+    except FileNotFoundError as exc:
+        _fail(str(exc))
+    for path in written:
+        typer.echo(f"wrote {path}")
 
 
 @app.command("router")

@@ -12,6 +12,7 @@ files (JSON, which is JSON5), passed with `--zenoh-config`; `gcs bus-config` wri
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -75,3 +76,34 @@ def access_control(prefix: str, aircraft: Iterable[str]) -> dict[str, Any]:
         policies.append({"id": f"agent-{name}", "rules": [f"own-{name}"], "subjects": [f"agent-{name}"]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
             "policies": policies}  # fmt: skip
+
+
+def write_configs(
+    prefix: str, aircraft: Iterable[str], ca: Path, certs: Path, out: Path, acl: bool = True
+) -> list[Path]:
+    """One configuration per role into `out`: router.json5 (its certificate `certs/router.pem`
+    and key `certs/router.key`), and supervisor, operator and each aircraft's, for every
+    certificate and key present in `certs` as NAME.pem and NAME.key. Paths are written absolute."""
+    names = list(aircraft)
+    missing = [
+        f"{n}.{ext}"
+        for n in ("router", *names)
+        for ext in ("pem", "key")
+        if not (certs / f"{n}.{ext}").is_file()
+    ]
+    if not ca.is_file():
+        missing.insert(0, str(ca))
+    if missing:
+        raise FileNotFoundError(f"{certs}: missing {', '.join(missing)}")
+    out.mkdir(parents=True, exist_ok=True)
+    ca, certs = ca.resolve(), certs.resolve()
+    configs = {"router": router_config(prefix, names, ca, certs / "router.pem", certs / "router.key", acl)}
+    for role in (*names, SUPERVISOR_CN, OPERATOR_CN):
+        if (certs / f"{role}.pem").is_file() and (certs / f"{role}.key").is_file():
+            configs[role] = client_config(ca, certs / f"{role}.pem", certs / f"{role}.key")
+    written = []
+    for role, config in configs.items():
+        path = out / f"{role}.json5"
+        path.write_text(json.dumps(config, indent=2) + "\n", encoding="utf-8")
+        written.append(path)
+    return written

@@ -54,9 +54,10 @@ def agent_args(settings: FlySettings, law: str) -> tuple[str, ...]:
 def run_distributed(
     console: Console, mission: Mission, mission_ref: str, settings: FlySettings, router: str,
     verbose: bool = False, kill_agent_at_s: dict[str, float] | None = None,
-    router_outage: tuple[float, float] | None = None,
+    router_outage: tuple[float, float] | None = None, zenoh_config_dir: Path | None = None,
 ) -> int:  # fmt: skip
-    """Tests: `kill_agent_at_s`, these agents' processes SIGKILLed at these mission times;
+    """`zenoh_config_dir`: a secured bus, every role's configuration (gcs.bus.secure_config).
+    Tests: `kill_agent_at_s`, these agents' processes SIGKILLed at these mission times;
     `router_outage`, the router closed at a mission time for some seconds."""
     law = settings.laws[0]
     path = settings.log_path(mission, law)
@@ -69,6 +70,7 @@ def run_distributed(
         verbose,
         dict(kill_agent_at_s or {}),
         router_outage,
+        zenoh_config_dir,
     )
     summary = asyncio.run(_flight(console, mission, law, settings, launch, path))
     return _verdict(console, mission, law, settings, summary, f"{path} (agents' own in {work})")

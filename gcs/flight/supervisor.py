@@ -27,6 +27,7 @@ from pathlib import Path
 
 from gcs.bus.operator_channel import CommandServer
 from gcs.bus.router import ZenohRouter
+from gcs.bus.secure_config import SUPERVISOR_CN
 from gcs.bus.supervision import AgentStatus, OrderAck, StatusBoard, ask_all
 from gcs.bus.zenoh_bus import BusConfig, ZenohSession
 from gcs.flight.operator import Ack, OperatorInbox
@@ -120,6 +121,11 @@ class AgentLaunch:
     verbose: bool = False
     kill_at_s: dict[str, float] = field(default_factory=dict)  # tests: SIGKILL this agent at mission time
     router_outage: tuple[float, float] | None = None  # tests: the router down at mission time, for s
+    # a secured bus: router.json5, supervisor.json5 and NAME.json5 per aircraft (gcs bus-config)
+    zenoh_config_dir: Path | None = None
+
+    def zenoh_config(self, role: str) -> Path | None:
+        return None if self.zenoh_config_dir is None else self.zenoh_config_dir / f"{role}.json5"
 
 
 async def supervise(
@@ -133,9 +139,14 @@ async def supervise(
     plan = flight_plan(mission)
     wall0 = time.perf_counter()
     async with contextlib.AsyncExitStack() as stack:
-        router = stack.enter_context(ZenohRouter(listen=[launch.router]))
+        router_config = launch.zenoh_config("router")
+        router = stack.enter_context(ZenohRouter(listen=[launch.router], config_file=router_config))
         bus = BusConfig(
-            prefix=(opts.bus or BusConfig()).prefix, mode="client", listen=(), connect=(launch.router,)
+            prefix=(opts.bus or BusConfig()).prefix,
+            mode="client",
+            listen=(),
+            connect=(launch.router,),
+            config_file=launch.zenoh_config(SUPERVISOR_CN),
         )
         session = ZenohSession(bus)
         stack.callback(session.close)
@@ -245,6 +256,8 @@ async def _start_agent(launch: AgentLaunch, name: str, url: str) -> AgentProcess
         "--zenoh-connect", launch.router, "--record", str(record), "--summary-json", str(summary),
         *launch.shared_args,
     ]  # fmt: skip
+    if (own_config := launch.zenoh_config(name)) is not None:
+        args += ["--zenoh-config", str(own_config)]
     out = log_path.open("wb")
     try:
         proc = await asyncio.create_subprocess_exec(*args, stdout=out, stderr=asyncio.subprocess.STDOUT)

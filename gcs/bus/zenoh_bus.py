@@ -21,6 +21,7 @@ import zenoh
 
 from gcs.bus.inbox import InboxBus
 from gcs.bus.payload import AgentState, BusPayloadError, check_agent_name, decode
+from gcs.bus.screen import MAX_SPEED_M_S, Refusal, StateScreen
 
 log = logging.getLogger(__name__)
 
@@ -39,6 +40,7 @@ class BusConfig:
     # zenoh's own JSON5 configuration (TLS, authentication, access control: docs/security.md);
     # the settings above are laid over it
     config_file: Path | None = None
+    max_speed_m_s: float = MAX_SPEED_M_S  # a neighbour state faster than this is refused
 
     def zenoh_config(self) -> zenoh.Config:
         ours = {
@@ -94,6 +96,8 @@ class ZenohSession:
         self._subscribers: dict[str, Any] = {}
         self._arrived: collections.deque[tuple[str, AgentState | BusPayloadError]] = collections.deque()
         self._drain_scheduled = False
+        self._screen = StateScreen(config.max_speed_m_s)
+        self.refused: dict[str, int] = {}  # states from other processes refused, by kind
         log.info("zenoh session %s open (listen %s, connect %s)",
                  self._session.zid(), config.listen, config.connect)  # fmt: skip
 
@@ -153,7 +157,6 @@ class ZenohSession:
         try:
             state: AgentState | BusPayloadError = decode(sample.payload.to_bytes())
         except BusPayloadError as err:
-            log.warning("bad payload on %s: %s", sample.key_expr, err)
             state = err
         self._arrived.append((name, state))
         if not self._drain_scheduled:
@@ -170,11 +173,22 @@ class ZenohSession:
         self._drain_scheduled = False
         while self._arrived:
             name, state = self._arrived.popleft()
+            refusal = str(state) if isinstance(state, BusPayloadError) else self._screen.check(name, state)
+            if refusal is not None:
+                self._refuse(name, refusal)
+                continue
             for bus in self._listeners.get(name, ()):
-                if isinstance(state, BusPayloadError):
-                    bus.bad_payloads += 1
-                else:
-                    bus._inbox.deliver(state)
+                bus._inbox.deliver(state)  # type: ignore[arg-type]
+
+    def _refuse(self, name: str, refusal: Refusal | str) -> None:
+        kind = refusal.value if isinstance(refusal, Refusal) else "bad payload"
+        self.refused[kind] = self.refused.get(kind, 0) + 1
+        for bus in self._listeners.get(name, ()):
+            bus.bad_payloads += 1
+        if self.refused[kind] == 1:
+            detail = "" if isinstance(refusal, Refusal) else f" ({refusal})"
+            log.warning("refused a state on %s's key: %s%s; further ones are counted, not logged",
+                        name, kind, detail)  # fmt: skip
 
 
 class ZenohBus(InboxBus):

@@ -6,9 +6,10 @@ without a certificate (it never gets in), and one holding f1_1's valid certifica
 forged states on l0's key (the leader every other aircraft steers by). None of the forgeries
 may reach any agent: their marker appears nowhere in the flight's merged record, and every
 aircraft flies and lands. It can fail: with the router's access control off (measured
-2026-12-16), 421 messages of l1's and f1_1's control and bus channels carried the marker. The distributed lockstep flight is not bit-for-bit
-repeatable (the orders cross zenoh on the wall clock: two clean flights differed in the fifth
-digit), so the record is searched rather than compared with a clean flight's.
+2026-12-16), 421 messages of l1's and f1_1's control and bus channels carried the marker.
+The distributed lockstep flight is not bit-for-bit repeatable (the orders cross zenoh on the
+wall clock: two clean flights differed in the fifth digit), so the record is searched rather
+than compared with a clean flight's.
 """
 
 from __future__ import annotations

@@ -3,10 +3,10 @@
 Every session proves who it is with a certificate of the mission's CA (mutual TLS: a session
 without one is not let in), and the router's access control, by the certificate's common name,
 lets each agent put only on its own aircraft's keys (`<prefix>/agent/<name>/**`: its state and
-its status) and only the supervisor (and operators) query the operator command key. What every
-admitted session may still do: subscribe, declare queryables, reply, and query the agents'
-order keys (agents ping each other's to refuse flying an aircraft twice), so the supervisor's
-orders are not yet reserved to it (docs/security.md). These are zenoh's own configuration
+its status) and only the supervisor (and operators) query anything: the agents' order keys and
+the operator command key. Every admitted session may subscribe, declare queryables and
+liveliness tokens (an agent's says it flies its aircraft: gcs.bus.supervision.who_flies),
+reply, and receive. These are zenoh's own configuration
 files (JSON, which is JSON5), passed with `--zenoh-config`; `gcs bus-config` writes them.
 """
 
@@ -56,24 +56,22 @@ def access_control(prefix: str, aircraft: Iterable[str]) -> dict[str, Any]:
          "key_exprs": everything},
         {"id": "deliver", "messages": ["put", "query"], "flows": ["egress"], "permission": "allow",
          "key_exprs": everything},
-        {"id": "ping-agents", "messages": ["query"], "flows": ["ingress"], "permission": "allow",
-         "key_exprs": [f"{prefix}/agent/*/order"]},
         {"id": "command", "messages": ["query"], "flows": ["ingress"], "permission": "allow",
          "key_exprs": everything},
     ]  # fmt: skip
-    subjects: list[dict[str, Any]] = [
-        {"id": "everyone", "cert_common_names": [*names, SUPERVISOR_CN, OPERATOR_CN]},
-        {"id": "supervisors", "cert_common_names": [SUPERVISOR_CN, OPERATOR_CN]},
-    ]
+    # One subject per identity, each in the policies that apply to it.
+    supervisors = {"id": "supervisors", "cert_common_names": [SUPERVISOR_CN, OPERATOR_CN]}
+    subjects: list[dict[str, Any]] = [supervisors]
     policies: list[dict[str, Any]] = [
-        {"id": "everyone", "rules": ["serve", "deliver", "ping-agents"], "subjects": ["everyone"]},
-        {"id": "supervisors", "rules": ["command"], "subjects": ["supervisors"]},
+        {"id": "supervisors", "rules": ["command"], "subjects": ["supervisors"]}
     ]
     for name in names:
         rules.append({"id": f"own-{name}", "messages": ["put"], "flows": ["ingress"], "permission": "allow",
                       "key_exprs": [f"{prefix}/agent/{name}/**"]})  # fmt: skip
         subjects.append({"id": f"agent-{name}", "cert_common_names": [name]})
         policies.append({"id": f"agent-{name}", "rules": [f"own-{name}"], "subjects": [f"agent-{name}"]})
+    everyone = [subject["id"] for subject in subjects]
+    policies.append({"id": "everyone", "rules": ["serve", "deliver"], "subjects": everyone})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
             "policies": policies}  # fmt: skip
 

@@ -17,6 +17,9 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
+import os
+import re
+import socket
 import threading
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -31,6 +34,26 @@ ORDERS = ("ping", "arm", "go", "hold", "resume", "land", "abort")
 
 def status_key(prefix: str, name: str) -> str:
     return f"{prefix}/agent/{check_agent_name(name)}/status"
+
+
+def alive_key(prefix: str, name: str, who: str = "*") -> str:
+    """Where an agent's liveliness token says it flies `name`: `who` is its pid and host."""
+    return f"{prefix}/agent/{check_agent_name(name)}/alive/{who}"
+
+
+def _who_am_i() -> str:
+    host = re.sub(r"[^A-Za-z0-9.-]", "-", socket.gethostname()) or "host"
+    return f"pid{os.getpid()}-on-{host}"
+
+
+def who_flies(session: Any, prefix: str, name: str, timeout_s: float) -> str | None:
+    """The agent alive for `name` ("pid N on HOST"), from its liveliness token; None: nobody.
+    Asks no agent anything, so that only the supervisor need be allowed to query order keys."""
+    for reply in session.liveliness().get(alive_key(prefix, name), timeout=timeout_s):
+        if reply.ok is not None:
+            who = str(reply.ok.key_expr).rsplit("/", 1)[-1]
+            return who.replace("pid", "pid ", 1).replace("-on-", " on ", 1)
+    return None
 
 
 def order_key(prefix: str, name: str) -> str:
@@ -89,6 +112,7 @@ class OrderServer:
         self._handler = handler
         self._queryable = session.zenoh.declare_queryable(self.key, self._on_query)
         self._publisher = session.zenoh.declare_publisher(status_key(prefix, name))
+        self._alive = session.zenoh.liveliness().declare_token(alive_key(prefix, name, _who_am_i()))
 
     def _on_query(self, query: Any) -> None:
         text = query.payload.to_string() if query.payload is not None else ""
@@ -107,6 +131,7 @@ class OrderServer:
     def close(self) -> None:
         self._queryable.undeclare()
         self._publisher.undeclare()
+        self._alive.undeclare()
 
 
 def ask_all(session: Any, prefix: str, order: dict[str, Any], timeout_s: float) -> dict[str, OrderAck]:

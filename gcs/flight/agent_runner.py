@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from gcs.agents.controllers import build_agents
-from gcs.bus.supervision import OrderServer, ask_one
+from gcs.bus.supervision import OrderServer, who_flies
 from gcs.bus.zenoh_bus import BusConfig, ZenohSession
 from gcs.clock import SimClock, WallClock
 from gcs.control.hierarchy import build_hierarchy
@@ -98,11 +98,9 @@ async def fly_agent(opts: FlyOptions, aircraft: str, progress: ProgressFn | None
 
 def _refuse_if_flown(config: BusConfig, session: ZenohSession, aircraft: str) -> None:
     """A second agent for one aircraft would fly it against the first: it stops, naming it."""
-    ack = ask_one(session.zenoh, config.prefix, aircraft, {"order": "ping"}, timeout_s=1.0)
-    if ack is not None:
-        raise AgentRefused(
-            f"{aircraft} is already flown by another agent ({ack.detail}): not starting a second"
-        )
+    first = who_flies(session.zenoh, config.prefix, aircraft, timeout_s=1.0)
+    if first is not None:
+        raise AgentRefused(f"{aircraft} is already flown by another agent ({first}): not starting a second")
 
 
 def _spots_from_the_bus(

@@ -17,8 +17,11 @@ import zenoh
 from gcs.bus.payload import AgentState, encode
 from gcs.bus.router import ZenohRouter
 from gcs.bus.secure_config import SUPERVISOR_CN, client_config, router_config
+from gcs.bus.supervision import OrderAck, OrderServer, ask_one, who_flies
 from gcs.bus.zenoh_bus import BusConfig, ZenohSession, state_key
+from gcs.flight.fleet_orders import Supervised
 from gcs.flight.free_ports import free_tcp_port
+from gcs.flight.operator import OperatorInbox
 
 PREFIX, AIRCRAFT, FORGERIES = "secured", ("l0", "l1", "f1"), 50
 pytestmark = pytest.mark.timeout(60)
@@ -101,3 +104,27 @@ def test_a_session_without_a_certificate_is_not_let_in(pki: Path):
         plain = f"tcp/{endpoint.removeprefix('tls/')}"
         with pytest.raises(zenoh.ZError):
             ZenohSession(BusConfig(prefix=PREFIX, mode="client", listen=(), connect=(plain,)))
+
+
+def test_only_the_supervisor_may_order_an_agent(pki: Path):
+    async def main() -> tuple[OrderAck | None, OrderAck | None, str | None]:
+        router_file = _file(pki, "router-orders", router_config(
+            PREFIX, AIRCRAFT, pki / "ca.pem", pki / "router.pem", pki / "router.key"))  # fmt: skip
+        endpoint = f"tls/localhost:{free_tcp_port()}"
+        with contextlib.ExitStack() as stack:
+            stack.enter_context(ZenohRouter(listen=[endpoint], config_file=router_file))
+            l0, f1, sup = (stack.enter_context(ZenohSession(_client(pki, endpoint, n)))
+                           for n in ("l0", "f1", SUPERVISOR_CN))  # fmt: skip
+            server = OrderServer(l0, "l0", Supervised("l0", True, OperatorInbox()).handle)
+            await asyncio.sleep(0.5)
+            arm = {"order": "arm"}
+            by_agent = await asyncio.to_thread(ask_one, f1.zenoh, PREFIX, "l0", arm, 1.0)
+            by_supervisor = await asyncio.to_thread(ask_one, sup.zenoh, PREFIX, "l0", arm, 2.0)
+            alive = await asyncio.to_thread(who_flies, f1.zenoh, PREFIX, "l0", 1.0)
+            server.close()
+        return by_agent, by_supervisor, alive
+
+    by_agent, by_supervisor, alive = asyncio.run(main())
+    assert by_agent is None  # another aircraft's agent: its query never reached l0
+    assert by_supervisor is not None and by_supervisor.aircraft == "l0"
+    assert alive is not None and alive.startswith("pid ")  # yet anyone sees l0 is flown

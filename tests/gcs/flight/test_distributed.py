@@ -95,7 +95,7 @@ def test_a_second_agent_for_one_aircraft_refuses_naming_the_first(tmp_path: Path
                 server = OrderServer(first, "l1", Supervised("l1", True, OperatorInbox()).handle)
                 await asyncio.sleep(0.3)
                 opts = FlyOptions(mission, connect=("udpin://127.0.0.1:0",), bus=config)
-                named = r"l1 is already flown by another agent \(agent for l1, pid"
+                named = r"l1 is already flown by another agent \(pid \d+ on "
                 with pytest.raises(AgentRefused, match=named):
                     await fly_agent(opts, "l1")
                 server.close()

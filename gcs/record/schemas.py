@@ -99,10 +99,10 @@ EVENT = _obj(
 )
 COUNT = {"type": "integer", "minimum": 0}
 # Per vehicle: MAVLink frames sent and received on its link; of the vehicle's own sequence
-# numbers, frames lost, reordered (late) and duplicated; telemetry samples dropped as stale.
-MESSAGE_COUNTS = _obj(
-    {"sent": COUNT, "received": COUNT, "lost": COUNT, "reordered": COUNT, "duplicated": COUNT, "stale": COUNT}
-)
+# numbers, frames lost, reordered (late) and duplicated; telemetry samples dropped as stale;
+# frames the decoder refused (garbage, bad CRCs; recordings before 2026-12-16 have none).
+_COUNTED = ("sent", "received", "lost", "reordered", "duplicated", "stale")
+MESSAGE_COUNTS = _obj(dict.fromkeys(_COUNTED, COUNT), {"bad": COUNT})
 FLIGHT_SUMMARY = _obj(
     {"law": {"type": "string"}},
     {

@@ -20,7 +20,7 @@ from gcs.replay.recorded import RecordedFlight, ReplayError, open_recording
 from gcs.replay.ticks import RecordedTick, ticks_of
 
 log = logging.getLogger(__name__)
-JUDGED_COUNTS = ("lost", "reordered", "duplicated", "stale")  # per vehicle, from the recorded summary
+JUDGED_COUNTS = ("lost", "reordered", "duplicated", "stale", "bad")  # per vehicle, from the recorded summary
 
 
 @dataclass(frozen=True)

@@ -83,7 +83,7 @@ def test_the_summary_records_every_link_counter_of_every_vehicle(flight, decoded
     [(_, _, schema, summary)] = [d for d in decoded if d[0] == "/flight/summary"]
     assert summary["messages"] == result.messages and set(summary["messages"]) == set(MISSION.agent_names)
     for counts in summary["messages"].values():
-        assert set(counts) == {"sent", "received", "lost", "reordered", "duplicated", "stale"}
+        assert set(counts) == {"sent", "received", "lost", "reordered", "duplicated", "stale", "bad"}
     l1 = summary["messages"]["l1"]
     for broken in ({k: v for k, v in l1.items() if k != "stale"}, {**l1, "reordered": -1}):
         with pytest.raises(jsonschema.ValidationError):

@@ -547,6 +547,9 @@ def bus_config_command(
     out: Annotated[Path, typer.Option(help="Where to write router.json5, supervisor.json5, NAME.json5.")],
     mission: MissionOpt = "triangle",
     acl: Annotated[bool, typer.Option(help="The router's access control (off: TLS only).")] = True,
+    users: Annotated[
+        Path | None, typer.Option(help="Passwords too: a user:password file (user = role), mode 600.")
+    ] = None,
 ) -> None:
     """Write a mission's secured-bus configurations: mutual TLS and access control (docs/security.md)."""
     from gcs.bus.secure_config import write_configs
@@ -554,8 +557,8 @@ def bus_config_command(
 
     m = _mission(mission)
     try:
-        written = write_configs(BusConfig().prefix, m.agent_names, ca, certs, out, acl)
-    except FileNotFoundError as exc:
+        written = write_configs(BusConfig().prefix, m.agent_names, ca, certs, out, acl, users)
+    except (OSError, ValueError) as exc:
         _fail(str(exc))
     for path in written:
         typer.echo(f"wrote {path}")

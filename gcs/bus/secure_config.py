@@ -13,6 +13,7 @@ files (JSON, which is JSON5), passed with `--zenoh-config`; `gcs bus-config` wri
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -32,17 +33,40 @@ def _tls(ca: Path, cert: Path, key: Path, side: str) -> dict[str, Any]:
     }}}}  # fmt: skip
 
 
-def client_config(ca: Path, cert: Path, key: Path) -> dict[str, Any]:
-    """An agent's, the supervisor's or an operator's: who it is, and the CA it trusts."""
-    return _tls(ca, cert, key, "connect")
+def client_config(ca: Path, cert: Path, key: Path, password: tuple[str, str] | None = None) -> dict[str, Any]:
+    """An agent's, the supervisor's or an operator's: who it is, and the CA it trusts;
+    `password`: (user, password) when the router also asks for one."""
+    config = _tls(ca, cert, key, "connect")
+    if password is not None:
+        config["transport"]["auth"] = {"usrpwd": {"user": password[0], "password": password[1]}}
+    return config
+
+
+def read_users(path: Path) -> dict[str, str]:
+    """A zenoh user dictionary (`user:password` per line), readable by its owner only."""
+    if path.stat().st_mode & 0o077:
+        raise PermissionError(f"{path}: others may read these passwords: chmod 600 {path}")
+    users = {}
+    for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+        user, sep, password = line.partition(":")
+        if not line.strip():
+            continue
+        if not sep or not user or not password:
+            raise ValueError(f"{path}:{n}: expected user:password")
+        users[user] = password
+    return users
 
 
 def router_config(
-    prefix: str, aircraft: Iterable[str], ca: Path, cert: Path, key: Path, acl: bool = True
+    prefix: str, aircraft: Iterable[str], ca: Path, cert: Path, key: Path, acl: bool = True,
+    users: Path | None = None,
 ) -> dict[str, Any]:  # fmt: skip
-    """The router's: its certificate, the CA its clients' certificates must come from, and
-    (unless `acl` is False) the access control above for these aircraft."""
+    """The router's: its certificate, the CA its clients' certificates must come from, (unless
+    `acl` is False) the access control above for these aircraft, and with `users` (a zenoh user
+    dictionary file) a password asked of every session besides its certificate."""
     config = _tls(ca, cert, key, "listen")
+    if users is not None:
+        config["transport"]["auth"] = {"usrpwd": {"dictionary_file": str(users)}}
     if acl:
         config["access_control"] = access_control(prefix, aircraft)
     return config
@@ -77,11 +101,19 @@ def access_control(prefix: str, aircraft: Iterable[str]) -> dict[str, Any]:
 
 
 def write_configs(
-    prefix: str, aircraft: Iterable[str], ca: Path, certs: Path, out: Path, acl: bool = True
+    prefix: str,
+    aircraft: Iterable[str],
+    ca: Path,
+    certs: Path,
+    out: Path,
+    acl: bool = True,
+    users: Path | None = None,
 ) -> list[Path]:
     """One configuration per role into `out`: router.json5 (its certificate `certs/router.pem`
     and key `certs/router.key`), and supervisor, operator and each aircraft's, for every
-    certificate and key present in `certs` as NAME.pem and NAME.key. Paths are written absolute."""
+    certificate and key present in `certs` as NAME.pem and NAME.key; with `users`, each role's
+    password from it (user = the role's name). Paths are written absolute, files mode 600."""
+    passwords = {} if users is None else read_users(users)
     names = list(aircraft)
     missing = [
         f"{n}.{ext}"
@@ -95,13 +127,20 @@ def write_configs(
         raise FileNotFoundError(f"{certs}: missing {', '.join(missing)}")
     out.mkdir(parents=True, exist_ok=True)
     ca, certs = ca.resolve(), certs.resolve()
-    configs = {"router": router_config(prefix, names, ca, certs / "router.pem", certs / "router.key", acl)}
+    dictionary = None if users is None else users.resolve()
+    router = router_config(prefix, names, ca, certs / "router.pem", certs / "router.key", acl, dictionary)
+    configs = {"router": router}
     for role in (*names, SUPERVISOR_CN, OPERATOR_CN):
         if (certs / f"{role}.pem").is_file() and (certs / f"{role}.key").is_file():
-            configs[role] = client_config(ca, certs / f"{role}.pem", certs / f"{role}.key")
+            if users is not None and role not in passwords:
+                raise ValueError(f"{users}: no password for {role}")
+            password = None if users is None else (role, passwords[role])
+            configs[role] = client_config(ca, certs / f"{role}.pem", certs / f"{role}.key", password)
     written = []
     for role, config in configs.items():
         path = out / f"{role}.json5"
-        path.write_text(json.dumps(config, indent=2) + "\n", encoding="utf-8")
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)  # it may hold a password
+        with os.fdopen(fd, "w", encoding="utf-8") as file:
+            file.write(json.dumps(config, indent=2) + "\n")
         written.append(path)
     return written

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import dataclasses
 import json
 from pathlib import Path
 
@@ -16,7 +17,7 @@ import zenoh
 
 from gcs.bus.payload import AgentState, encode
 from gcs.bus.router import ZenohRouter
-from gcs.bus.secure_config import SUPERVISOR_CN, client_config, router_config
+from gcs.bus.secure_config import SUPERVISOR_CN, client_config, router_config, write_configs
 from gcs.bus.supervision import OrderAck, OrderServer, ask_one, who_flies
 from gcs.bus.zenoh_bus import BusConfig, ZenohSession, state_key
 from gcs.flight.fleet_orders import Supervised
@@ -128,3 +129,22 @@ def test_only_the_supervisor_may_order_an_agent(pki: Path):
     assert by_agent is None  # another aircraft's agent: its query never reached l0
     assert by_supervisor is not None and by_supervisor.aircraft == "l0"
     assert alive is not None and alive.startswith("pid ")  # yet anyone sees l0 is flown
+
+
+def test_with_passwords_a_valid_certificate_needs_its_password_too(pki: Path, tmp_path: Path):
+    users = tmp_path / "users.txt"
+    users.write_text("l0:right horse battery\nl1:staple\nf1:x\nsupervisor:y\n")
+    users.chmod(0o600)
+    written = write_configs(PREFIX, AIRCRAFT, pki / "ca.pem", pki, tmp_path / "bus", users=users)
+    assert all(p.stat().st_mode & 0o777 == 0o600 for p in written)
+    endpoint = f"tls/localhost:{free_tcp_port()}"
+    wrong = client_config(pki / "ca.pem", pki / "l0.pem", pki / "l0.key", ("l0", "wrong"))
+    with ZenohRouter(listen=[endpoint], config_file=tmp_path / "bus" / "router.json5"):
+        bus = BusConfig(prefix=PREFIX, mode="client", listen=(), connect=(endpoint,))
+        with ZenohSession(dataclasses.replace(bus, config_file=tmp_path / "bus" / "l0.json5")) as good:
+            assert len(list(good.zenoh.info.routers_zid())) == 1
+        with pytest.raises(zenoh.ZError, match="Unable to connect"):
+            ZenohSession(dataclasses.replace(bus, config_file=_file(tmp_path, "wrong", wrong)))
+    users.chmod(0o644)
+    with pytest.raises(PermissionError, match="chmod 600"):
+        write_configs(PREFIX, AIRCRAFT, pki / "ca.pem", pki, tmp_path / "bus2", users=users)

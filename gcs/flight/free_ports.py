@@ -4,13 +4,26 @@ from __future__ import annotations
 
 import random
 import socket
+from pathlib import Path
+
+
+def _below_the_ephemeral_range() -> int:
+    """Where the kernel's own port choices start (Linux: 32768): a run picked below it cannot be
+    taken between the check and the bind by a socket the kernel gives a port to (a client's
+    UDP or TCP socket), only by another test's pick."""
+    try:
+        low = int(Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        low = 32768
+    return max(low, 24000)
 
 
 def free_port_run(count: int) -> int:
     """A base port with `count` consecutive free UDP ports on 127.0.0.1."""
     rng = random.Random()
+    top = _below_the_ephemeral_range()
     for _ in range(200):
-        base = rng.randrange(30000, 60000 - count)
+        base = rng.randrange(20000, top - count)  # above PX4 SITL's own ports (14540-18600)
         socks = []
         try:
             for port in range(base, base + count):

@@ -38,7 +38,7 @@ def free_port_block(n: int) -> int:
     """First port of n consecutive UDP ports that are free on 127.0.0.1 right now."""
     rng = random.Random()
     for _ in range(200):
-        base = rng.randrange(20000, 60000 - n)
+        base = rng.randrange(20000, 32000 - n)  # below the kernel's ephemeral range (32768)
         if all(_free(base + i) for i in range(n)):
             return base
     raise RuntimeError("no free block of UDP ports")

@@ -35,9 +35,7 @@ from gcs.record.reader import read_messages
 
 MARKER_M = 4242.0  # the forged states' north position: no real state is anywhere near it
 FORGERIES = 200
-# wall_clock: the intruders put their forgeries at 20 Hz of wall time, to meet the flight's
-# mission; one such many-process flight at a time (tests/conftest.py)
-pytestmark = [pytest.mark.timeout(300), pytest.mark.wall_clock]
+pytestmark = [pytest.mark.timeout(300), pytest.mark.xdist_group("distributed")]
 
 
 def _pki(folder: Path, names: tuple[str, ...]) -> Path:

@@ -26,9 +26,7 @@ DATAGRAMS, RATE_PER_S = 100_000, 20_000  # 5 s of wall time, within the 20 s mis
 DURATION_S = 20.0
 FIGURES = ("steady_formation_error_m", "min_separation_m", "settle_time_s", "follower_velocity_error_m_s",
            "closest_pair", "phases", "flight_sim_time_s")  # fmt: skip
-# wall_clock: the fire is paced in wall time to meet the mission; beside another two-process
-# flight it could miss it (tests/conftest.py runs such tests one at a time)
-pytestmark = [pytest.mark.timeout(240), pytest.mark.wall_clock]
+pytestmark = pytest.mark.timeout(240)
 
 
 def _fly(api_base: int, signing_key: bytes | None, fire_at_mission_start: bool = False):

@@ -36,14 +36,9 @@ def status_key(prefix: str, name: str) -> str:
     return f"{prefix}/agent/{check_agent_name(name)}/status"
 
 
-def alive_key(prefix: str, name: str, who: str = "*") -> str:
-    """Where an agent's liveliness token says it flies `name`: `who` is its pid and host."""
-    return f"{prefix}/agent/{check_agent_name(name)}/alive/{who}"
-
-
-def _who_am_i() -> str:
-    host = re.sub(r"[^A-Za-z0-9.-]", "-", socket.gethostname()) or "host"
-    return f"pid{os.getpid()}-on-{host}"
+def alive_key(prefix: str, name: str, pid: str = "*", host: str = "*") -> str:
+    """Where an agent's liveliness token says it flies `name`, and which process it is."""
+    return f"{prefix}/agent/{check_agent_name(name)}/alive/{pid}/{host}"
 
 
 def who_flies(session: Any, prefix: str, name: str, timeout_s: float) -> str | None:
@@ -51,8 +46,8 @@ def who_flies(session: Any, prefix: str, name: str, timeout_s: float) -> str | N
     Asks no agent anything, so that only the supervisor need be allowed to query order keys."""
     for reply in session.liveliness().get(alive_key(prefix, name), timeout=timeout_s):
         if reply.ok is not None:
-            who = str(reply.ok.key_expr).rsplit("/", 1)[-1]
-            return who.replace("pid", "pid ", 1).replace("-on-", " on ", 1)
+            pid, host = str(reply.ok.key_expr).split("/")[-2:]
+            return f"pid {pid} on {host}"
     return None
 
 
@@ -112,7 +107,9 @@ class OrderServer:
         self._handler = handler
         self._queryable = session.zenoh.declare_queryable(self.key, self._on_query)
         self._publisher = session.zenoh.declare_publisher(status_key(prefix, name))
-        self._alive = session.zenoh.liveliness().declare_token(alive_key(prefix, name, _who_am_i()))
+        host = re.sub(r"[^A-Za-z0-9.-]", "-", socket.gethostname()) or "host"  # a key chunk
+        alive = alive_key(prefix, name, str(os.getpid()), host)
+        self._alive = session.zenoh.liveliness().declare_token(alive)
 
     def _on_query(self, query: Any) -> None:
         text = query.payload.to_string() if query.payload is not None else ""

@@ -21,7 +21,7 @@ import zenoh
 
 from gcs.bus.inbox import InboxBus
 from gcs.bus.payload import AgentState, BusPayloadError, check_agent_name, decode
-from gcs.bus.screen import MAX_SPEED_M_S, Refusal, StateScreen
+from gcs.bus.screen import MAX_SPEED_M_S, StateScreen
 
 log = logging.getLogger(__name__)
 
@@ -173,20 +173,21 @@ class ZenohSession:
         self._drain_scheduled = False
         while self._arrived:
             name, state = self._arrived.popleft()
-            refusal = str(state) if isinstance(state, BusPayloadError) else self._screen.check(name, state)
+            if isinstance(state, BusPayloadError):
+                self._refuse(name, "bad payload", f" ({state})")
+                continue
+            refusal = self._screen.check(name, state)
             if refusal is not None:
-                self._refuse(name, refusal)
+                self._refuse(name, refusal.value)
                 continue
             for bus in self._listeners.get(name, ()):
-                bus._inbox.deliver(state)  # type: ignore[arg-type]
+                bus._inbox.deliver(state)
 
-    def _refuse(self, name: str, refusal: Refusal | str) -> None:
-        kind = refusal.value if isinstance(refusal, Refusal) else "bad payload"
+    def _refuse(self, name: str, kind: str, detail: str = "") -> None:
         self.refused[kind] = self.refused.get(kind, 0) + 1
         for bus in self._listeners.get(name, ()):
             bus.bad_payloads += 1
         if self.refused[kind] == 1:
-            detail = "" if isinstance(refusal, Refusal) else f" ({refusal})"
             log.warning("refused a state on %s's key: %s%s; further ones are counted, not logged",
                         name, kind, detail)  # fmt: skip
 

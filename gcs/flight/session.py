@@ -24,7 +24,7 @@ from gcs.flight.timing import TickTiming
 from gcs.mission.model import Mission
 from gcs.record.flight_log import record_outcome
 from gcs.record.recorder import FlightRecorder
-from mavframe.signing import load_key
+from mavframe.signing import Verdict, load_key
 
 if TYPE_CHECKING:
     from firmware_sim.config import LinkImpairment
@@ -263,7 +263,7 @@ def _signing(summary: dict[str, Any]) -> str:
     dropped: dict[str, int] = {}
     for counts in signing["received"].values():
         for verdict, n in counts.items():
-            if verdict not in ("accepted", "unsigned, allowed") and n:
+            if n and not Verdict(verdict).accepted:
                 dropped[verdict] = dropped.get(verdict, 0) + n
     return "on, none dropped" if not dropped else "on: " + ", ".join(f"{n} {v}" for v, n in dropped.items())
 

@@ -5,7 +5,8 @@ Keys, beside the agents' states (`<prefix>/agent/<name>/state`):
   by the agent a few times a second and at every change (JSON, `AgentStatus`);
 - `<prefix>/agent/<name>/order`: the agent's queryable. A query's payload is an order as JSON
   (`{"order": "arm"}`, `{"order": "go", "start_s": ...}`, `land`, `abort`, `hold`, `resume`,
-  `ping`); its one reply is the agent's acknowledgement (`OrderAck`). The supervisor asks every
+  `ping`; in lockstep arm carries `at_s`, and `as_of` orders carry `as_of_s`); its one reply
+  is the agent's acknowledgement (`OrderAck`). The supervisor asks every
   agent at once with one query on `<prefix>/agent/*/order` and collects the replies.
 
 The queryable's callback runs on a zenoh thread: it hands the order to the agent (a thread-safe
@@ -29,7 +30,8 @@ from gcs.bus.payload import check_agent_name
 from gcs.bus.zenoh_bus import ZenohSession
 
 log = logging.getLogger(__name__)
-ORDERS = ("ping", "arm", "go", "hold", "resume", "land", "abort")
+# as_of: lockstep's "heard everyone through as_of_s, nothing decided yet" (gcs.flight.agreed_instants)
+ORDERS = ("ping", "arm", "go", "as_of", "hold", "resume", "land", "abort")
 
 
 def status_key(prefix: str, name: str) -> str:
@@ -68,6 +70,8 @@ class AgentStatus:
     host: str = ""
     link_quality: float | None = None  # its MAVLink link's (gcs.vehicle.link_quality)
     guard_ticks: int = 0  # ticks its separation guard changed its command
+    phase_since_s: float | None = None  # when `phase` began, on the agent's flight clock
+    gate_since_s: float | None = None  # when `gate` took its value
 
     def encode(self) -> bytes:
         return json.dumps(asdict(self)).encode()

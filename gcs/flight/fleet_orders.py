@@ -13,11 +13,14 @@ Mission time is agreed, not measured: `go` carries the instant the mission start
 fleet's time line (lockstep: the simulator's time, which every agent's clock follows; real
 time: UTC, converted here to the agent's monotonic clock), and each agent counts its mission
 time from that instant, so every agent computes the same reference at the same instant even if
-its `go` arrived late (docs/bus.md).
+its `go` arrived late (docs/bus.md). In lockstep the arm is an agreed instant too, and an agent
+that reaches an instant a decision could fall on before it has heard the decision waits for it
+(`gcs.flight.agreed_instants`), so the distributed flight repeats to the bit.
 """
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import os
 import socket
@@ -26,15 +29,22 @@ import time
 from typing import Any, Protocol
 
 from gcs.bus.supervision import AgentStatus, OrderAck
+from gcs.flight.agreed_instants import AgreedInstants
 from gcs.flight.operator import OperatorInbox
 from gcs.vehicle.state_machine import Vehicle
 
 log = logging.getLogger(__name__)
 REPORT_EVERY_S = 0.2  # on the flight's clock, besides every change
 ANSWER_WITHIN_S = 5.0  # the loop applies an operator order within a period
+WORD_WITHIN_S = 10.0  # wall s an agent waits for the supervisor's word before flying on without
+WORD_POLL_S = 0.002  # the word is set on zenoh's thread; waiting is rare and short
 
 
 class FleetDecisions(Protocol):
+    async def settle(self, t_s: float) -> None:
+        """Before period `t_s` is flown: whatever the fleet decides for it is known."""
+        ...
+
     def cleared_to_arm(self, t_s: float) -> bool:
         """Every aircraft passed its pre-flight checks (asked once this process's have)."""
         ...
@@ -53,6 +63,9 @@ class FleetDecisions(Protocol):
 
 class WholeFleet:
     """Every aircraft is in this process: its own checks are everyone's, its READY is all."""
+
+    async def settle(self, t_s: float) -> None:
+        return None
 
     def cleared_to_arm(self, t_s: float) -> bool:
         return True
@@ -80,19 +93,33 @@ class Supervised:
         self._last: tuple[str, str] | None = None
         self._last_report_s = float("-inf")
         self._pid, self._host = os.getpid(), socket.gethostname()
+        self.agreed = AgreedInstants()  # lockstep's decided instants
+        self._phase: tuple[str, float] | None = None  # (value, since) as last reported
+        self._gate: tuple[str, float] | None = None
+        self._deaf = False  # the supervisor once kept us waiting past WORD_WITHIN_S
+        self.word_waits = 0  # periods held for the supervisor's word (0 when it keeps ahead)
 
     # --- zenoh's thread -------------------------------------------------------------------
     def handle(self, order: dict[str, Any]) -> OrderAck:
         kind = order["order"]
         if kind == "ping":
             return self._ack(kind, True, f"agent for {self.aircraft}, pid {self._pid} on {self._host}")
+        start = self._on_our_clock(order) if kind == "go" else None
+        if kind == "go" and start is None:
+            return self._ack(kind, False, f"go needs a start_s and a clock (sim or utc): {order}")
+        if self._lockstep and kind in ("arm", "go", "as_of"):
+            wrong = self.agreed.hear(order)
+            if wrong is not None:
+                return self._ack(kind, False, wrong)
+        if kind == "as_of":
+            if not self._lockstep:
+                return self._ack(kind, False, "as_of is a lockstep order; this agent flies in real time")
+            return self._ack(kind, True, f"heard through {self.agreed.heard_through_s:.3f} s")
         if kind == "arm":
             self._armed.set()
-            return self._ack(kind, True, "cleared to arm")
-        if kind == "go":
-            start = self._on_our_clock(order)
-            if start is None:
-                return self._ack(kind, False, f"go needs a start_s and a clock (sim or utc): {order}")
+            at = "" if self.agreed.arm_at_s is None else f" at {self.agreed.arm_at_s:.3f} s"
+            return self._ack(kind, True, "cleared to arm" + at)
+        if kind == "go" and start is not None:
             self._start_s = start
             return self._ack(kind, True, f"mission starts at {start:.3f} s")
         pending = self._operator.submit(kind)  # hold, resume, land, abort: the operator room's
@@ -114,7 +141,30 @@ class Supervised:
         return OrderAck(self.aircraft, order, accepted, detail, self._pid, self._host)
 
     # --- the loop -------------------------------------------------------------------------
+    async def settle(self, t_s: float) -> None:
+        if not self._lockstep or self._deaf:
+            return
+        gate_open = self._gate[1] if self._gate is not None and self._gate[0] == "open" else None
+        ready = self._phase[1] if self._phase is not None and self._phase[0] == "ready" else None
+        if self.agreed.may_go_on(t_s, gate_open, ready):
+            return
+        since = time.monotonic()
+        while not self.agreed.may_go_on(t_s, gate_open, ready):
+            if time.monotonic() - since >= WORD_WITHIN_S:
+                self._deaf = True
+                log.error(
+                    "%s: no word from the supervisor for %.0f s at %.3f s: flying on without it"
+                    " (this flight will not repeat)", self.aircraft, WORD_WITHIN_S, t_s,
+                )  # fmt: skip
+                return
+            await asyncio.sleep(WORD_POLL_S)
+        self.word_waits += 1
+        log.debug("%s: waited %.3f s for the supervisor's word at %.3f s",
+                  self.aircraft, time.monotonic() - since, t_s)  # fmt: skip
+
     def cleared_to_arm(self, t_s: float) -> bool:
+        if self._lockstep and not self._deaf:
+            return self.agreed.arm_at_s is not None and t_s >= self.agreed.arm_at_s
         return self._armed.is_set()
 
     def mission_start_s(self, t_s: float) -> float | None:
@@ -130,9 +180,13 @@ class Supervised:
     def report(self, t_s: float, vehicles: dict[str, Vehicle], gate: str, failures: list[str],
                mission_start_s: float | None, link_quality: float | None = None,
                guard_ticks: int = 0) -> None:  # fmt: skip
+        v = vehicles[self.aircraft]
+        if self._phase is None or self._phase[0] != v.phase.value:
+            self._phase = (v.phase.value, t_s)
+        if self._gate is None or self._gate[0] != gate:
+            self._gate = (gate, t_s)
         if self.publish is None:
             return
-        v = vehicles[self.aircraft]
         key = (v.phase.value, gate)
         if key == self._last and t_s - self._last_report_s < REPORT_EVERY_S:
             return
@@ -140,5 +194,5 @@ class Supervised:
         self.publish(AgentStatus(
             self.aircraft, t_s, v.phase.value, gate, tuple(failures),
             None if v.error is None else str(v.error), mission_start_s, self._pid, self._host,
-            link_quality, guard_ticks,
+            link_quality, guard_ticks, self._phase[1], self._gate[1],
         ))  # fmt: skip

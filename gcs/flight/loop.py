@@ -147,6 +147,8 @@ class FlightLoop:
                     raise
                 self._never_a_period(t)
                 break
+            if s.mission_start_s is None and not s.landing:
+                await self.decisions.settle(t)  # lockstep, distributed: the fleet's word for t
             started = timing.now_s() if timing else 0.0
             if t_first is None:
                 t_first, wall_first = t, time.perf_counter()

@@ -30,6 +30,7 @@ from gcs.bus.router import ZenohRouter
 from gcs.bus.secure_config import SUPERVISOR_CN
 from gcs.bus.supervision import AgentStatus, OrderAck, StatusBoard, ask_all
 from gcs.bus.zenoh_bus import BusConfig, ZenohSession
+from gcs.flight.agreed_instants import FleetWord, WordSchedule
 from gcs.flight.operator import Ack, OperatorInbox
 from gcs.flight.plan import flight_plan
 from gcs.flight.runner import FlyOptions, autopilots_for
@@ -38,7 +39,7 @@ log = logging.getLogger(__name__)
 ORDER_TRIES = 3
 ORDER_TIMEOUT_S = 2.0
 POLL_S = 0.02
-START_LEAD_S = {True: 2.0, False: 1.0}  # lockstep (simulated s) / real time (s): the go's lead
+START_LEAD_S = 1.0  # real time (s): the go's lead (lockstep: gcs.flight.agreed_instants.LEAD_S)
 GONE = ("failed", "lost", "unseen")
 TERMINAL = ("done", *GONE)
 
@@ -296,6 +297,7 @@ async def _drive(
 ) -> None:  # fmt: skip
     names = [a.name for a in run.agents]
     stage = _Phases.GATE
+    words = WordSchedule()
     started_s = time.monotonic()
     # every agent heard within the discovery timeout, after its process started (imports: ~2 s)
     heard_by_s = started_s + opts.discovery_timeout_s + 2.0 * len(names)
@@ -325,8 +327,10 @@ async def _drive(
                 await _order(run, session, prefix, {"order": "land"}, names)
                 stage = _Phases.LANDING
             elif len(st) == len(names) and all(s.gate in ("open", "off") for s in st.values()):
-                acks = await _order(run, session, prefix, {"order": "arm"}, names)
+                acks = await _order(run, session, prefix, {"order": "arm", **_arm_instant(st, opts)}, names)
                 stage = _Phases.START if acks else _Phases.LANDING
+            else:
+                await _say_nothing_yet(run, session, prefix, st, names, opts, words)
         elif stage == _Phases.START:
             if gone:
                 run.note(f"before the mission: {', '.join(gone)} failed: landing all")
@@ -340,6 +344,8 @@ async def _drive(
                 log.info(
                     "all %d aircraft at their start points: mission starts at %.2f s", len(names), start_s
                 )
+            else:
+                await _say_nothing_yet(run, session, prefix, st, names, opts, words)
         elif stage == _Phases.MISSION and time.monotonic() - started_s > 10 * (duration + 120):
             run.note("the mission has run ten times its length: landing all")
             await _order(run, session, prefix, {"order": "land"}, names)
@@ -347,11 +353,32 @@ async def _drive(
 
 
 def _start_instant(st: dict[str, AgentStatus], lockstep: bool) -> float:
-    """The agreed start: a little after the latest report (lockstep: on the fleet's simulated
-    time, which every agent's clock follows; real time: UTC)."""
+    """The agreed start (lockstep: on the fleet's simulated time, from the agents' ready times,
+    gcs.flight.agreed_instants; real time: a little after now, UTC)."""
     if lockstep:
-        return max(s.t_s for s in st.values()) + START_LEAD_S[True]
-    return time.time() + START_LEAD_S[False]
+        word = FleetWord.from_statuses(st, tuple(st))
+        assert word is not None and word.start_s is not None  # every agent reported ready
+        return word.start_s
+    return time.time() + START_LEAD_S
+
+
+def _arm_instant(st: dict[str, AgentStatus], opts: FlyOptions) -> dict[str, float]:
+    """Lockstep: the instant to arm at and how far everyone was heard; real time: at once."""
+    if not opts.lockstep:
+        return {}
+    word = FleetWord.from_statuses(st, tuple(st))
+    assert word is not None and word.arm_at_s is not None  # every gate reported open
+    return {"at_s": word.arm_at_s, "as_of_s": word.as_of_s}
+
+
+async def _say_nothing_yet(
+    run: SupervisorRun, session: ZenohSession, prefix: str, st: dict[str, AgentStatus],
+    names: list[str], opts: FlyOptions, words: WordSchedule,
+) -> None:  # fmt: skip
+    """Lockstep: how far everyone was heard, with nothing decided, so that no agent waits."""
+    word = FleetWord.from_statuses(st, tuple(names)) if opts.lockstep else None
+    if word is not None and words.due(word):
+        await _order(run, session, prefix, {"order": "as_of", "as_of_s": word.as_of_s}, names, book=False)
 
 
 def _silent(run: SupervisorRun, st: dict[str, AgentStatus], names: list[str], heard_by_s: float) -> bool:
@@ -373,9 +400,11 @@ def _report_exits(run: SupervisorRun, st: dict[str, AgentStatus]) -> None:
 
 
 async def _order(
-    run: SupervisorRun, session: ZenohSession, prefix: str, order: dict[str, object], names: list[str]
-) -> dict[str, OrderAck]:
-    """`order` to every agent still running, acknowledged by each; {} if some never answered."""
+    run: SupervisorRun, session: ZenohSession, prefix: str, order: dict[str, object], names: list[str],
+    book: bool = True,
+) -> dict[str, OrderAck]:  # fmt: skip
+    """`order` to every agent still running, acknowledged by each; {} if some never answered.
+    `book`: kept in the run's orders (lockstep's frequent as_of words are not)."""
     alive = {a.name for a in run.agents if not a.ended}
     want = [n for n in names if n in alive]
     acks: dict[str, OrderAck] = {}
@@ -384,7 +413,8 @@ async def _order(
         acks.update({n: a for n, a in got.items() if n in want})
         if all(n in acks for n in want):
             break
-    run.orders.append((time.monotonic(), str(order["order"]), acks))
+    if book:
+        run.orders.append((time.monotonic(), str(order["order"]), acks))
     missing = [n for n in want if n not in acks]
     refused = [f"{n}: {a.detail}" for n, a in acks.items() if not a.accepted]
     if missing or refused:

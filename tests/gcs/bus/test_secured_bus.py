@@ -118,7 +118,7 @@ def test_only_the_supervisor_may_order_an_agent(pki: Path):
                            for n in ("l0", "f1", SUPERVISOR_CN))  # fmt: skip
             server = OrderServer(l0, "l0", Supervised("l0", True, OperatorInbox()).handle)
             await asyncio.sleep(0.5)
-            arm = {"order": "arm"}
+            arm = {"order": "arm", "at_s": 1.0}
             by_agent = await asyncio.to_thread(ask_one, f1.zenoh, PREFIX, "l0", arm, 1.0)
             by_supervisor = await asyncio.to_thread(ask_one, sup.zenoh, PREFIX, "l0", arm, 2.0)
             alive = await asyncio.to_thread(who_flies, f1.zenoh, PREFIX, "l0", 1.0)

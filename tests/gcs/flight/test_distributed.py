@@ -43,8 +43,9 @@ def _client(prefix: str, router: str) -> BusConfig:
 def test_an_agent_arms_and_starts_only_when_ordered():
     agent = Supervised("l1", lockstep=True, operator=OperatorInbox())
     assert not agent.cleared_to_arm(0.0)
-    assert agent.handle({"order": "arm"}).accepted
-    assert agent.cleared_to_arm(0.0)
+    assert not agent.handle({"order": "arm"}).accepted  # lockstep: an instant, not "now"
+    assert agent.handle({"order": "arm", "at_s": 1.0, "as_of_s": 0.5}).accepted
+    assert not agent.cleared_to_arm(0.98) and agent.cleared_to_arm(1.0)
     assert agent.mission_start_s(10.0) is None
     refused = agent.handle({"order": "go", "start_s": 12.0, "clock": "utc"})  # a real-time go
     assert not refused.accepted and agent.mission_start_s(20.0) is None
@@ -72,7 +73,8 @@ def test_orders_reach_every_agent_through_the_router_and_each_acknowledges():
                 agents = {n: Supervised(n, True, OperatorInbox()) for n in ("l1", "f1")}
                 servers = [OrderServer(s, n, agents[n].handle) for s, n in ((a, "l1"), (b, "f1"))]
                 await asyncio.sleep(0.3)  # the queryables' declarations reach the router
-                acks = await asyncio.to_thread(ask_all, sup.zenoh, "test_orders", {"order": "arm"}, 2.0)
+                arm = {"order": "arm", "at_s": 0.0}
+                acks = await asyncio.to_thread(ask_all, sup.zenoh, "test_orders", arm, 2.0)
                 assert sorted(acks) == ["f1", "l1"] and all(x.accepted for x in acks.values())
                 assert all(x.cleared_to_arm(0.0) for x in agents.values())
                 bad = await asyncio.to_thread(ask_one, sup.zenoh, "test_orders", "l1", {"order": "fly"}, 2.0)

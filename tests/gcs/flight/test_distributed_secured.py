@@ -7,9 +7,9 @@ forged states on l0's key (the leader every other aircraft steers by). None of t
 may reach any agent: their marker appears nowhere in the flight's merged record, and every
 aircraft flies and lands. It can fail: with the router's access control off (measured
 2026-12-16), 421 messages of l1's and f1_1's control and bus channels carried the marker.
-The distributed lockstep flight is not bit-for-bit repeatable (the orders cross zenoh on the
-wall clock: two clean flights differed in the fifth digit), so the record is searched rather
-than compared with a clean flight's.
+The same flight flown clean first is the reference: the attacked flight's trajectory is the
+clean one's to the bit (the fleet's decisions are agreed instants on simulated time,
+gcs.flight.agreed_instants, so a distributed lockstep flight repeats).
 """
 
 from __future__ import annotations
@@ -99,30 +99,65 @@ class Intruders(threading.Thread):
                 time.sleep(0.2)
 
 
-def test_intruders_on_a_secured_bus_reach_no_agent(tmp_path: Path):
-    mission_path = tmp_path / "three.toml"
-    mission_path.write_text(generate_mission_toml(1, 1))
-    names = load_mission(str(mission_path)).agent_names
-    certs = _pki(tmp_path, names)
-    write_configs(BusConfig().prefix, names, tmp_path / "ca.pem", certs, tmp_path / "bus")
-    endpoint = f"tls/localhost:{free_tcp_port()}"
-    record, summary = tmp_path / "flight.mcap", tmp_path / "summary.json"
+def _fly(tmp_path: Path, mission_path: Path, label: str, intruders: Intruders | None = None) -> Path:
+    endpoint = f"tls/localhost:{free_tcp_port()}" if intruders is None else intruders.endpoint
+    record, summary = tmp_path / f"{label}.mcap", tmp_path / f"{label}.json"
     cmd = [
         sys.executable, "-m", "gcs.cli", "fly", "--distributed", "--mission", str(mission_path),
         "--duration", "4", "--record", str(record), "--summary-json", str(summary), "--no-qgc-link",
         "--base-port", str(free_port_run(3)), "--fleet-base-port", str(free_port_run(3)),
         "--zenoh-listen", endpoint, "--zenoh-config-dir", str(tmp_path / "bus"),
     ]  # fmt: skip
-    intruders = Intruders(tmp_path, certs, endpoint)
-    intruders.start()
+    if intruders is not None:
+        intruders.start()
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
-    intruders.join(60)
-    assert intruders.error is None, intruders.error
-    assert intruders.forged == FORGERIES and intruders.anonymous_refused == 1
+    if intruders is not None:
+        intruders.join(60)
     assert summary.exists(), done.stdout + done.stderr
     phases = json.loads(summary.read_text())["phases"]
     assert set(phases.values()) == {"done"}, phases
+    return record
+
+
+def _trajectory(record: Path) -> dict[str, list[object]]:
+    """What an accepted forgery would change: every agent's control, setpoint and bus messages,
+    byte for byte, the fleet's decisions (arm, start, land) with their instants, and every
+    aircraft's position and velocity from the arming on. (Before it, in the first 0.1 s, which
+    frame of the fleet's first one an agent read in its first period still varies with process
+    start-up, and with it the phase of that aircraft's attitude stream: docs/security.md.)"""
+    out: dict[str, list[object]] = {}
+    armed_s = None
+    for m in read_messages(record):
+        if m.topic.startswith("/agent/") and m.topic.rsplit("/", 1)[1] in ("control", "setpoint", "bus"):
+            out.setdefault(m.topic, []).append(m.data)
+        elif m.topic == "/events":
+            e = json.loads(m.data)
+            if e["kind"] in ("preflight_passed", "mission_start", "land"):
+                out.setdefault("decisions", []).append((e["kind"], e["t_s"]))
+                armed_s = e["t_s"] if e["kind"] == "preflight_passed" and armed_s is None else armed_s
+        elif m.topic.startswith("/vehicle/") and m.topic.endswith("/telemetry"):
+            tel = json.loads(m.data)
+            if armed_s is not None and tel["t_s"] >= armed_s:
+                out.setdefault(m.topic, []).append((tel["t_s"], tel["pos_ned_m"], tel["vel_ned_m_s"]))
+    return out
+
+
+def test_intruders_on_a_secured_bus_change_nothing_in_the_flight(tmp_path: Path):
+    mission_path = tmp_path / "three.toml"
+    mission_path.write_text(generate_mission_toml(1, 1))
+    names = load_mission(str(mission_path)).agent_names
+    certs = _pki(tmp_path, names)
+    write_configs(BusConfig().prefix, names, tmp_path / "ca.pem", certs, tmp_path / "bus")
+    clean = _trajectory(_fly(tmp_path, mission_path, "clean"))
+    intruders = Intruders(tmp_path, certs, f"tls/localhost:{free_tcp_port()}")
+    record = _fly(tmp_path, mission_path, "attacked", intruders)
+    assert intruders.error is None, intruders.error
+    assert intruders.forged == FORGERIES and intruders.anonymous_refused == 1
     marker = json.dumps(MARKER_M).encode()
-    for part in (record, *sorted((tmp_path / "flight-agents").glob("*.mcap"))):
+    for part in (record, *sorted((tmp_path / "attacked-agents").glob("*.mcap"))):
         leaked = [m.topic for m in read_messages(part) if marker in m.data]
         assert leaked == [], (part.name, leaked[:5])
+    attacked = _trajectory(record)
+    assert sorted(attacked) == sorted(clean) and len(clean) == 3 * 3 + 1 + 3
+    for key, messages in clean.items():
+        assert attacked[key] == messages, f"{key}: the attacked flight differs from the clean one"

@@ -23,6 +23,7 @@ def px4_sih_dir() -> Path:
 
 
 WALL_CLOCK_GROUP = "wall-clock"
+WALL_CLOCK_NICE = -5  # where permitted (CI runs as root): the group's flights run ahead
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -39,3 +40,26 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
         if "px4_sih_dir" in getattr(item, "fixturenames", ()) or item.get_closest_marker("wall_clock"):
             item.add_marker(pytest.mark.xdist_group(WALL_CLOCK_GROUP))
+
+
+@pytest.fixture(autouse=True)
+def _wall_clock_runs_ahead(request: pytest.FixtureRequest):  # type: ignore[no-untyped-def]
+    """A wall-clock group test, and every process it starts (they inherit it), runs at a higher
+    priority than the lockstep tests of the other worker: beside a lockstep flight at the same
+    priority, real-time PX4 flights missed their objectives (0.328 m steady error against 0.3 m)
+    and the conformance test a dead-time tolerance by 10 ms. A lockstep test only takes longer
+    for it. Without the permission (not root), tests run as before."""
+    group = request.node.get_closest_marker("xdist_group")
+    if group is None or WALL_CLOCK_GROUP not in group.args:
+        yield
+        return
+    before = os.getpriority(os.PRIO_PROCESS, 0)
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, WALL_CLOCK_NICE)
+    except PermissionError:
+        yield
+        return
+    try:
+        yield
+    finally:
+        os.setpriority(os.PRIO_PROCESS, 0, before)

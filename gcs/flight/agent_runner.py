@@ -90,6 +90,8 @@ async def fly_agent(opts: FlyOptions, aircraft: str, progress: ProgressFn | None
         flight.spot_inputs = _spots_from_the_bus(flight, exchange, aircraft, mission.agent_names)
         log.info("agent for %s on %s, bus %s", aircraft, opts.connect[0], session.config.connect)
         result = await flight.run()
+        if opts.lockstep:
+            log.info("%s: periods held for the supervisor's word: %d", aircraft, decisions.word_waits)
         link.channel.close()
         result.messages = {aircraft: message_counts(link)}
         result.signing = signing_counts([link])

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 Vec3 = tuple[float, float, float]
 
-PAYLOAD_VERSION = 1
+# 2: a real-time stamp travels in UTC (gcs.bus.wire_time); 1 carried each sender's monotonic clock
+PAYLOAD_VERSION = 2
 MAGIC = b"AS"
 _HEADER = struct.Struct("<2sBBH")  # magic, version, flags (0), name length in bytes
 _BODY = struct.Struct("<10d")  # stamp_s, pos_m[3], vel_m_s[3], u_m_s2[3]

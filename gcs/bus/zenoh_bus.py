@@ -10,6 +10,7 @@ from __future__ import annotations
 import asyncio
 import collections
 import contextlib
+import dataclasses
 import json
 import logging
 from collections.abc import Iterable
@@ -22,6 +23,7 @@ import zenoh
 from gcs.bus.inbox import InboxBus
 from gcs.bus.payload import AgentState, BusPayloadError, check_agent_name, decode
 from gcs.bus.screen import MAX_SPEED_M_S, StateScreen
+from gcs.bus.wire_time import SharedClock, WireTime
 
 log = logging.getLogger(__name__)
 
@@ -87,8 +89,11 @@ class ZenohSession:
     decoded on the zenoh thread and handed to the loop in bursts.
     """
 
-    def __init__(self, config: BusConfig = BusConfig()) -> None:
+    def __init__(self, config: BusConfig = BusConfig(), wire_time: WireTime | None = None) -> None:
+        """`wire_time`: the time line stamps travel on (`gcs.bus.wire_time`; default: every
+        process shares the flight clock, as in lockstep)."""
         self.config = config
+        self.wire_time: WireTime = SharedClock() if wire_time is None else wire_time
         self._session = zenoh.open(config.zenoh_config())
         self._buses: list[ZenohBus] = []
         self._listeners: dict[str, list[ZenohBus]] = {}  # neighbour name -> local buses
@@ -155,7 +160,7 @@ class ZenohSession:
         # On a zenoh thread: decode here (pure), queue, and wake the loop once per burst (each
         # wake-up is a write to the loop's self-pipe and a turn of the loop).
         try:
-            state: AgentState | BusPayloadError = decode(sample.payload.to_bytes())
+            state: AgentState | BusPayloadError = self._off_the_wire(decode(sample.payload.to_bytes()))
         except BusPayloadError as err:
             state = err
         self._arrived.append((name, state))
@@ -163,6 +168,14 @@ class ZenohSession:
             self._drain_scheduled = True
             with contextlib.suppress(RuntimeError):  # the loop has closed: we are shutting down
                 loop.call_soon_threadsafe(self._drain)
+
+    def _off_the_wire(self, state: AgentState) -> AgentState:
+        stamp_s = self.wire_time.from_wire(state.stamp_s)
+        return state if stamp_s == state.stamp_s else dataclasses.replace(state, stamp_s=stamp_s)
+
+    def _on_the_wire(self, state: AgentState) -> AgentState:
+        stamp_s = self.wire_time.to_wire(state.stamp_s)
+        return state if stamp_s == state.stamp_s else dataclasses.replace(state, stamp_s=stamp_s)
 
     def _deliver_local(self, state: AgentState) -> None:
         for bus in self._listeners.get(state.name, ()):
@@ -202,7 +215,7 @@ class ZenohBus(InboxBus):
         self.bad_payloads = 0
 
     def publish(self, state: AgentState) -> None:
-        data = self._encode_own(state)
+        data = self._encode_own(self._owner._on_the_wire(state))
         if self._publisher is None:
             # express: send at once instead of batching; a tick waits for these samples. Block,
             # not drop, when a queue is full: with zenoh's default (drop), a router forwarding

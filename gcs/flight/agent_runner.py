@@ -18,6 +18,7 @@ import numpy as np
 
 from gcs.agents.controllers import build_agents
 from gcs.bus.supervision import OrderServer, who_flies
+from gcs.bus.wire_time import SharedClock, UtcOnTheWire
 from gcs.bus.zenoh_bus import BusConfig, ZenohSession
 from gcs.clock import SimClock, WallClock
 from gcs.control.hierarchy import build_hierarchy
@@ -55,7 +56,8 @@ async def fly_agent(opts: FlyOptions, aircraft: str, progress: ProgressFn | None
     duration = mission.duration_s if opts.duration_s is None else opts.duration_s
     clock: SimClock | WallClock = SimClock() if opts.lockstep else WallClock()
     async with contextlib.AsyncExitStack() as stack:
-        session = ZenohSession(opts.bus or BusConfig())
+        wire = SharedClock() if opts.lockstep else UtcOnTheWire(clock)  # other machines' stamps
+        session = ZenohSession(opts.bus or BusConfig(), wire_time=wire)
         stack.callback(session.close)
         _refuse_if_flown(session.config, session, aircraft)
         inbox = OperatorInbox()

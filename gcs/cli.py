@@ -342,10 +342,10 @@ def fly_command(
     if distributed:
         from gcs.flight.distributed_session import run_distributed
 
-        if compare or connect or positioning != "gps":
+        if compare or connect:
             _fail(
                 "--distributed starts its own vehicles (the mock fleet or PX4 SIH) and flies one law: "
-                "not with --compare, --connect or --positioning mocap"
+                "not with --compare or --connect"
             )
         raise typer.Exit(run_distributed(
             console, m, mission, settings, bus.listen[0], verbose, zenoh_config_dir=zenoh_config_dir

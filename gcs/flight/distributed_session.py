@@ -183,8 +183,9 @@ def _judged(
     metadata = flight_metadata(mission, law, settings) | {"distributed": str(len(run.agents))}
     started = time.perf_counter()
     summary = fleet_summary(
-        mission, parts, {a.name: a.summary for a in run.agents}, run, settings.autopilot_name
-    )
+        mission, parts, {a.name: a.summary for a in run.agents}, run, settings.autopilot_name,
+        settings.positioning,
+    )  # fmt: skip
     summary["log"] = str(path)
     summary["interrupted"] = interrupted
     if not parts:

@@ -42,8 +42,11 @@ def _tolerant(path: Path) -> Iterator[RecordedMessage]:
 
 
 def fleet_summary(
-    mission: Mission, parts: dict[str, Path], summaries: dict[str, Path], run: SupervisorRun, autopilot: str
-) -> dict[str, Any]:
+    mission: Mission, parts: dict[str, Path], summaries: dict[str, Path], run: SupervisorRun, autopilot: str,
+    positioning: str = "gps",
+) -> dict[str, Any]:  # fmt: skip
+    """`positioning`: PX4 SIH's, as the supervisor's fleet was started (mocap: the field's
+    motion capture, fed from the supervisor's process; it decides the separation objective)."""
     if not parts:
         return _nothing_recorded(mission, run, autopilot)
     first = next(iter(parts.values()))
@@ -72,6 +75,7 @@ def fleet_summary(
     summary["signing"] = {"on": True, "received": signed} if signed else {"on": False}
     summary["closest_pair"] = closest_pair_of(interleaved(parts.values()), 1.0 / mission.control_rate_hz)
     summary["autopilot"] = autopilot
+    summary["positioning"] = positioning
     summary["wall_time_s"] = run.wall_time_s
     sim = summary.get("flight_sim_time_s") or 0.0
     summary["real_time_factor"] = sim / run.wall_time_s if run.wall_time_s else None

@@ -30,6 +30,7 @@ from gcs.mission import load_mission
 SIZES = {10: (3, 2), 29: (4, 6), 100: (9, 10), 199: (9, 21)}  # aircraft: (clusters, followers)
 QUICK_SIZES = (10, 100)
 RECORDED_SIZE = 29  # the one size also flown with recording on, to show what it costs
+UNGUARDED_SIZE = 100  # the one size also flown without the separation guard (gcs fly's default: on)
 STOP_WAIT_S = 10.0
 
 
@@ -46,7 +47,8 @@ def _stop(proc: subprocess.Popen[bytes], name: str) -> None:
 
 
 def fly_size(n_aircraft: int, mission_s: float, folder: Path, record: bool = True,
-             uvloop: bool = False, shape: tuple[int, int] | None = None) -> dict[str, Any]:  # fmt: skip
+             uvloop: bool = False, shape: tuple[int, int] | None = None,
+             guard: bool = True) -> dict[str, Any]:  # fmt: skip
     """`shape`: (clusters, followers per cluster), by default this benchmark's for the size."""
     clusters, followers = shape or SIZES[n_aircraft]
     mission_path = generated_mission(clusters, followers, folder)
@@ -67,6 +69,8 @@ def fly_size(n_aircraft: int, mission_s: float, folder: Path, record: bool = Tru
         gcs_cmd += ["--record", str(folder / f"scale-{n_aircraft}.mcap")]
     if uvloop:
         gcs_cmd.append("--uvloop")
+    if not guard:
+        gcs_cmd.append("--no-separation-guard")
     # Take-off, the climb to the start points and the landing take about 35 s of real time.
     limit_s = mission_s + 90.0 + n_aircraft * 0.2
     fleet = subprocess.Popen(fleet_cmd, cwd=REPO, env=env)
@@ -98,21 +102,24 @@ def run(quick: bool = False, record: bool = False, uvloop: bool = False) -> list
     """
     mission_s = 5.0 if quick else 15.0
     sizes = QUICK_SIZES if quick else tuple(SIZES)
-    flights = [(n, record) for n in sizes] + ([] if record else [(RECORDED_SIZE, True)])
+    flights = [(n, record, True) for n in sizes] + ([] if record else [(RECORDED_SIZE, True, True)])
+    flights.append((UNGUARDED_SIZE, record, False))
     figures: list[Figure] = []
     with tempfile.TemporaryDirectory() as tmp:
-        for n, recording in flights:
-            figures += _figures(n, recording, mission_s, Path(tmp), uvloop)
+        for n, recording, guard in flights:
+            figures += _figures(n, recording, mission_s, Path(tmp), uvloop, guard)
     return figures
 
 
-def _figures(n: int, recording: bool, mission_s: float, folder: Path, uvloop: bool) -> list[Figure]:
-    label = f"{n} aircraft" + (", recording" if recording else "")
+def _figures(
+    n: int, recording: bool, mission_s: float, folder: Path, uvloop: bool, guard: bool = True
+) -> list[Figure]:
+    label = f"{n} aircraft" + (", recording" if recording else "") + ("" if guard else ", guard off")
     targets = n >= 100 and not recording
     load = os.getloadavg()[0]
     started = time.monotonic()
     try:
-        report = fly_size(n, mission_s, folder, recording, uvloop)
+        report = fly_size(n, mission_s, folder, recording, uvloop, guard=guard)
     except RuntimeError as exc:
         return [Figure("2 real-time scale", label, None, "", "", False, load, {"error": str(exc)})]
     t = report["timing"]
@@ -121,7 +128,7 @@ def _figures(n: int, recording: bool, mission_s: float, folder: Path, uvloop: bo
         error = {"error": f"no mission flown (final phases {phases})", **report}
         return [Figure("2 real-time scale", label, None, "", "", False, load, error)]
     detail = {**t, "all_done": set(report["phases"].values()) == {"done"}, "recording": recording,
-              "messages_lost": report["messages_lost"], "mission_s": mission_s,
+              "guard": guard, "messages_lost": report["messages_lost"], "mission_s": mission_s,
               "bench_wall_s": round(time.monotonic() - started, 1)}  # fmt: skip
     p99, med, worst = t["latency_p99_ms"], t["latency_median_ms"], t["latency_max_ms"]
     return [

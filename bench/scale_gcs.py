@@ -56,7 +56,7 @@ async def _fly(args: argparse.Namespace) -> dict[str, object]:
     if args.record is not None:
         recorder = FlightRecorder(args.record, {"mission": mission.name, "clock": "realtime"}, {})
     opts = FlyOptions(mission, lockstep=False, duration_s=args.duration, connect=urls, timing=timing,
-                      recorder=recorder)  # fmt: skip
+                      recorder=recorder, separation_guard=not args.no_separation_guard)  # fmt: skip
     start = time.perf_counter()
     try:
         with GcPauses() as pauses:
@@ -82,6 +82,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--record", type=Path, default=None, help="MCAP path (default: no recording)")
     parser.add_argument("--uvloop", action="store_true")
+    parser.add_argument("--no-separation-guard", action="store_true", help="the paper's law untouched")
     args = parser.parse_args()
     logging.basicConfig(level=logging.WARNING, format="gcs: %(message)s")
     if args.uvloop:

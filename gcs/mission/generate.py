@@ -3,13 +3,15 @@
 Leaders sit on a regular M-gon in the X–Z plane (the triangle for M = 3), on a path graph with
 only the first hearing l0; each cluster's followers form a path graph whose first member hears
 its leader, in slots stacked along ±y so that no two aircraft share a point. Gains, vehicle,
-reference and disturbance are the triangle mission's.
+reference and disturbance are the triangle mission's; its geofence too, widened by how far the
+formation reaches out, so that every start point is inside it.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+import re
 
 from gcs.mission.loader import resolve_mission_path
 
@@ -70,4 +72,15 @@ def generate_mission_toml(clusters: int, followers: int, min_spacing_m: float = 
             "]",
             "",
         ]
-    return head + "\n".join(lines) + "\n" + rest
+    # The triangle's fence leaves its reference room to travel; a generated formation reaches
+    # further out (its outermost follower slot, its ring), and its start points must be inside.
+    extent_m = max(1.3 * radius_m, SLOT_SPACING_M * followers)
+    return head + "\n".join(lines) + "\n" + _fence_widened(rest, extent_m)
+
+
+def _fence_widened(text: str, extent_m: float) -> str:
+    block = re.search(r"^\[geofence\]$.*?^radius_m = ([0-9.]+)", text, flags=re.M | re.S)
+    if block is None:
+        return text  # the base mission has no fence: nothing to widen
+    radius_m = float(block.group(1)) + extent_m
+    return text[: block.start(1)] + repr(round(radius_m, 3)) + text[block.end(1) :]

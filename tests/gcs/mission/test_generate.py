@@ -1,7 +1,11 @@
 import numpy as np
 import pytest
 
+from gcs.agents.kinematics import MissionFrame
 from gcs.control.hierarchy import build_hierarchy
+from gcs.flight.fence_watch import mission_fence
+from gcs.flight.plan import flight_plan
+from gcs.flight.preflight_gate import plan_failures
 from gcs.mission import load_mission
 from gcs.mission.generate import generate_mission_toml
 from gcs.sim.ideal import Scenario
@@ -26,3 +30,16 @@ def test_generated_mission_flies_in_the_ideal_model(tmp_path):
     path.write_text(generate_mission_toml(4, 2))
     summary = run_ideal(load_mission(str(path)), Scenario(duration_s=12.0, dt_s=0.002))
     assert summary["settle_time_s"]["0.05"] is not None
+
+
+@pytest.mark.parametrize(("clusters", "followers"), [(3, 0), (9, 10), (9, 21), (20, 9)])
+def test_a_generated_missions_start_points_pass_its_own_pre_flight_checks(tmp_path, clusters, followers):
+    """Its fence holds the whole generated formation (9 x 21 followers stand 31.5 m out: beyond
+    the triangle's 20 m fence, the scale benchmark's 199 aircraft never armed)."""
+    path = tmp_path / "gen.toml"
+    path.write_text(generate_mission_toml(clusters, followers))
+    mission = load_mission(str(path))
+    fence = mission_fence(mission)
+    assert fence is not None
+    frame = MissionFrame(mission.formation_origin_alt_m)
+    assert plan_failures(flight_plan(mission), mission.safety, fence, frame) == []

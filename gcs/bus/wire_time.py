@@ -50,3 +50,8 @@ class UtcOnTheWire:
 
     def from_wire(self, t_s: float) -> float:
         return t_s - self._offset_s()
+
+
+def wire_time_for(lockstep: bool, clock: Clock) -> WireTime:
+    """The wire's time line for a flight on `clock`: simulated time as it is, else UTC."""
+    return SharedClock() if lockstep else UtcOnTheWire(clock)

@@ -73,6 +73,10 @@ def _config_file(path: Path) -> zenoh.Config:
         raise BusConfigError(f"{path}: not a zenoh configuration zenoh can read: {exc}") from None
 
 
+def _restamped(state: AgentState, stamp_s: float) -> AgentState:
+    return state if stamp_s == state.stamp_s else dataclasses.replace(state, stamp_s=stamp_s)
+
+
 def state_key(prefix: str, name: str) -> str:
     return f"{prefix}/agent/{check_agent_name(name)}/state"
 
@@ -170,12 +174,10 @@ class ZenohSession:
                 loop.call_soon_threadsafe(self._drain)
 
     def _off_the_wire(self, state: AgentState) -> AgentState:
-        stamp_s = self.wire_time.from_wire(state.stamp_s)
-        return state if stamp_s == state.stamp_s else dataclasses.replace(state, stamp_s=stamp_s)
+        return _restamped(state, self.wire_time.from_wire(state.stamp_s))
 
     def _on_the_wire(self, state: AgentState) -> AgentState:
-        stamp_s = self.wire_time.to_wire(state.stamp_s)
-        return state if stamp_s == state.stamp_s else dataclasses.replace(state, stamp_s=stamp_s)
+        return _restamped(state, self.wire_time.to_wire(state.stamp_s))
 
     def _deliver_local(self, state: AgentState) -> None:
         for bus in self._listeners.get(state.name, ()):

@@ -18,7 +18,7 @@ import numpy as np
 
 from gcs.agents.controllers import build_agents
 from gcs.bus.supervision import OrderServer, who_flies
-from gcs.bus.wire_time import SharedClock, UtcOnTheWire
+from gcs.bus.wire_time import wire_time_for
 from gcs.bus.zenoh_bus import BusConfig, ZenohSession
 from gcs.clock import SimClock, WallClock
 from gcs.control.hierarchy import build_hierarchy
@@ -56,8 +56,7 @@ async def fly_agent(opts: FlyOptions, aircraft: str, progress: ProgressFn | None
     duration = mission.duration_s if opts.duration_s is None else opts.duration_s
     clock: SimClock | WallClock = SimClock() if opts.lockstep else WallClock()
     async with contextlib.AsyncExitStack() as stack:
-        wire = SharedClock() if opts.lockstep else UtcOnTheWire(clock)  # other machines' stamps
-        session = ZenohSession(opts.bus or BusConfig(), wire_time=wire)
+        session = ZenohSession(opts.bus or BusConfig(), wire_time=wire_time_for(opts.lockstep, clock))
         stack.callback(session.close)
         _refuse_if_flown(session.config, session, aircraft)
         inbox = OperatorInbox()

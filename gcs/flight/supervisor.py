@@ -305,6 +305,7 @@ async def _drive(
     while not all(a.ended for a in run.agents):
         await asyncio.sleep(POLL_S)
         st = {n: s for n, s in board.snapshot().items() if n in names}
+        word = FleetWord.from_statuses(st, tuple(names)) if opts.lockstep else None  # lockstep's instants
         for a in run.agents:
             a.observe(st.get(a.name))
         _report_exits(run, st)
@@ -327,17 +328,17 @@ async def _drive(
                 await _order(run, session, prefix, {"order": "land"}, names)
                 stage = _Phases.LANDING
             elif len(st) == len(names) and all(s.gate in ("open", "off") for s in st.values()):
-                acks = await _order(run, session, prefix, {"order": "arm", **_arm_instant(st, opts)}, names)
+                acks = await _order(run, session, prefix, {"order": "arm", **_arm_instant(word)}, names)
                 stage = _Phases.START if acks else _Phases.LANDING
             else:
-                await _say_nothing_yet(run, session, prefix, st, names, opts, words)
+                await _say_nothing_yet(run, session, prefix, word, names, words)
         elif stage == _Phases.START:
             if gone:
                 run.note(f"before the mission: {', '.join(gone)} failed: landing all")
                 await _order(run, session, prefix, {"order": "land"}, names)
                 stage = _Phases.LANDING
             elif len(st) == len(names) and all(s.phase == "ready" for s in st.values()):
-                start_s = _start_instant(st, opts.lockstep)
+                start_s = _start_instant(word)
                 order = {"order": "go", "start_s": start_s, "clock": "sim" if opts.lockstep else "utc"}
                 acks = await _order(run, session, prefix, order, names)
                 stage = _Phases.MISSION if acks else _Phases.LANDING
@@ -345,38 +346,35 @@ async def _drive(
                     "all %d aircraft at their start points: mission starts at %.2f s", len(names), start_s
                 )
             else:
-                await _say_nothing_yet(run, session, prefix, st, names, opts, words)
+                await _say_nothing_yet(run, session, prefix, word, names, words)
         elif stage == _Phases.MISSION and time.monotonic() - started_s > 10 * (duration + 120):
             run.note("the mission has run ten times its length: landing all")
             await _order(run, session, prefix, {"order": "land"}, names)
             stage = _Phases.LANDING
 
 
-def _start_instant(st: dict[str, AgentStatus], lockstep: bool) -> float:
+def _start_instant(word: FleetWord | None) -> float:
     """The agreed start (lockstep: on the fleet's simulated time, from the agents' ready times,
     gcs.flight.agreed_instants; real time: a little after now, UTC)."""
-    if lockstep:
-        word = FleetWord.from_statuses(st, tuple(st))
-        assert word is not None and word.start_s is not None  # every agent reported ready
-        return word.start_s
-    return time.time() + START_LEAD_S
+    if word is None:
+        return time.time() + START_LEAD_S
+    assert word.start_s is not None  # asked once every agent reported ready
+    return word.start_s
 
 
-def _arm_instant(st: dict[str, AgentStatus], opts: FlyOptions) -> dict[str, float]:
+def _arm_instant(word: FleetWord | None) -> dict[str, float]:
     """Lockstep: the instant to arm at and how far everyone was heard; real time: at once."""
-    if not opts.lockstep:
+    if word is None:
         return {}
-    word = FleetWord.from_statuses(st, tuple(st))
-    assert word is not None and word.arm_at_s is not None  # every gate reported open
+    assert word.arm_at_s is not None  # asked once every gate reported open
     return {"at_s": word.arm_at_s, "as_of_s": word.as_of_s}
 
 
 async def _say_nothing_yet(
-    run: SupervisorRun, session: ZenohSession, prefix: str, st: dict[str, AgentStatus],
-    names: list[str], opts: FlyOptions, words: WordSchedule,
+    run: SupervisorRun, session: ZenohSession, prefix: str, word: FleetWord | None, names: list[str],
+    words: WordSchedule,
 ) -> None:  # fmt: skip
     """Lockstep: how far everyone was heard, with nothing decided, so that no agent waits."""
-    word = FleetWord.from_statuses(st, tuple(names)) if opts.lockstep else None
     if word is not None and words.due(word):
         await _order(run, session, prefix, {"order": "as_of", "as_of_s": word.as_of_s}, names, book=False)
 

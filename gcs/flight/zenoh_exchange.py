@@ -9,7 +9,7 @@ import numpy as np
 
 from gcs.agents.kinematics import NeighbourState
 from gcs.bus.payload import AgentState
-from gcs.bus.wire_time import SharedClock, UtcOnTheWire
+from gcs.bus.wire_time import wire_time_for
 from gcs.bus.zenoh_bus import BusConfig, ZenohSession
 from gcs.clock import WallClock
 
@@ -87,8 +87,8 @@ async def open_zenoh_exchange(
     stack: contextlib.AsyncExitStack, neighbours: dict[str, tuple[str, ...]], lockstep: bool,
     config: BusConfig | None = None,
 ) -> ZenohExchange:  # fmt: skip
-    wire = SharedClock() if lockstep else UtcOnTheWire(WallClock())  # as the flight's clock reads
-    session = ZenohSession(config or BusConfig(), wire_time=wire)
+    # the flight's own clock: simulated in lockstep, else the monotonic wall clock
+    session = ZenohSession(config or BusConfig(), wire_time=wire_time_for(lockstep, WallClock()))
     stack.callback(session.close)
     # Lockstep waits long enough for any loaded machine; real time must not miss its period.
     return ZenohExchange(session, neighbours, wait_s=0.5 if lockstep else 0.005)

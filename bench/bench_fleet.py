@@ -14,8 +14,6 @@ import argparse
 import asyncio
 import dataclasses
 import os
-import random
-import socket
 import sys
 import time
 
@@ -23,33 +21,16 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from firmware_sim.config import ClockConfig, NetworkConfig, fleet_of
 from firmware_sim.fleet import Fleet
-
-
-def _free_block(n: int) -> int:
-    for _ in range(200):
-        base = random.randrange(20000, 60000 - n)
-        try:
-            socks = []
-            for i in range(n):
-                sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-                socks.append(sock)
-                sock.bind(("127.0.0.1", base + i))
-            return base
-        except OSError:
-            continue
-        finally:
-            for sock in socks:
-                sock.close()
-    raise RuntimeError("no free ports")
+from gcs.flight.free_ports import free_port_run
 
 
 async def _measure(n: int, sim_seconds: float, gcs: bool) -> float:
     network = NetworkConfig(
-        api_remote_base_port=_free_block(n),
-        api_local_base_port=_free_block(n),
+        api_remote_base_port=free_port_run(n),
+        api_local_base_port=free_port_run(n),
         gcs_enabled=gcs,
-        gcs_remote_port=_free_block(1),
-        gcs_local_base_port=_free_block(n),
+        gcs_remote_port=free_port_run(1),
+        gcs_local_base_port=free_port_run(n),
     )
     config = fleet_of(n, network=network, clock=ClockConfig(speed=1e6))
     async with Fleet(config) as fleet:

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import os
 import random
 import socket
 from pathlib import Path
+
+LOWEST_PORT = 20000  # above PX4 SITL's own ports (14540-18600)
 
 
 def _below_the_ephemeral_range() -> int:
@@ -18,12 +21,25 @@ def _below_the_ephemeral_range() -> int:
     return max(low, 24000)
 
 
+def _this_workers_share(low: int, high: int) -> tuple[int, int]:
+    """The slice of [low, high) that this pytest-xdist worker picks from (all of it outside
+    xdist): a port is only ours once bound, and a test often binds it seconds after the pick
+    (a vehicle's start-up), so parallel workers must never pick the same one."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1") or 1)
+    if not worker.startswith("gw") or count < 2:
+        return low, high
+    index = int(worker[2:]) % count
+    share = (high - low) // count
+    return low + index * share, low + (index + 1) * share
+
+
 def free_port_run(count: int) -> int:
     """A base port with `count` consecutive free UDP ports on 127.0.0.1."""
     rng = random.Random()
-    top = _below_the_ephemeral_range()
+    low, high = _this_workers_share(LOWEST_PORT, _below_the_ephemeral_range())
     for _ in range(200):
-        base = rng.randrange(20000, top - count)  # above PX4 SITL's own ports (14540-18600)
+        base = rng.randrange(low, high - count)
         socks = []
         try:
             for port in range(base, base + count):

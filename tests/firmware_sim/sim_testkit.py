@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import random
-import socket
 import threading
 from collections.abc import Callable, Coroutine, Iterator
 from typing import Any, TypeVar
@@ -21,27 +19,14 @@ from firmware_sim.config import (
     default_spawn_ned_m,
 )
 from firmware_sim.fleet import Fleet
+from gcs.flight.free_ports import free_port_run
 
 T = TypeVar("T")
 
 
-def _free(port: int) -> bool:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-        try:
-            sock.bind(("127.0.0.1", port))
-        except OSError:
-            return False
-    return True
-
-
 def free_port_block(n: int) -> int:
     """First port of n consecutive UDP ports that are free on 127.0.0.1 right now."""
-    rng = random.Random()
-    for _ in range(200):
-        base = rng.randrange(20000, 32000 - n)  # below the kernel's ephemeral range (32768)
-        if all(_free(base + i) for i in range(n)):
-            return base
-    raise RuntimeError("no free block of UDP ports")
+    return free_port_run(n)
 
 
 def free_network(n_vehicles: int) -> NetworkConfig:

@@ -126,7 +126,7 @@ def test_seeded_loss_drops_about_the_configured_share() -> None:
     config = fleet_config(1, ClockConfig(speed=4.0), impairment=ImpairmentConfig(loss_prob=0.3))
     with FleetThread(config) as fleet:
         fleet.wait_sim(3.0)
-        counters = fleet.fleet.counters(0)
+        counters = fleet.run(lambda: fleet.fleet.counters(0))  # between steps: a consistent snapshot
     share = counters.tx_impairment_dropped / counters.tx_messages
     assert share == pytest.approx(0.3, abs=0.03)
     assert counters.tx_datagrams == counters.tx_messages - counters.tx_impairment_dropped

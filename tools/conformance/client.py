@@ -83,7 +83,7 @@ class Client:
             self.pump()
             if cond():
                 return self.now()
-        raise ScriptError(f"no {what} within {timeout_s:g} s")
+        raise ScriptError(f"no {what} within {timeout_s:g} s ({self._last_heard()})")
 
     def command(self, what: str, command: int, *params: float, timeout_s: float = 3.0) -> int | None:
         p = [float(x) for x in params] + [0.0] * (7 - len(params))
@@ -148,6 +148,7 @@ class Client:
 
     # --- the script -----------------------------------------------------------------------
     def run(self) -> Trace:
+        self.t0 = time.monotonic()  # the trace's clock starts with the script, not with the socket
         tr = self.trace
         tr.marks["first_heartbeat"] = self.wait(lambda: "HEARTBEAT" in self.state, 30, "HEARTBEAT")
         tr.notes["heartbeat_10hz"] = self.command("SET_MESSAGE_INTERVAL HEARTBEAT 10 Hz", 511, 0, 100_000)
@@ -200,6 +201,11 @@ class Client:
         if tr.notes["rearm"] == 0:
             self.command("disarm", 400, 0)
         return tr
+
+    def _last_heard(self) -> str:
+        heard = [t for t, ty, _ in self.trace.messages[-200:] if ty == "HEARTBEAT"]
+        age = f"{self.now() - heard[-1]:.2f} s ago" if heard else "never"
+        return f"last HEARTBEAT {age}, mode {self.mode()}, armed {self._armed()}"
 
     def _armable(self) -> bool:
         s = self.state.get("SYS_STATUS")

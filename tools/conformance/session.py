@@ -15,7 +15,7 @@ from gcs.flight.free_ports import free_port_run
 from gcs.flight.plan import AircraftPlan
 from gcs.mission import load_mission
 from gcs.mission.model import VehicleParams
-from tools.conformance.client import Client
+from tools.conformance.client import Client, ScriptError
 from tools.conformance.measures import measure
 
 
@@ -48,10 +48,15 @@ async def run(
         autopilot = Px4SihFleet(
             find_px4_sih(px4_sih_dir), plan, SIH_DEFAULT_LOCATION, vehicle, work, api, local, False
         )
-    async with autopilot:
-        client = Client(f"udpin:127.0.0.1:{api}", 1, vehicle.hover_thrust, quick)
-        try:
-            trace = await asyncio.to_thread(client.run)
-        finally:
-            client.m.close()
+    # Bound before the autopilot starts: a port picked free is only ours once bound, and PX4's
+    # start-up takes seconds in which a parallel test may pick it too.
+    client = Client(f"udpin:127.0.0.1:{api}", 1, vehicle.hover_thrust, quick)
+    try:
+        async with autopilot:
+            try:
+                trace = await asyncio.to_thread(client.run)
+            except ScriptError as exc:
+                raise ScriptError(f"{kind}: {exc}") from exc
+    finally:
+        client.m.close()
     return measure(trace)

@@ -23,7 +23,7 @@ def px4_sih_dir() -> Path:
 
 
 WALL_CLOCK_GROUP = "wall-clock"
-WALL_CLOCK_NICE = -5  # where permitted (CI runs as root): the group's flights run ahead
+WALL_CLOCK_NICE = -10  # where permitted (CI runs as root): the group's flights run ahead
 
 
 def pytest_configure(config: pytest.Config) -> None:

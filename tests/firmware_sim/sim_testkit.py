@@ -18,7 +18,8 @@ from firmware_sim.config import (
     VehicleConfig,
     default_spawn_ned_m,
 )
-from firmware_sim.fleet import Fleet
+from firmware_sim.counters import VehicleCounters
+from firmware_sim.fleet import Fleet, VehicleTruth
 from gcs.flight.free_ports import free_port_run
 
 T = TypeVar("T")
@@ -81,6 +82,15 @@ class FleetThread:
             return fn()
 
         return self.call(wrapper())
+
+    def truth(self, index: int) -> VehicleTruth:
+        """Vehicle `index`'s truth between steps (read mid-step, from this thread, a position
+        may be integrated but not yet put back on the ground)."""
+        return self.run(lambda: self.fleet.truth(index))
+
+    def counters(self, index: int) -> VehicleCounters:
+        """Vehicle `index`'s counters between steps: one consistent snapshot."""
+        return self.run(lambda: self.fleet.counters(index))
 
     def sim_time_s(self) -> float:
         return self.fleet.sim_time_s

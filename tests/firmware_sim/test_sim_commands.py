@@ -79,7 +79,7 @@ def test_arm_and_disarm(sim) -> None:
     client.wait_armed(True)
     assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 0) == ACCEPTED
     client.wait_armed(False)
-    assert not fleet.fleet.truth(0).armed
+    assert not fleet.truth(0).armed
 
 
 @pytest.mark.parametrize("sim", [{"prearm_ok": False}], indirect=True)
@@ -106,7 +106,7 @@ def test_takeoff_hold_and_land(sim) -> None:
     fleet, client = sim
     _take_off(fleet, client, alt_m=4.0)
     fleet.wait_sim(2.0)
-    down = fleet.fleet.truth(0).pos_ned_m[2]
+    down = fleet.truth(0).pos_ned_m[2]
     assert down == pytest.approx(-4.0, abs=0.5)  # PX4 SIH ends its take-off ~0.4 m short
     client.drain()
     state = client.wait("EXTENDED_SYS_STATE")
@@ -116,7 +116,7 @@ def test_takeoff_hold_and_land(sim) -> None:
     client.wait("EXTENDED_SYS_STATE", lambda m: m.landed_state == M.MAV_LANDED_STATE_ON_GROUND,
                 timeout_s=15)
     client.wait_armed(False, timeout_s=5)  # COM_DISARM_LAND
-    assert fleet.fleet.truth(0).pos_ned_m[2] == 0.0
+    assert fleet.truth(0).pos_ned_m[2] == 0.0
 
 
 def test_reposition_then_return_to_launch(sim) -> None:
@@ -128,14 +128,14 @@ def test_reposition_then_return_to_launch(sim) -> None:
                                 M.MAV_CMD_DO_REPOSITION, 0, 0, -1, 0, 0, NAN, lat, lon, 3.0)
     assert client.wait("COMMAND_ACK", lambda m: m.command == M.MAV_CMD_DO_REPOSITION).result == 0
     fleet.wait_sim(5.0)
-    north, _, down = fleet.fleet.truth(0).pos_ned_m
+    north, _, down = fleet.truth(0).pos_ned_m
     assert north == pytest.approx(1.11, abs=0.2) and down == pytest.approx(-3.0, abs=0.3)
     client.set_param("RTL_RETURN_ALT", 5.0)
     assert client.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH) == ACCEPTED
     client.wait_mode(RTL)
     client.wait("GLOBAL_POSITION_INT", lambda m: m.relative_alt > 4700, timeout_s=10)
     client.wait_armed(False, timeout_s=30)
-    north, east, down = fleet.fleet.truth(0).pos_ned_m
+    north, east, down = fleet.truth(0).pos_ned_m
     assert math.hypot(north, east) < 1.0 and down == 0.0
 
 
@@ -161,7 +161,7 @@ def test_offboard_position_setpoints_and_loss_failsafe(sim) -> None:
         assert client.set_mode(6) == ACCEPTED
         client.wait_mode(OFFBOARD)
         fleet.wait_sim(8.0)
-        truth = fleet.fleet.truth(0)
+        truth = fleet.truth(0)
         target = fleet.fleet.vehicles[0].frame.to_world.position((2.0, -1.0, -3.0))  # its EKF frame
         assert truth.pos_ned_m == pytest.approx(target, abs=0.2)
     client.wait_mode(RTL, timeout_s=5)  # COM_OBL_RC_ACT 0, Position, without RC: Return (PX4 SIH)
@@ -186,7 +186,7 @@ def test_offboard_loss_action_follows_com_obl_rc_act(sim, action: int, mode: int
         client.wait_mode(OFFBOARD)
     flag = M.MAV_MODE_FLAG_SAFETY_ARMED
     client.heartbeat(lambda m: m.custom_mode == mode and bool(m.base_mode & flag) == armed, 5)
-    assert fleet.fleet.truth(0).armed == armed
+    assert fleet.truth(0).armed == armed
 
 
 
@@ -205,7 +205,7 @@ def test_offboard_velocity_setpoints(sim) -> None:
         fleet.wait_sim(0.3)
         assert client.set_mode(6) == ACCEPTED
         fleet.wait_sim(4.0)
-        truth = fleet.fleet.truth(0)
+        truth = fleet.truth(0)
     assert truth.vel_ned_m_s == pytest.approx((1.0, 0.0, -0.2), abs=0.1)
 
 
@@ -259,7 +259,7 @@ def test_home_termination_and_capability_commands(sim) -> None:
     fleet.wait_sim(2.0)
     # motors off: it fell. Within 0.1 mm: the fleet runs on its own thread and this read can fall
     # between a step's integration (a resting vehicle sinks g·dt² = 61 µm) and its ground clamp
-    assert fleet.fleet.truth(0).pos_ned_m[2] == pytest.approx(0.0, abs=1e-4)
+    assert fleet.truth(0).pos_ned_m[2] == pytest.approx(0.0, abs=1e-4)
 
 
 @pytest.mark.parametrize("sim", [{"prearm_delay_s": 5.0}], indirect=True)

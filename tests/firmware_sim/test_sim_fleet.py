@@ -105,14 +105,14 @@ def test_killed_vehicle_goes_silent_and_falls_while_the_others_fly_on() -> None:
                                       float("nan")) == 0
             fleet.wait_sim(4.0)
             fleet.run(lambda: fleet.fleet.kill(1))
-            sent = fleet.fleet.counters(1).tx_datagrams
+            sent = fleet.counters(1).tx_datagrams
             clients[1].close()
             with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
                 sock.bind(("127.0.0.1", base + 1))
                 assert _silent_for(sock, 0.5)
             fleet.wait_sim(3.0)
-            assert fleet.fleet.counters(1).tx_datagrams == sent
-            dead, alive = fleet.run(lambda: (fleet.fleet.truth(1), fleet.fleet.truth(0)))  # between steps
+            assert fleet.counters(1).tx_datagrams == sent
+            dead, alive = fleet.truth(1), fleet.truth(0)
             assert not dead.alive
             assert dead.pos_ned_m[2] == 0.0, dead  # fell to the ground
             assert alive.alive and alive.pos_ned_m[2] == pytest.approx(-2.5, abs=0.6), alive
@@ -126,7 +126,7 @@ def test_seeded_loss_drops_about_the_configured_share() -> None:
     config = fleet_config(1, ClockConfig(speed=4.0), impairment=ImpairmentConfig(loss_prob=0.3))
     with FleetThread(config) as fleet:
         fleet.wait_sim(3.0)
-        counters = fleet.run(lambda: fleet.fleet.counters(0))  # between steps: a consistent snapshot
+        counters = fleet.counters(0)
     share = counters.tx_impairment_dropped / counters.tx_messages
     assert share == pytest.approx(0.3, abs=0.03)
     assert counters.tx_datagrams == counters.tx_messages - counters.tx_impairment_dropped
@@ -202,10 +202,10 @@ def test_one_gcs_port_sees_the_whole_fleet_and_can_command_it() -> None:
         arm = mavlink.MAVLink_command_long_message(2, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
         gcs.sendto(arm.pack(parser), senders[2])
         deadline = time.monotonic() + 5
-        while not fleet.fleet.truth(1).armed:
+        while not fleet.truth(1).armed:
             assert time.monotonic() < deadline, "arming over the GCS link failed"
             time.sleep(0.01)
-        assert not fleet.fleet.truth(0).armed and not fleet.fleet.truth(2).armed
+        assert not fleet.truth(0).armed and not fleet.truth(2).armed
 
 
 class _Transport:

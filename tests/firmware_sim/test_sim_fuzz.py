@@ -64,18 +64,18 @@ def test_vehicle_keeps_flying_and_answering_under_fuzz() -> None:
             assert client.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, NAN, NAN, NAN, NAN) == 0
             fleet.wait_sim(7.0)
             target = fleet.fleet.api_address(0)
-            start = fleet.fleet.counters(0).rx_datagrams
+            start = fleet.counters(0).rx_datagrams
             for k in range(0, len(datagrams), 50):
                 for datagram in datagrams[k : k + 50]:
                     attacker.sendto(datagram, target)
                 # Flow control: a full socket buffer would drop datagrams uncounted.
-                _wait_for(lambda k=k: fleet.fleet.counters(0).rx_datagrams - start >= k + 50)
+                _wait_for(lambda k=k: fleet.counters(0).rx_datagrams - start >= k + 50)
             fleet.wait_sim(1.0)
             client.drain()
             assert client.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_HOME_POSITION) == 0
-            truth = fleet.fleet.truth(0)
+            truth = fleet.truth(0)
             assert truth.armed and truth.pos_ned_m[2] == pytest.approx(-2.5, abs=0.6)
-            counters = fleet.fleet.counters(0)
+            counters = fleet.counters(0)
     finally:
         client.close()
     assert counters.handler_errors == 0

@@ -63,7 +63,7 @@ def _run(seed: int, t_end_s: float, impairment: ImpairmentConfig) -> list[list[b
     with lockstep_session(2, 2000, flight_script, seed, impairment=impairment,
                           paper_disturbance=True) as (fleet, client):
         client.run_until(t_end_s)
-        truth = fleet.run(lambda: fleet.fleet.truth(0))
+        truth = fleet.truth(0)
         assert truth.armed and truth.pos_ned_m[2] < -1.0  # it really flew
         assert fleet.fleet.lockstep.timeouts == 0
     return client.received

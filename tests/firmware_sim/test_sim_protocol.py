@@ -60,7 +60,7 @@ def test_param_set_changes_behaviour(sim) -> None:
     fleet.wait_sim(10.0)  # PX4 SIH: 4 s on the ground, then the climb
     thrust = fleet.fleet.vehicles[1].commander.last_thrust
     assert thrust == pytest.approx(0.6, abs=0.02)
-    assert fleet.fleet.truth(1).pos_ned_m[2] == pytest.approx(-2.5, abs=0.6)  # ends ~0.45 m short
+    assert fleet.truth(1).pos_ned_m[2] == pytest.approx(-2.5, abs=0.6)  # ends ~0.45 m short
 
 
 def test_unknown_param_set_is_ignored(sim) -> None:
@@ -124,13 +124,13 @@ def test_timesync_and_system_time_follow_simulated_time(sim) -> None:
 
 def test_messages_for_another_system_are_dropped_and_counted(sim) -> None:
     fleet, client = sim
-    before = fleet.fleet.counters(1).rx_other_target
+    before = fleet.counters(1).rx_other_target
     client.mav.command_long_send(7, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
     client.mav.command_long_send(2, 99, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
     client.mav.param_request_read_send(2, 1, b"COM_OF_LOSS_T", -1)
     client.wait("PARAM_VALUE")  # both earlier datagrams have been processed by now
-    assert fleet.fleet.counters(1).rx_other_target == before + 2
-    assert not fleet.fleet.truth(1).armed
+    assert fleet.counters(1).rx_other_target == before + 2
+    assert not fleet.truth(1).armed
 
 
 def test_invalid_attitude_setpoints_are_rejected_never_applied(sim) -> None:
@@ -148,6 +148,6 @@ def test_invalid_attitude_setpoints_are_rejected_never_applied(sim) -> None:
         client.send_attitude_target(q, thrust)
     client.mav.param_request_read_send(2, 1, b"COM_OF_LOSS_T", -1)
     client.wait("PARAM_VALUE")
-    counters = fleet.fleet.counters(1)
+    counters = fleet.counters(1)
     assert (counters.setpoints_accepted, counters.setpoints_rejected) == (1, len(bad))
     assert fleet.fleet.vehicles[1].commander.setpoint.thrust == 0.0

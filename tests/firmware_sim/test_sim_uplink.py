@@ -105,11 +105,11 @@ def _modes_through(uplink: ImpairmentConfig) -> tuple[FlightMode, FlightMode, li
     """The mode just before the outage and at its end, the STATUSTEXT events, inbound drops."""
     with lockstep_session(1, 2000, offboard_script, uplink_impairment=uplink) as (fleet, client):
         client.run_until(OUTAGE_S[0])
-        before = fleet.run(lambda: fleet.fleet.truth(0).mode)
+        before = fleet.truth(0).mode
         client.run_until(OUTAGE_S[1])
-        after = fleet.run(lambda: fleet.fleet.truth(0).mode)
+        after = fleet.truth(0).mode
         events = fleet.run(lambda: list(fleet.fleet.vehicles[0].commander.events))
-        dropped = fleet.run(lambda: fleet.fleet.counters(0).rx_impairment_dropped)
+        dropped = fleet.counters(0).rx_impairment_dropped
         assert fleet.fleet.lockstep.timeouts == 0  # the lockstep answers got through
     return before, after, events, dropped
 
@@ -143,8 +143,8 @@ def _impaired_run(seed: int) -> tuple[list[list[bytes]], list[object]]:
         2, 2000, flight_script, seed, impairment=down, uplink_impairment=up, paper_disturbance=True
     ) as (fleet, client):
         client.run_until(10.2)
-        truths = fleet.run(lambda: [fleet.fleet.truth(i) for i in range(2)])
-        counters = fleet.run(lambda: [fleet.fleet.counters(i) for i in range(2)])
+        truths = [fleet.truth(i) for i in range(2)]
+        counters = [fleet.counters(i) for i in range(2)]
         assert truths[0].armed and truths[0].pos_ned_m[2] < -1.0  # it really flew
         assert counters[0].rx_impairment_dropped > 0 and counters[0].rx_impairment_duplicated > 0
         assert fleet.fleet.lockstep.timeouts == 0

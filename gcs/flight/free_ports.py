@@ -34,24 +34,45 @@ def _this_workers_share(low: int, high: int) -> tuple[int, int]:
     return low + index * share, low + (index + 1) * share
 
 
-def free_port_run(count: int) -> int:
-    """A base port with `count` consecutive free UDP ports on 127.0.0.1."""
-    rng = random.Random()
-    low, high = _this_workers_share(LOWEST_PORT, _below_the_ephemeral_range())
-    for _ in range(200):
-        base = rng.randrange(low, high - count)
-        socks = []
-        try:
-            for port in range(base, base + count):
-                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-                socks.append(s)
+_cursors: dict[tuple[int, int], int] = {}  # per share: where this process's next pick starts
+
+
+def _bindable(base: int, count: int) -> int | None:
+    """None if ports base..base+count-1 all bind now, else the first one that does not."""
+    socks = []
+    try:
+        for port in range(base, base + count):
+            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            socks.append(s)
+            try:
                 s.bind(("127.0.0.1", port))
+            except OSError:
+                return port
+        return None
+    finally:
+        for s in socks:
+            s.close()
+
+
+def free_port_run(count: int) -> int:
+    """A base port with `count` consecutive free UDP ports on 127.0.0.1.
+
+    Picks go one after another through this process's share of the range (from a random start),
+    not at random: two picks of one test are both unbound until its vehicles start, so random
+    ones could overlap each other (port already in use, seen in the suite)."""
+    low, high = _this_workers_share(LOWEST_PORT, _below_the_ephemeral_range())
+    share = (low, high)
+    base = _cursors.get(share)
+    if base is None:
+        base = random.Random().randrange(low, high - count)
+    for _ in range(200):
+        if base + count > high:
+            base = low
+        taken = _bindable(base, count)
+        if taken is None:
+            _cursors[share] = base + count
             return base
-        except OSError:
-            continue
-        finally:
-            for s in socks:
-                s.close()
+        base = taken + 1
     raise RuntimeError("no free UDP port range on 127.0.0.1")
 
 

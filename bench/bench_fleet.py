@@ -24,7 +24,7 @@ from firmware_sim.fleet import Fleet
 from gcs.flight.free_ports import free_port_run
 
 
-async def _measure(n: int, sim_seconds: float, gcs: bool) -> float:
+async def _measure(n: int, sim_seconds: float, gcs: bool, physics: str = "compiled") -> float:
     network = NetworkConfig(
         api_remote_base_port=free_port_run(n),
         api_local_base_port=free_port_run(n),
@@ -32,7 +32,7 @@ async def _measure(n: int, sim_seconds: float, gcs: bool) -> float:
         gcs_remote_port=free_port_run(1),
         gcs_local_base_port=free_port_run(n),
     )
-    config = fleet_of(n, network=network, clock=ClockConfig(speed=1e6))
+    config = fleet_of(n, network=network, clock=ClockConfig(speed=1e6), physics=physics)
     async with Fleet(config) as fleet:
         await fleet.wait_sim_time(config.vehicles[0].prearm_delay_s + 0.1)  # PX4's pre-arm wait
         for vehicle in fleet.vehicles:
@@ -48,7 +48,8 @@ async def _measure(n: int, sim_seconds: float, gcs: bool) -> float:
         sent = sum(fleet.counters(i).tx_datagrams for i in range(n)) - sent_before
     rtf = sim_seconds / wall
     print(
-        f"{n:4d} vehicles, GCS link {'on ' if gcs else 'off'}: real-time factor {rtf:7.2f} "
+        f"{n:4d} vehicles, GCS link {'on ' if gcs else 'off'}, {physics} physics: "
+        f"real-time factor {rtf:7.2f} "
         f"({sim_seconds:.0f} s simulated in {wall:.2f} s wall, {cpu:.2f} s CPU; "
         f"{sent / sim_seconds / n:.0f} datagrams per simulated second per vehicle)"
     )
@@ -59,6 +60,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sim-seconds", type=float, default=10.0)
     parser.add_argument("--counts", type=int, nargs="+", default=[10, 100])
+    parser.add_argument("--physics", nargs="+", default=["compiled", "numpy"])
     args = parser.parse_args()
     print(
         f"python {sys.version.split()[0]}, {os.cpu_count()} CPUs, physics step "
@@ -66,7 +68,8 @@ def main() -> None:
     )
     for n in args.counts:
         for gcs in (True, False):
-            asyncio.run(_measure(n, args.sim_seconds, gcs))
+            for physics in args.physics:
+                asyncio.run(_measure(n, args.sim_seconds, gcs, physics))
 
 
 if __name__ == "__main__":

@@ -151,6 +151,9 @@ def run(
         Path | None,
         typer.Option(help="MAVLink 2 signing on every link: a file of 64 hex characters, mode 600"),
     ] = None,
+    physics: Annotated[
+        str, typer.Option(help="compiled (numba) or numpy (the reference it is tested against)")
+    ] = "compiled",
     log_level: Annotated[str, typer.Option()] = "INFO",
 ) -> None:
     """Run N mock PX4 vehicles (MAVLink 2 over UDP, PX4 SITL ports) until Ctrl-C / SIGTERM.
@@ -196,6 +199,7 @@ def run(
         config = build_config(vehicles, vehicle_config, network, clock_config, seed, link)
         if signing_key is not None:
             config = dataclasses.replace(config, signing_key=load_key(signing_key))
+        config = dataclasses.replace(config, physics=physics)  # type: ignore[arg-type]
     except (ConfigError, ValueError) as exc:  # SigningKeyError included
         log.error("%s", exc)
         raise typer.Exit(2) from None

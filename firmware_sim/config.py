@@ -16,6 +16,10 @@ from firmware_sim.impairment_config import ImpairmentConfig, LinkImpairment  # n
 
 AttitudeModel = Literal["px4", "first_order"]
 ClockMode = Literal["realtime", "lockstep"]
+# "compiled": the rigid-body step as one numba loop (firmware_sim/physics/compiled.py);
+# "numpy": the vectorised reference it is held to
+PhysicsBackend = Literal["numpy", "compiled"]
+PHYSICS_BACKENDS: tuple[PhysicsBackend, ...] = ("numpy", "compiled")
 
 
 @dataclass(frozen=True)
@@ -97,10 +101,13 @@ class FleetConfig:
     # MAVLink 2 signing on every link of every vehicle (mavframe.signing): the 32-byte secret;
     # None: no signing, as PX4 out of the box
     signing_key: bytes | None = field(default=None, repr=False)
+    physics: PhysicsBackend = "compiled"
 
     def __post_init__(self) -> None:
         if not self.vehicles:
             raise ValueError("a fleet needs at least one vehicle")
+        if self.physics not in PHYSICS_BACKENDS:
+            raise ValueError(f"physics must be one of {', '.join(PHYSICS_BACKENDS)}, not {self.physics!r}")
         if self.signing_key is not None and len(self.signing_key) != 32:
             raise ValueError("a signing key is 32 bytes")
         period_us = self.clock.lockstep_period_ms * 1000

@@ -22,7 +22,7 @@ from firmware_sim.autopilot.requests import MOTORS_OFF
 from firmware_sim.clock import LockstepCoordinator, Pacer, SimClock, WallClock
 from firmware_sim.config import FleetConfig
 from firmware_sim.counters import VehicleCounters, counters_of
-from firmware_sim.physics import FleetState, PhysicalParams, RigidBodyPhysics
+from firmware_sim.physics import FleetState, PhysicalParams, make_physics
 from firmware_sim.physics.actuators import ActuatorDynamics
 from firmware_sim.vehicle import SimVehicle
 
@@ -42,6 +42,15 @@ class VehicleTruth:
     mode: FlightMode
     landed: bool
     alive: bool
+
+
+async def _compiled_physics_ready() -> None:
+    """Compile (or load from numba's cache) the physics kernel off the event loop, before the
+    clock starts: compiled at the first step instead, it would stall the flight for seconds."""
+    from firmware_sim.physics.compiled import warm_up
+
+    seconds = await asyncio.to_thread(warm_up)
+    log.log(logging.INFO if seconds > 1.0 else logging.DEBUG, "compiled physics ready in %.2f s", seconds)
 
 
 def control_steps(step_us: int, period_us: int) -> int:
@@ -96,7 +105,7 @@ class Fleet:
             for i in range(len(config.vehicles))
         ]
         first_order = np.array([c.attitude_model == "first_order" for c in config.vehicles])
-        self.physics = RigidBodyPhysics(self.state, physical, first_order)
+        self.physics = make_physics(config.physics, self.state, physical, first_order)
         delays = np.array([c.att_delay_s for c in config.vehicles])
         lags = np.array([c.motor_tau_s for c in config.vehicles])
         tilt = TiltError(config.seed, np.array([c.tilt_error_deg for c in config.vehicles]))
@@ -125,6 +134,8 @@ class Fleet:
         except OSError:
             self._close_links()
             raise
+        if self.config.physics == "compiled":
+            await _compiled_physics_ready()
         self._pacer.rebase(self.sim_time_us)
         self._task = asyncio.create_task(self._run(), name="firmware_sim.fleet")
         self._task.add_done_callback(self._on_loop_end)

@@ -150,3 +150,8 @@ class MockFleet:
 
     def kill(self, index: int) -> None:
         self.fleet.kill(index)
+
+    @property
+    def lockstep_timeouts(self) -> int | None:
+        """Periods stepped on without every vehicle's answer; None on the wall clock."""
+        return self.fleet.lockstep.timeouts if self.fleet.config.clock.mode == "lockstep" else None

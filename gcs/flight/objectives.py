@@ -45,6 +45,7 @@ def flight_summary(
         battery_landed=result.battery_landed,
         preflight_failures=result.preflight_failures,
         signing={"on": True, "received": result.signing} if result.signing else {"on": False},
+        lockstep_timeouts=result.lockstep_timeouts,
     )
     return summary
 

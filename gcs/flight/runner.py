@@ -145,6 +145,11 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
             lk.channel.close()
         result.messages = {lk.vehicle.name: message_counts(lk) for lk in links}
         result.signing = signing_counts(links)
+        result.lockstep_timeouts = getattr(fleet, "lockstep_timeouts", None)
+        if result.lockstep_timeouts:
+            log.warning("lockstep: the fleet stepped on %d times without every answer (its wall-clock "
+                        "wait ran out): this flight will not repeat to the bit",
+                        result.lockstep_timeouts)  # fmt: skip
         return result
 
 

@@ -64,8 +64,8 @@ def test_the_flight_under_fire_is_the_clean_flight_and_refuses_everything():
     fired, sent = _fly(free_port_run(11), KEY, fire_at_mission_start=True)
     assert sent == DATAGRAMS
     assert set(fired["phases"].values()) == {"done"}
-    for key in FIGURES:
-        assert fired[key] == clean[key], key
+    for key in FIGURES:  # a lockstep timeout (the machine, not the fire) would break the bits too
+        assert fired[key] == clean[key], (key, clean["lockstep_timeouts"], fired["lockstep_timeouts"])
     refused = sum(m["bad"] for m in fired["messages"].values()) + sum(
         n for counts in fired["signing"]["received"].values() for v, n in counts.items()
         if v not in ("accepted", "unsigned, allowed")

@@ -77,6 +77,7 @@ def fleet_summary(
     summary["autopilot"] = autopilot
     summary["positioning"] = positioning
     summary["wall_time_s"] = run.wall_time_s
+    summary["lockstep_timeouts"] = run.lockstep_timeouts
     sim = summary.get("flight_sim_time_s") or 0.0
     summary["real_time_factor"] = sim / run.wall_time_s if run.wall_time_s else None
     timing = fleet_timing({n: s["timing"] for n, s in own.items() if "timing" in s})

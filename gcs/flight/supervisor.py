@@ -105,6 +105,7 @@ class SupervisorRun:
     orders: list[tuple[float, str, dict[str, OrderAck]]] = field(default_factory=list)
     events: list[str] = field(default_factory=list)
     wall_time_s: float = 0.0
+    lockstep_timeouts: int | None = None  # the built-in fleet's (gcs.flight.result.FlightResult)
 
     def note(self, text: str, level: int = logging.WARNING) -> None:
         log.log(level, "%s", text)
@@ -170,6 +171,10 @@ async def supervise(
 
         await _drive(run, board, session, bus.prefix, inbox, opts, stop, progress, each_poll)
         run.wall_time_s = time.perf_counter() - wall0
+        run.lockstep_timeouts = getattr(fleet, "lockstep_timeouts", None)
+        if run.lockstep_timeouts:
+            run.note(f"lockstep: the fleet stepped on {run.lockstep_timeouts} times without every "
+                     "agent's answer (its wall-clock wait ran out): this flight will not repeat to the bit")
         return run
 
 

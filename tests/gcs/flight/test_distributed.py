@@ -187,6 +187,8 @@ def test_an_agent_killed_in_flight_its_follower_lands_the_rest_fly_on(tmp_path: 
     assert s["phases"]["l0"] == "done" and s["phases"]["f1_1"] == "done"
     assert s["distributed"]["agents"]["l1"]["exit_code"] == -9
     assert "exit code -9" in s["errors"]["l1"]
+    # the fleet waited for the dead agent's answers until l1's vehicle left its lockstep (3 misses)
+    assert s["lockstep_timeouts"] >= 3
     assert any("agent l1" in e and "exit code -9" in e for e in s["distributed"]["events"])
     lands = {}
     for m in read_messages(record):

@@ -34,3 +34,11 @@ class FlightResult:
 
 
 ProgressFn = Callable[[str, float, float | None], None]
+
+
+def lockstep_timeouts_note(count: int | None) -> str | None:
+    """What a flight says when its lockstep fleet stepped on without every answer; None if never."""
+    if not count:
+        return None
+    return (f"lockstep: the fleet stepped on {count} times without every answer (its wall-clock wait "
+            "ran out): this flight will not repeat to the bit")  # fmt: skip

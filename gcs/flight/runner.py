@@ -29,7 +29,7 @@ from gcs.flight.free_ports import free_port_run
 from gcs.flight.loop import FlightLoop
 from gcs.flight.operator import OperatorInbox
 from gcs.flight.plan import AircraftPlan, flight_plan
-from gcs.flight.result import FlightResult, ProgressFn
+from gcs.flight.result import FlightResult, ProgressFn, lockstep_timeouts_note
 from gcs.flight.timing import TickTiming, compose_taps
 from gcs.flight.truth_watch import TruthWatch
 from gcs.mavlink import ids
@@ -146,10 +146,8 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
         result.messages = {lk.vehicle.name: message_counts(lk) for lk in links}
         result.signing = signing_counts(links)
         result.lockstep_timeouts = getattr(fleet, "lockstep_timeouts", None)
-        if result.lockstep_timeouts:
-            log.warning("lockstep: the fleet stepped on %d times without every answer (its wall-clock "
-                        "wait ran out): this flight will not repeat to the bit",
-                        result.lockstep_timeouts)  # fmt: skip
+        if note := lockstep_timeouts_note(result.lockstep_timeouts):
+            log.warning("%s", note)
         return result
 
 

@@ -33,6 +33,7 @@ from gcs.bus.zenoh_bus import BusConfig, ZenohSession
 from gcs.flight.agreed_instants import FleetWord, WordSchedule
 from gcs.flight.operator import Ack, OperatorInbox
 from gcs.flight.plan import flight_plan
+from gcs.flight.result import lockstep_timeouts_note
 from gcs.flight.runner import FlyOptions, autopilots_for
 
 log = logging.getLogger(__name__)
@@ -172,9 +173,8 @@ async def supervise(
         await _drive(run, board, session, bus.prefix, inbox, opts, stop, progress, each_poll)
         run.wall_time_s = time.perf_counter() - wall0
         run.lockstep_timeouts = getattr(fleet, "lockstep_timeouts", None)
-        if run.lockstep_timeouts:
-            run.note(f"lockstep: the fleet stepped on {run.lockstep_timeouts} times without every "
-                     "agent's answer (its wall-clock wait ran out): this flight will not repeat to the bit")
+        if note := lockstep_timeouts_note(run.lockstep_timeouts):
+            run.note(note)
         return run
 
 

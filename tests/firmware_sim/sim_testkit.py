@@ -1,5 +1,5 @@
-"""Test helpers: free UDP ports (engineers run suites concurrently, so never the PX4 defaults),
-fleet configs on them, and a fleet on its own thread for blocking clients."""
+"""Test helpers: fleets on free UDP ports (engineers run suites concurrently, so never the PX4 defaults;
+gcs.flight.free_ports picks them) and a fleet on its own thread for blocking clients."""
 
 from __future__ import annotations
 
@@ -25,18 +25,13 @@ from gcs.flight.free_ports import free_port_run
 T = TypeVar("T")
 
 
-def free_port_block(n: int) -> int:
-    """First port of n consecutive UDP ports that are free on 127.0.0.1 right now."""
-    return free_port_run(n)
-
-
 def free_network(n_vehicles: int) -> NetworkConfig:
     """Loopback ports nobody else uses: client-side ports, fleet-side ports, a GCS port."""
     return NetworkConfig(
-        api_remote_base_port=free_port_block(n_vehicles),
-        api_local_base_port=free_port_block(n_vehicles),
-        gcs_remote_port=free_port_block(1),
-        gcs_local_base_port=free_port_block(n_vehicles),
+        api_remote_base_port=free_port_run(n_vehicles),
+        api_local_base_port=free_port_run(n_vehicles),
+        gcs_remote_port=free_port_run(1),
+        gcs_local_base_port=free_port_run(n_vehicles),
     )
 
 

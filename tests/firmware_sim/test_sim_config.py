@@ -10,7 +10,6 @@ from pathlib import Path
 
 import pytest
 from sim_mav_client import Client
-from sim_testkit import free_port_block
 from typer.testing import CliRunner
 
 from firmware_sim import cli
@@ -18,6 +17,7 @@ from firmware_sim.cli import build_config
 from firmware_sim.config import ClockConfig, ImpairmentConfig, LinkImpairment, NetworkConfig
 from firmware_sim.config_toml import ConfigError, load
 from firmware_sim.impairment_config import link_impairment
+from gcs.flight.free_ports import free_port_run
 
 GOOD = """
 seed = 3
@@ -149,11 +149,11 @@ def test_bad_impairment_options_exit_2_naming_the_option(
 
 @pytest.mark.timeout(30)
 def test_firmware_sim_process_serves_and_stops_cleanly_on_sigterm() -> None:
-    base, gcs = free_port_block(2), free_port_block(1)
+    base, gcs = free_port_run(2), free_port_run(1)
     client = Client(base + 1, sysid=2)
     cmd = [sys.executable, "-m", "firmware_sim.cli", "--vehicles", "2", "--base-port", str(base),
-           "--local-base-port", str(free_port_block(2)), "--gcs-port", str(gcs),
-           "--gcs-local-base-port", str(free_port_block(2)), "--speed", "2"]
+           "--local-base-port", str(free_port_run(2)), "--gcs-port", str(gcs),
+           "--gcs-local-base-port", str(free_port_run(2)), "--speed", "2"]
     root = Path(__file__).resolve().parents[2]
     proc = subprocess.Popen(cmd, cwd=root, env={**os.environ, "PYTHONPATH": str(root)},
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)

@@ -11,12 +11,13 @@ import time
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 from sim_mav_client import Client
-from sim_testkit import FleetThread, fleet_config, free_port_block
+from sim_testkit import FleetThread, fleet_config
 
 from firmware_sim import geo
 from firmware_sim.config import ClockConfig, FleetConfig, ImpairmentConfig, VehicleConfig
 from firmware_sim.fleet import Fleet
 from flightmath.geodesy import GeoPoint, MapProjection
+from gcs.flight.free_ports import free_port_run
 
 pytestmark = pytest.mark.timeout(60)
 SPAWNS = ((0.0, 0.0, 0.0), (5.0, -3.0, 0.0), (-4.0, 8.0, 0.0))
@@ -146,7 +147,7 @@ def test_fleet_is_an_async_context_manager_on_any_free_ports() -> None:
 
 
 def test_fleet_reports_busy_ports() -> None:
-    base = free_port_block(1)
+    base = free_port_run(1)
     config = fleet_config(1)
     net = dataclasses.replace(config.network, api_local_base_port=base)
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as squatter:

@@ -28,11 +28,13 @@ F64 = NDArray[np.float64]
 
 def _decay_integrals(alpha: F64, beta: F64, c: float) -> tuple[F64, F64]:
     """∫ e^{−c r} dr and ∫ (1 − e^{−c r})/c dr over r in [alpha, beta] (time to the window's end)."""
-    g = np.exp(-c * alpha) * -np.expm1(-c * (beta - alpha)) / c if c > 0 else beta - alpha
     if c * float(np.max(beta, initial=0.0)) < 1e-2:
-        # ((β − α) − g) / c cancels catastrophically for a small c: its series instead
-        powers = [(beta**k - alpha**k) for k in (2, 3, 4)]
-        return g, powers[0] / 2.0 - c * powers[1] / 6.0 + c * c * powers[2] / 24.0
+        # For a small c both closed forms fail: ((β − α) − g) / c cancels catastrophically, and
+        # c (β − α) can underflow to 0 in g's (a subnormal c), giving g = 0: their series instead
+        span, p2, p3, p4 = (beta**k - alpha**k for k in (1, 2, 3, 4))
+        g = span - c * p2 / 2.0 + c * c * p3 / 6.0 - c**3 * p4 / 24.0
+        return g, p2 / 2.0 - c * p3 / 6.0 + c * c * p4 / 24.0
+    g = np.exp(-c * alpha) * -np.expm1(-c * (beta - alpha)) / c
     return g, ((beta - alpha) - g) / c
 
 

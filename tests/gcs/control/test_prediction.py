@@ -1,7 +1,7 @@
 """The delay predictor against a brute-force simulation of ẍ = −c ẋ + u(t − D)."""
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from gcs.control.prediction import predict, window_weights
@@ -77,6 +77,7 @@ def simulate_from(p, v, sent, u, t0, t1, horizon, c, dt=1e-5):
 
 @settings(max_examples=10, deadline=None)
 @given(st.floats(0.0, 0.5), st.floats(0.02, 0.2), st.integers(0, 10_000))
+@example(c=5e-324, delay=0.1, seed=103)  # a subnormal drag: c * t underflowed to 0 (found by hypothesis)
 def test_a_late_sample_is_carried_from_when_it_was_taken(c, delay, seed):
     rng = np.random.default_rng(seed)
     n, k = 3, 30

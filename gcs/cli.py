@@ -256,6 +256,10 @@ def fly_command(
             help="One `gcs agent` process per aircraft, through a zenoh router (docs/deployment.md)."
         ),
     ] = False,
+    aircraft_per_agent: Annotated[
+        int,
+        typer.Option(help="--distributed: aircraft each agent process flies together, in mission order."),
+    ] = 1,
     timing: Annotated[bool, typer.Option(help=TIMING_HELP)] = False,
     signing_key: Annotated[Path | None, typer.Option(help=SIGNING_HELP)] = None,
     zenoh_config: ZenohConfigOpt = None,
@@ -347,17 +351,29 @@ def fly_command(
                 "--distributed starts its own vehicles (the mock fleet or PX4 SIH) and flies one law: "
                 "not with --compare or --connect"
             )
+        if aircraft_per_agent < 1:
+            _fail(f"--aircraft-per-agent is 1 or more, not {aircraft_per_agent}")
+        if aircraft_per_agent > 1 and zenoh_config_dir is not None:
+            _fail("a secured bus gives each aircraft's agent its own identity: --zenoh-config-dir"
+                  " flies one aircraft per agent, not with --aircraft-per-agent")  # fmt: skip
         raise typer.Exit(run_distributed(
-            console, m, mission, settings, bus.listen[0], verbose, zenoh_config_dir=zenoh_config_dir
+            console, m, mission, settings, bus.listen[0], verbose, zenoh_config_dir=zenoh_config_dir,
+            aircraft_per_agent=aircraft_per_agent,
         ))  # fmt: skip
+    if aircraft_per_agent != 1:
+        _fail("--aircraft-per-agent groups the agents of --distributed")
     raise typer.Exit(run_fly(console, m, settings))
 
 
 @app.command("agent")
 def agent_command(
-    aircraft: Annotated[str, typer.Option(help="The aircraft this agent flies (a name in the mission).")],
+    aircraft: Annotated[
+        list[str],
+        typer.Option(help="The aircraft this agent flies (a name in the mission); again for a group."),
+    ],
     connect: Annotated[
-        str, typer.Option(help="The MAVLink URL of its autopilot (udpin://, udpout://, serial://).")
+        list[str],
+        typer.Option(help="Its autopilot's MAVLink URL (udpin://, udpout://, serial://); one each."),
     ],
     zenoh_connect: Annotated[
         list[str], typer.Option(help="The zenoh router to meet the supervisor and the other agents at.")
@@ -383,23 +399,30 @@ def agent_command(
     zenoh_config: ZenohConfigOpt = None,
     verbose: bool = False,
 ) -> None:
-    """Fly one aircraft of a mission as its own process (started by `gcs fly --distributed`)."""
+    """Fly one aircraft of a mission as its own process (started by `gcs fly --distributed`), or
+    a group of them (--aircraft and --connect once per aircraft)."""
     from gcs.bus.zenoh_bus import BusConfig
     from gcs.flight.agent_session import run_agent
     from gcs.flight.session import FlySettings
 
     _setup_logging(verbose)
-    _connect_urls([connect])
+    _connect_urls(connect)
     if law not in ("finite-time", "pd") or clock not in ("lockstep", "realtime"):
         _fail("--law is finite-time or pd; --clock is lockstep or realtime")
     m = _mission(mission)
     signing_key = signing_key or m.link.signing_key_file
     if signing_key is not None:
         _check_signing_key(signing_key)
-    if aircraft not in m.agent_names:
-        _fail(f"{m.source}: no aircraft {aircraft!r} (its aircraft: {', '.join(m.agent_names)})")
+    unknown = [a for a in aircraft if a not in m.agent_names]
+    if unknown:
+        known = ", ".join(m.agent_names)
+        _fail(f"{m.source}: no aircraft {', '.join(map(repr, unknown))} (its aircraft: {known})")
+    if len(set(aircraft)) != len(aircraft):
+        _fail(f"--aircraft names each aircraft once: {', '.join(aircraft)}")
+    if len(connect) != len(aircraft):
+        _fail(f"one --connect per --aircraft, in its order: {len(aircraft)} aircraft, {len(connect)} links")
     settings = FlySettings(
-        laws=(law,), lockstep=clock == "lockstep", duration_s=duration, connect=(connect,), record=record,
+        laws=(law,), lockstep=clock == "lockstep", duration_s=duration, connect=tuple(connect), record=record,
         summary_json=summary_json, gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
         bus=BusConfig(mode="client", listen=(), connect=tuple(zenoh_connect),
                       config_file=_zenoh_config_file(zenoh_config)),
@@ -408,7 +431,7 @@ def agent_command(
         separation_guard=separation_guard, discovery_timeout_s=discovery_timeout, timing=timing,
         signing_key_file=signing_key,
     )  # fmt: skip
-    raise typer.Exit(run_agent(m, aircraft, settings))
+    raise typer.Exit(run_agent(m, tuple(aircraft), settings))
 
 
 @app.command("supervise")

@@ -5,6 +5,13 @@ aircraft, with two differences. The fleet's decisions (everyone may arm, the mis
 are the supervisor's, ordered over the bus (`gcs.flight.fleet_orders.Supervised`); and the
 others are known only from the bus: their states of each tick for the separation guard and the
 landing spots, as every agent sees them, so all agents land on the same spots.
+
+An agent may fly a group (`--aircraft` given several times, one `--connect` each): one process,
+one formation tick for the group as `gcs fly` ticks the whole fleet, one recording; towards the
+supervisor and the others it is still one agent per aircraft (orders, reports and states on
+each aircraft's own keys). A companion computer flies one aircraft; a group is for a ground
+station that flies several over their radios, or a machine too small for a process each
+(docs/deployment.md).
 """
 
 from __future__ import annotations
@@ -22,7 +29,7 @@ from gcs.bus.wire_time import wire_time_for
 from gcs.bus.zenoh_bus import BusConfig, ZenohSession
 from gcs.clock import SimClock, WallClock
 from gcs.control.hierarchy import build_hierarchy
-from gcs.flight.fleet_orders import Supervised
+from gcs.flight.fleet_orders import OnceForTheGroup, Supervised, SupervisedGroup
 from gcs.flight.loop import FlightLoop
 from gcs.flight.operator import OperatorInbox
 from gcs.flight.plan import flight_plan
@@ -30,6 +37,7 @@ from gcs.flight.result import FlightResult, ProgressFn
 from gcs.flight.runner import FlyOptions, message_counts, mission_site, open_vehicle_link, signing_counts
 from gcs.flight.silent_peers import SilentPeerWatch
 from gcs.flight.zenoh_exchange import ZenohExchange
+from gcs.mission.model import Mission
 from gcs.vehicle.driver import LockstepDriver, RealtimeDriver
 
 log = logging.getLogger(__name__)
@@ -40,63 +48,88 @@ class AgentRefused(Exception):
     """This agent may not fly (another runs for the aircraft, a bad option)."""
 
 
-async def fly_agent(opts: FlyOptions, aircraft: str, progress: ProgressFn | None = None) -> FlightResult:
-    """`opts.connect`: the one link to this aircraft's autopilot; `opts.bus`: the router to meet
-    the supervisor and the other agents through."""
+async def fly_agent(
+    opts: FlyOptions, aircraft: str | tuple[str, ...], progress: ProgressFn | None = None
+) -> FlightResult:
+    """`aircraft`: the one this agent flies, or a group flown together in this process (one
+    formation tick for all of them, as `gcs fly` flies the whole fleet); `opts.connect`: one
+    link to each one's autopilot, in that order; `opts.bus`: the router to meet the supervisor
+    and the other agents through."""
     mission = opts.mission
-    if aircraft not in mission.agent_names:
-        known = ", ".join(mission.agent_names)
-        raise AgentRefused(f"mission {mission.name} has no aircraft {aircraft!r} (its aircraft: {known})")
-    if len(opts.connect) != 1:
-        raise AgentRefused(
-            f"an agent flies one aircraft: give one link to {aircraft}'s autopilot (--connect)"
-        )
-    plan = next(p for p in flight_plan(mission) if p.name == aircraft)
+    names = (aircraft,) if isinstance(aircraft, str) else tuple(aircraft)
+    _check_group(mission, names, opts.connect)
+    plans = {p.name: p for p in flight_plan(mission)}
     hierarchy = build_hierarchy(mission)
     duration = mission.duration_s if opts.duration_s is None else opts.duration_s
     clock: SimClock | WallClock = SimClock() if opts.lockstep else WallClock()
     async with contextlib.AsyncExitStack() as stack:
         session = ZenohSession(opts.bus or BusConfig(), wire_time=wire_time_for(opts.lockstep, clock))
         stack.callback(session.close)
-        _refuse_if_flown(session.config, session, aircraft)
+        for name in names:
+            _refuse_if_flown(session.config, session, name)
         inbox = OperatorInbox()
-        decisions = Supervised(aircraft, opts.lockstep, inbox)
-        server = OrderServer(session, aircraft, decisions.handle)
-        stack.callback(server.close)
-        decisions.publish = server.publish
+        orders = inbox if len(names) == 1 else OnceForTheGroup(inbox)
+        members = [Supervised(name, opts.lockstep, orders) for name in names]
+        for member in members:
+            server = OrderServer(session, member.aircraft, member.handle)
+            stack.callback(server.close)
+            member.publish = server.publish
+        decisions = members[0] if len(members) == 1 else SupervisedGroup(members)
         opts = dataclasses.replace(opts, operator=inbox)
 
-        link = await open_vehicle_link(stack, opts, plan, opts.connect[0], clock, mission_site(mission))
-        vehicles = {aircraft: link.vehicle}
+        site = mission_site(mission)
+        links = [
+            await open_vehicle_link(stack, opts, plans[n], url, clock, site)
+            for n, url in zip(names, opts.connect, strict=True)
+        ]
+        vehicles = {name: link.vehicle for name, link in zip(names, links, strict=True)}
         driver = (
-            LockstepDriver([link], clock, first_period_timeout_s=opts.discovery_timeout_s)  # type: ignore[arg-type]
+            LockstepDriver(links, clock, first_period_timeout_s=opts.discovery_timeout_s)  # type: ignore[arg-type]
             if opts.lockstep
-            else RealtimeDriver([link], clock, mission.control_rate_hz, follow_telemetry=True)
+            else RealtimeDriver(links, clock, mission.control_rate_hz, follow_telemetry=True)
         )
-        agent = build_agents(mission, hierarchy, opts.law)[aircraft]
-        peers = tuple(n for n in mission.agent_names if n != aircraft)
+        everyone = build_agents(mission, hierarchy, opts.law)
+        agents = {name: everyone[name] for name in names}
+        peers = tuple(n for n in mission.agent_names if n not in names)
         guarded = (mission.safety.separation_guard and opts.separation_guard) or mission.geofence.bend
         silent = SilentPeerWatch(
-            aircraft, mission.agent_names, mission.exogenous.name, hierarchy,
-            lambda n: exchange.latest(aircraft, n), mission.link.lost_after_s,
+            names, mission.agent_names, mission.exogenous.name, hierarchy,
+            lambda n: exchange.latest(names[0], n), mission.link.lost_after_s,
         )  # fmt: skip
-        listens = tuple(
-            dict.fromkeys((*agent.neighbours, *silent.steers_by, *peers))
-        )  # the guard, spots: all
-        exchange = ZenohExchange(session, {aircraft: listens}, LOCKSTEP_WAIT_S if opts.lockstep else 0.005)
+        listens = {  # the guard and the landing spots: everyone flown elsewhere
+            n: tuple(dict.fromkeys((*agents[n].neighbours, *silent.steers_by, *peers))) for n in names
+        }
+        exchange = ZenohExchange(session, listens, LOCKSTEP_WAIT_S if opts.lockstep else 0.005)
         flight = FlightLoop(
-            opts, hierarchy, {aircraft: agent}, duration, driver, vehicles, exchange, None, progress,
+            opts, hierarchy, agents, duration, driver, vehicles, exchange, None, progress,
             decisions=decisions, guard_peers=peers if guarded else (), silent_peers=silent,
         )  # fmt: skip
-        flight.spot_inputs = _spots_from_the_bus(flight, exchange, aircraft, mission.agent_names)
-        log.info("agent for %s on %s, bus %s", aircraft, opts.connect[0], session.config.connect)
+        flight.spot_inputs = _spots_from_the_bus(flight, exchange, names, mission.agent_names)
+        connect = session.config.connect
+        log.info("agent for %s on %s, bus %s", ", ".join(names), ", ".join(opts.connect), connect)
         result = await flight.run()
         if opts.lockstep:
-            log.info("%s: periods held for the supervisor's word: %d", aircraft, decisions.word_waits)
-        link.channel.close()
-        result.messages = {aircraft: message_counts(link)}
-        result.signing = signing_counts([link])
+            log.info("%s: periods held for the supervisor's word: %d", ", ".join(names), decisions.word_waits)
+        for link in links:
+            link.channel.close()
+        result.messages = {name: message_counts(link) for name, link in zip(names, links, strict=True)}
+        result.signing = signing_counts(links)
         return result
+
+
+def _check_group(mission: Mission, names: tuple[str, ...], connect: tuple[str, ...]) -> None:
+    unknown = [n for n in names if n not in mission.agent_names]
+    if unknown:
+        known = ", ".join(mission.agent_names)
+        missing = ", ".join(map(repr, unknown))
+        raise AgentRefused(f"mission {mission.name} has no aircraft {missing} (its aircraft: {known})")
+    if not names or len(set(names)) != len(names):
+        raise AgentRefused(f"each aircraft once: {', '.join(names) or 'none given'}")
+    if len(connect) != len(names):
+        raise AgentRefused(
+            f"one link to each aircraft's autopilot (--connect), in --aircraft order: "
+            f"{len(names)} aircraft ({', '.join(names)}), {len(connect)} links"
+        )
 
 
 def _refuse_if_flown(config: BusConfig, session: ZenohSession, aircraft: str) -> None:
@@ -107,7 +140,7 @@ def _refuse_if_flown(config: BusConfig, session: ZenohSession, aircraft: str) ->
 
 
 def _spots_from_the_bus(
-    flight: FlightLoop, exchange: ZenohExchange, aircraft: str, names: tuple[str, ...]
+    flight: FlightLoop, exchange: ZenohExchange, aircraft: tuple[str, ...], names: tuple[str, ...]
 ) -> Any:
     """Every agent places the landing spots from the same states: the ones published at the
     last tick (its own included; on the wall clock, each one's latest within the bus's stale
@@ -115,20 +148,25 @@ def _spots_from_the_bus(
     wall clock from states up to a period apart)."""
     frame = flight.frame
     stale_s = exchange.session.config.stale_after_s
+    reader = aircraft[0]  # every aircraft of the group hears the same others
 
     def inputs(landing: list[str]) -> tuple[list[str], np.ndarray, np.ndarray]:
         tick = flight.last_tick
-        if tick is None or aircraft not in tick.own:  # before the mission: where it stands
-            tel = flight.vehicles[aircraft].telemetry
-            pos = [] if tel.pos_ned_m is None else [tel.pos_ned_m]
-            return [aircraft][: len(pos)], np.array(pos).reshape(-1, 3), np.ones(len(pos), dtype=bool)
+        if tick is None or not any(n in tick.own for n in aircraft):  # before the mission: where they stand
+            found = [n for n in aircraft if flight.vehicles[n].telemetry.pos_ned_m is not None]
+            pos = [flight.vehicles[n].telemetry.pos_ned_m for n in found]
+            return found, np.array(pos).reshape(-1, 3), np.ones(len(found), dtype=bool)
         stamp = flight.last_tick_s
         found, rows = [], []
         for n in names:
-            if n == aircraft:
+            if n in tick.own:
                 found.append(n)
                 rows.append(frame.to_ned(tick.own[n].pos_m))
-            elif (state := exchange.latest(aircraft, n)) is not None and stamp - state.stamp_s <= stale_s:
+            elif n in aircraft:  # not flying the mission (landing, or never up): where it is
+                if (pos := flight.vehicles[n].telemetry.pos_ned_m) is not None:
+                    found.append(n)
+                    rows.append(np.asarray(pos))
+            elif (state := exchange.latest(reader, n)) is not None and stamp - state.stamp_s <= stale_s:
                 found.append(n)
                 rows.append(frame.to_ned(np.array(state.pos_m)))
         return found, np.array(rows).reshape(-1, 3), np.ones(len(found), dtype=bool)

@@ -3,8 +3,8 @@
 The objectives are the fleet's: the supervisor judges them on the merged recording
 (`gcs.flight.supervisor`), so an agent's recording has no outcome; its summary goes to
 `--summary-json`, for the supervisor. An agent's exit status says only whether its own aircraft flew and
-landed: 0 landed and disarmed, 1 it did not (failed, lost, never heard from), 2 it could not
-start (a bad option, another agent already flies the aircraft).
+landed: 0 all landed and disarmed, 1 one did not (failed, lost, never heard from), 2 it could
+not start (a bad option, another agent already flies an aircraft of it).
 """
 
 from __future__ import annotations
@@ -26,38 +26,47 @@ from gcs.record.recorder import FlightRecorder
 log = logging.getLogger(__name__)
 
 
-def run_agent(mission: Mission, aircraft: str, settings: FlySettings) -> int:
+def group_name(aircraft: tuple[str, ...]) -> str:
+    """How an agent's files and metadata name what it flies: `l0`, or a group's `l0+f1`."""
+    return "+".join(aircraft)
+
+
+def run_agent(mission: Mission, aircraft: tuple[str, ...], settings: FlySettings) -> int:
+    """`aircraft`: the one this agent flies, or a group (one process, one recording)."""
+    name = group_name(aircraft)
     try:
         summary = asyncio.run(_agent_flight(mission, aircraft, settings))
     except AgentRefused as exc:
         log.error("%s", exc)
         return 2
     except OSError as exc:
-        log.error("%s: could not open its MAVLink or zenoh sockets: %s", aircraft, exc.strerror or exc)
+        log.error("%s: could not open its MAVLink or zenoh sockets: %s", name, exc.strerror or exc)
         return 2
     if settings.summary_json is not None:
         settings.summary_json.parent.mkdir(parents=True, exist_ok=True)
         settings.summary_json.write_text(json.dumps(summary, indent=2, default=str) + "\n", encoding="utf-8")
-    phase = summary["phases"].get(aircraft)
-    log.info("%s: %s", aircraft, phase)
-    return 0 if phase == "done" else 1
+    phases = {n: summary["phases"].get(n) for n in aircraft}
+    log.info("%s", ", ".join(f"{n}: {p}" for n, p in phases.items()))
+    return 0 if all(p == "done" for p in phases.values()) else 1
 
 
-async def _agent_flight(mission: Mission, aircraft: str, settings: FlySettings) -> dict[str, Any]:
+async def _agent_flight(mission: Mission, aircraft: tuple[str, ...], settings: FlySettings) -> dict[str, Any]:
     law = settings.laws[0]
-    path = settings.record or Path("logs") / f"{mission.name}-{aircraft}.mcap"
-    metadata = flight_metadata(mission, law, settings) | {"aircraft": aircraft}
+    name = group_name(aircraft)
+    path = settings.record or Path("logs") / f"{mission.name}-{name}.mcap"
+    metadata = flight_metadata(mission, law, settings) | {"aircraft": name}
     recorder = FlightRecorder(path, metadata, {"mission.toml": Path(mission.source).read_text()})
-    stop = asyncio.Event()  # SIGTERM or Ctrl-C: this aircraft lands, then the agent ends
+    stop = asyncio.Event()  # SIGTERM or Ctrl-C: its aircraft land, then the agent ends
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, stop.set)
     try:
         opts = settings.options(mission, law, recorder, stop, path)
         result = await fly_agent(opts, aircraft)
-        result.trace = None  # one aircraft's share of the formation: the supervisor judges the whole
+        result.trace = None  # its aircraft's share of the formation: the supervisor judges the whole
         summary = flight_summary(mission, result, str(path), metadata["autopilot"], settings.positioning)
-        summary |= {"aircraft": aircraft, "interrupted": stop.is_set(), "command_line": " ".join(sys.argv)}
+        summary |= {"aircraft": name, "group": list(aircraft), "interrupted": stop.is_set(),
+                    "command_line": " ".join(sys.argv)}  # fmt: skip
         if opts.timing is not None:
             summary["timing"] = opts.timing.report().as_dict()
     finally:

@@ -55,8 +55,10 @@ def run_distributed(
     console: Console, mission: Mission, mission_ref: str, settings: FlySettings, router: str,
     verbose: bool = False, kill_agent_at_s: dict[str, float] | None = None,
     router_outage: tuple[float, float] | None = None, zenoh_config_dir: Path | None = None,
+    aircraft_per_agent: int = 1,
 ) -> int:  # fmt: skip
-    """`zenoh_config_dir`: a secured bus, every role's configuration (gcs.bus.secure_config).
+    """`zenoh_config_dir`: a secured bus, every role's configuration (gcs.bus.secure_config);
+    `aircraft_per_agent`: how many aircraft each agent process flies (in mission order).
     Tests: `kill_agent_at_s`, these agents' processes SIGKILLed at these mission times;
     `router_outage`, the router closed at a mission time for some seconds."""
     law = settings.laws[0]
@@ -71,6 +73,7 @@ def run_distributed(
         dict(kill_agent_at_s or {}),
         router_outage,
         zenoh_config_dir,
+        aircraft_per_agent,
     )
     summary = asyncio.run(_flight(console, mission, law, settings, launch, path))
     return _verdict(console, mission, law, settings, summary, f"{path} (agents' own in {work})")
@@ -179,8 +182,9 @@ def _judged(
     mission: Mission, law: str, settings: FlySettings, run: SupervisorRun, path: Path, interrupted: bool
 ) -> dict[str, Any]:
     """The fleet's summary from the agents' parts, written with the merged record."""
-    parts = {a.name: a.record for a in run.agents if a.record.exists()}
-    metadata = flight_metadata(mission, law, settings) | {"distributed": str(len(run.agents))}
+    parts = {a.name: a.record for a in run.agents if a.record.exists()}  # a group's part: its aircraft's
+    processes = len({a.pid for a in run.agents})
+    metadata = flight_metadata(mission, law, settings) | {"distributed": str(processes)}
     started = time.perf_counter()
     summary = fleet_summary(
         mission, parts, {a.name: a.summary for a in run.agents}, run, settings.autopilot_name,
@@ -192,6 +196,7 @@ def _judged(
         log.error("no agent left a recording: nothing to merge into %s", path)
         return summary
     failures = failed_objectives(mission, summary)
-    merge_recordings(list(parts.values()), path, summary=summary, extra_metadata=metadata, failures=failures)
-    log.info("merged %d recordings in %.1f s", len(parts), time.perf_counter() - started)
+    files = list(dict.fromkeys(parts.values()))
+    merge_recordings(files, path, summary=summary, extra_metadata=metadata, failures=failures)
+    log.info("merged %d recordings in %.1f s", len(files), time.perf_counter() - started)
     return summary

@@ -26,11 +26,12 @@ import os
 import socket
 import threading
 import time
+from collections.abc import Callable
 from typing import Any, Protocol
 
 from gcs.bus.supervision import AgentStatus, OrderAck
 from gcs.flight.agreed_instants import AgreedInstants
-from gcs.flight.operator import OperatorInbox
+from gcs.flight.operator import OperatorInbox, PendingCommand
 from gcs.vehicle.state_machine import Vehicle
 
 log = logging.getLogger(__name__)
@@ -38,6 +39,11 @@ REPORT_EVERY_S = 0.2  # on the flight's clock, besides every change
 ANSWER_WITHIN_S = 5.0  # the loop applies an operator order within a period
 WORD_WITHIN_S = 10.0  # wall s an agent waits for the supervisor's word before flying on without
 WORD_POLL_S = 0.002  # the word is set on zenoh's thread; waiting is rare and short
+LinkQuality = Callable[[str], float | None]
+
+
+class Submits(Protocol):
+    def submit(self, text: str) -> PendingCommand: ...
 
 
 class FleetDecisions(Protocol):
@@ -55,9 +61,10 @@ class FleetDecisions(Protocol):
         ...
 
     def report(self, t_s: float, vehicles: dict[str, Vehicle], gate: str, failures: list[str],
-               mission_start_s: float | None, link_quality: float | None = None,
+               mission_start_s: float | None, link_quality: LinkQuality | None = None,
                guard_ticks: int = 0) -> None:  # fmt: skip
-        """Once a period, after the period's tick."""
+        """Once a period, after the period's tick. `link_quality(name)`: the share of its
+        frames that arrived lately (`gcs.flight.link_watch`)."""
         ...
 
 
@@ -74,7 +81,7 @@ class WholeFleet:
         return t_s
 
     def report(self, t_s: float, vehicles: dict[str, Vehicle], gate: str, failures: list[str],
-               mission_start_s: float | None, link_quality: float | None = None,
+               mission_start_s: float | None, link_quality: LinkQuality | None = None,
                guard_ticks: int = 0) -> None:  # fmt: skip
         return None
 
@@ -82,7 +89,7 @@ class WholeFleet:
 class Supervised:
     """One aircraft's agent under a supervisor: `handle` runs on zenoh's thread, the rest on the loop."""
 
-    def __init__(self, aircraft: str, lockstep: bool, operator: OperatorInbox, publish: Any = None) -> None:
+    def __init__(self, aircraft: str, lockstep: bool, operator: Submits, publish: Any = None) -> None:
         self.aircraft = aircraft
         self._lockstep = lockstep
         self._operator = operator
@@ -178,7 +185,7 @@ class Supervised:
         return start
 
     def report(self, t_s: float, vehicles: dict[str, Vehicle], gate: str, failures: list[str],
-               mission_start_s: float | None, link_quality: float | None = None,
+               mission_start_s: float | None, link_quality: LinkQuality | None = None,
                guard_ticks: int = 0) -> None:  # fmt: skip
         v = vehicles[self.aircraft]
         if self._phase is None or self._phase[0] != v.phase.value:
@@ -194,5 +201,58 @@ class Supervised:
         self.publish(AgentStatus(
             self.aircraft, t_s, v.phase.value, gate, tuple(failures),
             None if v.error is None else str(v.error), mission_start_s, self._pid, self._host,
-            link_quality, guard_ticks, self._phase[1], self._gate[1],
+            None if link_quality is None else link_quality(self.aircraft), guard_ticks,
+            self._phase[1], self._gate[1],
         ))  # fmt: skip
+
+
+class SupervisedGroup:
+    """The agents of several aircraft in one process (`gcs agent --aircraft A --aircraft B`).
+    Each aircraft keeps its own orders and reports, so the supervisor sees one agent per
+    aircraft as ever; the loop, which flies them together, goes by all of theirs."""
+
+    def __init__(self, members: list[Supervised]) -> None:
+        self.members = members
+
+    @property
+    def word_waits(self) -> int:
+        return max(m.word_waits for m in self.members)
+
+    async def settle(self, t_s: float) -> None:
+        for m in self.members:
+            await m.settle(t_s)
+
+    def cleared_to_arm(self, t_s: float) -> bool:
+        return all(m.cleared_to_arm(t_s) for m in self.members)
+
+    def mission_start_s(self, t_s: float) -> float | None:
+        """The agreed start once every aircraft has it (one `go` carries it to all)."""
+        starts = [m.mission_start_s(t_s) for m in self.members]
+        return None if None in starts else max(s for s in starts if s is not None)
+
+    def report(self, t_s: float, vehicles: dict[str, Vehicle], gate: str, failures: list[str],
+               mission_start_s: float | None, link_quality: LinkQuality | None = None,
+               guard_ticks: int = 0) -> None:  # fmt: skip
+        for m in self.members:
+            m.report(t_s, vehicles, gate, failures, mission_start_s, link_quality, guard_ticks)
+
+
+class OnceForTheGroup:
+    """An operator order reaches a group's process once per aircraft (the supervisor asks each
+    aircraft's agent); the loop must apply it once. The same order again within
+    `ANSWER_WITHIN_S` is the same order: every aircraft's answer is the one the loop gave."""
+
+    def __init__(self, inbox: OperatorInbox) -> None:
+        self._inbox = inbox
+        self._lock = threading.Lock()
+        self._recent: dict[str, tuple[float, PendingCommand]] = {}
+
+    def submit(self, text: str) -> PendingCommand:
+        key, now = text.strip().lower(), time.monotonic()
+        with self._lock:
+            recent = self._recent.get(key)
+            if recent is not None and now - recent[0] < ANSWER_WITHIN_S:
+                return recent[1]
+            pending = self._inbox.submit(text)
+            self._recent[key] = (now, pending)
+            return pending

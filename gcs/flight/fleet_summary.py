@@ -49,10 +49,13 @@ def fleet_summary(
     motion capture, fed from the supervisor's process; it decides the separation objective)."""
     if not parts:
         return _nothing_recorded(mission, run, autopilot)
-    first = next(iter(parts.values()))
-    data = flight_data_of(open_recording(first), interleaved(parts.values()), first)
+    files = list(dict.fromkeys(parts.values()))  # a group agent's part holds several aircraft
+    first = files[0]
+    data = flight_data_of(open_recording(first), interleaved(files), first)
     summary = data.summary
-    own = {n: json.loads(p.read_text()) for n, p in summaries.items() if p.exists()}
+    read = {p: json.loads(p.read_text()) for p in dict.fromkeys(summaries.values()) if p.exists()}
+    own = {n: read[p] for n, p in summaries.items() if p in read}  # by aircraft
+    agents = list(read.values())  # by agent process: what it counted once for all it flew
     exits = {a.name: a.exit_code for a in run.agents}
     summary["phases"] = {n: own[n]["phases"].get(n, "?") if n in own else summary["phases"].get(n, "unseen")
                          for n in mission.agent_names}  # fmt: skip
@@ -62,25 +65,25 @@ def fleet_summary(
     summary["errors"] = errors
     summary["messages"] = {n: s["messages"].get(n, {}) for n, s in own.items()}
     summary["link"] = {n: s.get("link", {}).get(n) for n, s in own.items()}
-    summary["separation_guard"] = _guards([s.get("separation_guard") for s in own.values()])
-    summary["geofence_breaches"] = _union(s.get("geofence_breaches") for s in own.values())
-    summary["battery_landed"] = _union(s.get("battery_landed") for s in own.values())
-    summary["preflight_failures"] = [f for s in own.values() for f in s.get("preflight_failures") or []]
+    summary["separation_guard"] = _guards([s.get("separation_guard") for s in agents])
+    summary["geofence_breaches"] = _union(s.get("geofence_breaches") for s in agents)
+    summary["battery_landed"] = _union(s.get("battery_landed") for s in agents)
+    summary["preflight_failures"] = [f for s in agents for f in s.get("preflight_failures") or []]
     signed = {
         n: c
-        for s in own.values()
+        for s in agents
         if (s.get("signing") or {}).get("on")
         for n, c in s["signing"]["received"].items()
     }
     summary["signing"] = {"on": True, "received": signed} if signed else {"on": False}
-    summary["closest_pair"] = closest_pair_of(interleaved(parts.values()), 1.0 / mission.control_rate_hz)
+    summary["closest_pair"] = closest_pair_of(interleaved(files), 1.0 / mission.control_rate_hz)
     summary["autopilot"] = autopilot
     summary["positioning"] = positioning
     summary["wall_time_s"] = run.wall_time_s
     summary["lockstep_timeouts"] = run.lockstep_timeouts
     sim = summary.get("flight_sim_time_s") or 0.0
     summary["real_time_factor"] = sim / run.wall_time_s if run.wall_time_s else None
-    timing = fleet_timing({n: s["timing"] for n, s in own.items() if "timing" in s})
+    timing = fleet_timing({s.get("aircraft", "?"): s["timing"] for s in agents if "timing" in s})
     if timing is not None:
         summary["timing"] = timing
     summary["distributed"] = {

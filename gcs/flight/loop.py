@@ -235,9 +235,10 @@ class FlightLoop:
     def _report(self, t: float) -> None:
         gate = "off" if self.gate is None else self.gate.verdict.value
         failures = [] if self.gate is None else [str(f) for f in self.gate.failures]
-        quality = self.link_watch.quality(self._names[0]) if len(self._names) == 1 else None
         guarded = 0 if self.guard is None else self.guard.counts.ticks
-        self.decisions.report(t, self.vehicles, gate, failures, self.state.mission_start_s, quality, guarded)
+        self.decisions.report(
+            t, self.vehicles, gate, failures, self.state.mission_start_s, self.link_watch.quality, guarded
+        )
 
     def _through_the_gate(self, t: float) -> None:
         """`gcs.flight.preflight_gate`: all arm together once every check passed; a failed
@@ -411,11 +412,17 @@ class FlightLoop:
         found = watch.silent(t, s.mission_start_s)
         if found is None:
             return
-        name, silent_s = found
-        why = f"{name} silent on the bus for {silent_s:.1f} s"
-        log.warning("%s: %s lands", why, watch.aircraft)
-        self.flog.event(t, "land", watch.aircraft, why, silent=name)
-        self._land_all()
+        why = f"{found.name} silent on the bus for {found.silent_s:.1f} s"
+        log.warning("%s: %s land%s", why, ", ".join(found.landing), "s" * (len(found.landing) == 1))
+        for name in found.landing:
+            self.flog.event(t, "land", name, why, silent=found.name)
+        flying_on = [n for n, v in self.vehicles.items() if not v.phase.terminal and n not in found.landing]
+        if not flying_on:
+            self._land_all()
+            return
+        spots = self._spots(list(found.landing))
+        for name in found.landing:
+            self.vehicles[name].request_land(spots.get(name))
 
     def _land_all(self) -> None:
         spots = self._spots(list(self.vehicles))

@@ -76,11 +76,11 @@ class AgentProcess:
 class RemoteAgent:
     """An agent someone else started (`gcs supervise`): it has ended when it reports its
     aircraft down for good, or has said nothing for `gone_after_s` (never started, or its
-    computer died); its exit code is not known here."""
+    computer died); its exit code is not known here. Its files are NAME.mcap and NAME.json in
+    `agents_dir`, or a group agent's (`l0+f1.mcap`) that holds it."""
 
     name: str
-    record: Path
-    summary: Path
+    agents_dir: Path
     gone_after_s: float = 60.0
     log: Path | None = None
     reported_exit: bool = False
@@ -90,12 +90,32 @@ class RemoteAgent:
     _heard_s: float = field(default_factory=time.monotonic)
     _last: AgentStatus | None = None
 
+    @property
+    def record(self) -> Path:
+        return part_file(self.agents_dir, self.name, ".mcap")
+
+    @property
+    def summary(self) -> Path:
+        return part_file(self.agents_dir, self.name, ".json")
+
     def observe(self, status: AgentStatus | None) -> None:
         now = time.monotonic()
         if status is not None and status is not self._last:
             self._last, self._heard_s, self.pid = status, now, status.pid
         terminal = self._last is not None and self._last.phase in TERMINAL
         self.ended = terminal or now - self._heard_s > self.gone_after_s
+
+
+def part_file(agents_dir: Path, name: str, suffix: str) -> Path:
+    """Aircraft `name`'s file in `agents_dir`: its own agent's, else the group agent's whose name
+    (`gcs.flight.agent_session.group_name`) includes it; its own agent's path if neither is there."""
+    own = agents_dir / f"{name}{suffix}"
+    if own.exists():
+        return own
+    for path in sorted(agents_dir.glob(f"*+*{suffix}")):
+        if name in path.name[: -len(suffix)].split("+"):
+            return path
+    return own
 
 
 @dataclass
@@ -126,6 +146,7 @@ class AgentLaunch:
     router_outage: tuple[float, float] | None = None  # tests: the router down at mission time, for s
     # a secured bus: router.json5, supervisor.json5 and NAME.json5 per aircraft (gcs bus-config)
     zenoh_config_dir: Path | None = None
+    aircraft_per_agent: int = 1  # > 1: agents that fly a group each, in mission order
 
     def zenoh_config(self, role: str) -> Path | None:
         return None if self.zenoh_config_dir is None else self.zenoh_config_dir / f"{role}.json5"
@@ -159,7 +180,13 @@ async def supervise(
         stack.callback(CommandServer(session, mission.name, inbox).close)
         fleet = await stack.enter_async_context(autopilots_for(dataclasses.replace(opts, connect=()), plan))
         launch.work_dir.mkdir(parents=True, exist_ok=True)
-        agents = [await _start_agent(launch, p.name, url) for p, url in zip(plan, fleet.urls, strict=True)]
+        size = launch.aircraft_per_agent
+        names, urls = [p.name for p in plan], list(fleet.urls)
+        agents = [
+            agent
+            for at in range(0, len(names), size)
+            for agent in await _start_agent(launch, names[at : at + size], urls[at : at + size])
+        ]
         run = SupervisorRun(agents)
         stack.push_async_callback(_stop_agents, agents, run)
         faults = [_Killer(run, launch.kill_at_s).check]
@@ -228,8 +255,8 @@ async def supervise_remote(
     progress=None,  # type: ignore[no-untyped-def]
 ) -> SupervisorRun:
     """Drive the phases of agents someone else started (on their companion computers), met at
-    `router`; `agents_dir`: where their recordings and summaries are (NAME.mcap, NAME.json), if
-    this machine sees them."""
+    `router`; `agents_dir`: where their recordings and summaries are (NAME.mcap, NAME.json, or
+    a group agent's l0+f1.mcap, l0+f1.json), if this machine sees them."""
     wall0 = time.perf_counter()
     given = opts.bus or BusConfig()
     prefix = given.prefix
@@ -242,7 +269,7 @@ async def supervise_remote(
             names = opts.mission.agent_names
             silent_s = opts.discovery_timeout_s + 30.0  # as long as a start-up may take, and then some
             run = SupervisorRun(
-                [RemoteAgent(n, agents_dir / f"{n}.mcap", agents_dir / f"{n}.json", silent_s) for n in names]
+                [RemoteAgent(n, agents_dir, silent_s) for n in names]
             )
             await _drive(run, board, session, prefix, inbox, opts, stop, progress)
         finally:
@@ -252,29 +279,33 @@ async def supervise_remote(
     return run
 
 
-async def _start_agent(launch: AgentLaunch, name: str, url: str) -> AgentProcess:
-    record = launch.work_dir / f"{name}.mcap"
-    summary = launch.work_dir / f"{name}.json"
-    log_path = launch.work_dir / f"{name}.log"
+async def _start_agent(launch: AgentLaunch, names: list[str], urls: list[str]) -> list[AgentProcess]:
+    """One `gcs agent` process for these aircraft (one, or a group): an AgentProcess each."""
+    group = "+".join(names)  # gcs.flight.agent_session.group_name
+    record = launch.work_dir / f"{group}.mcap"
+    summary = launch.work_dir / f"{group}.json"
+    log_path = launch.work_dir / f"{group}.log"
+    flies = [a for name, url in zip(names, urls, strict=True) for a in ("--aircraft", name, "--connect", url)]
     args = [
         sys.executable, "-m", "gcs.cli", "agent", *(["--verbose"] if launch.verbose else []),
-        "--mission", launch.mission_ref, "--aircraft", name, "--connect", url,
+        "--mission", launch.mission_ref, *flies,
         "--zenoh-connect", launch.router, "--record", str(record), "--summary-json", str(summary),
         *launch.shared_args,
     ]  # fmt: skip
-    if (own_config := launch.zenoh_config(name)) is not None:
+    if (own_config := launch.zenoh_config(group)) is not None:
         args += ["--zenoh-config", str(own_config)]
     out = log_path.open("wb")
     try:
         proc = await asyncio.create_subprocess_exec(*args, stdout=out, stderr=asyncio.subprocess.STDOUT)
     finally:
         out.close()
-    log.info("agent %s started, pid %d (log %s)", name, proc.pid, log_path)
-    return AgentProcess(name, proc, record, summary, log_path)
+    log.info("agent %s started, pid %d (log %s)", group, proc.pid, log_path)
+    return [AgentProcess(name, proc, record, summary, log_path) for name in names]
 
 
-async def _stop_agents(agents: list[AgentProcess], run: SupervisorRun) -> None:
+async def _stop_agents(started: list[AgentProcess], run: SupervisorRun) -> None:
     """Whoever is still running at the end: SIGTERM (it lands its aircraft), then SIGKILL, by PID."""
+    agents = list({a.pid: a for a in started}.values())  # a group's process once
     for a in agents:
         if a.proc.returncode is None:
             run.note(f"agent {a.name} (pid {a.proc.pid}) still running at the end: SIGTERM")

@@ -9,7 +9,6 @@ order as in flight, so a lockstep recording replays bit for bit.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import json
 import logging
 from dataclasses import dataclass
@@ -98,7 +97,7 @@ def replay(path: Path, law: str | None = None, gains: dict[str, float] | None = 
             while holds and holds[0][0] <= tick.tau_s:  # applied before the tick, as in flight
                 tau, command = holds.pop(0)
                 getattr(reference, command)(tau)  # hold or resume
-            for one in _alone(tick) if tick.separate else [tick]:
+            for one in tick.split():
                 _replay_tick(one, agents, mission.yaw_ned_rad, limits, guard, diffs)
             count, last_tau = count + 1, tick.tau_s
     except RecordingTruncated as exc:
@@ -126,11 +125,6 @@ def _reference_holds(path: Path) -> list[tuple[float, str]]:
     return out
 
 
-def _alone(tick: RecordedTick) -> list[RecordedTick]:
-    """Each agent's share of a tick its own process computed alone."""
-    return [dataclasses.replace(tick, agents=(a,), separate=False) for a in tick.agents]
-
-
 def _replay_tick(
     tick: RecordedTick, agents: dict[str, Any], yaw_ned_rad: float, limits: ThrustLimits,
     guard: GuardParams, diffs: dict[str, VehicleDiff],
@@ -144,8 +138,9 @@ def _replay_tick(
     u_sent = u
     if all(a.guard_m_s2 is not None for a in tick.agents):  # the flight flew u + Δu
         nominal = {a.name: u[i] for i, a in enumerate(tick.agents)}
-        # an agent process of its own guarded its aircraft against the others' states it recorded
-        peers = tick.agents[0].guard_peers if len(tick.agents) == 1 else None
+        # an agent process guarded its aircraft against the others' states it recorded (one
+        # tick's record for all it flew)
+        peers = tick.agents[0].guard_peers
         u_sent = u + guard_tick(guard, own, nominal, peers).delta_m_s2
     if all(a.disturbance_m_s2 is not None for a in tick.agents):  # the flight sent u − d̂
         u_sent = u_sent - np.stack([a.disturbance_m_s2 for a in tick.agents])  # type: ignore[misc]

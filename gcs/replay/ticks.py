@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 from collections.abc import Iterable, Iterator
@@ -45,9 +46,25 @@ class RecordedTick:
     t_s: float
     tau_s: float
     agents: tuple[AgentTick, ...]  # in the row order of the tick's attitude mapping
-    # True: each agent computed its tick alone, in a process of its own (`gcs agent`: each
-    # setpoint the one row of its own attitude mapping); False: all in one call
-    separate: bool = False
+    # How many agents each process computed together, in `agents` order: () all in one call
+    # (`gcs fly`); (1, 1, 1) each alone (`gcs agent`s, merged); (2, 1) a group agent of two and
+    # one alone
+    batches: tuple[int, ...] = ()
+
+    @property
+    def separate(self) -> bool:
+        """Computed by more than one process (a merged distributed flight)."""
+        return len(self.batches) > 1
+
+    def split(self) -> list[RecordedTick]:
+        """Each process's share of the tick, as it computed it."""
+        if len(self.batches) <= 1:
+            return [self]
+        out, at = [], 0
+        for size in self.batches:
+            out.append(dataclasses.replace(self, agents=self.agents[at : at + size], batches=()))
+            at += size
+        return out
 
     def as_tick_result(self) -> TickResult:
         predicted = all(a.measured is not None for a in self.agents)
@@ -95,21 +112,27 @@ def _agent(name: str, parts: dict[str, dict[str, Any]]) -> tuple[int, int, Agent
 
 
 def _assemble(t_s: float, parts: dict[str, dict[str, dict[str, Any]]]) -> RecordedTick | None:
-    """One tick: one batch of all its agents (one process), or each agent alone (`gcs agent`s,
-    merged); None if some agent's messages of the tick are missing."""
+    """One tick: one batch of all its agents (one process), or a batch per process (`gcs
+    agent`s, merged); None if some agent's messages of the tick are missing.
+
+    A process records its batch's rows in order, 0 to size − 1, and a merged file keeps each
+    part's messages of one instant together, in part order (`gcs.record.merge`): so the agents,
+    in the order they were recorded, are runs that each start at row 0."""
     complete = {n: p for n, p in parts.items() if all(k in p for k in _PARTS)}
-    rows = sorted((_agent(n, p) for n, p in complete.items()), key=lambda r: r[0])
+    rows = [_agent(n, p) for n, p in complete.items()]
     if not rows:
         return None
     tau = next(iter(complete.values()))["control"]["tau_s"]
+    batches, at = [], 0
+    while at < len(rows):
+        size = rows[at][1]
+        run = rows[at : at + size]
+        if len(run) != size or [(r[0], r[1]) for r in run] != [(i, size) for i in range(size)]:
+            return None
+        batches.append(size)
+        at += size
     ticks = tuple(r[2] for r in rows)
-    if len(rows) > 1 and all(r[:2] == (0, 1) for r in rows):
-        return RecordedTick(t_s, tau, ticks, separate=True)
-    if len(rows) != rows[0][1] or [r[0] for r in rows] != list(range(len(rows))):
-        return None
-    return RecordedTick(t_s, tau, ticks)
-
-
+    return RecordedTick(t_s, tau, ticks, tuple(batches) if len(batches) > 1 else ())
 def read_ticks(path: Path) -> Iterator[RecordedTick]:
     """Every complete recorded tick in order; a cut file raises `RecordingTruncated` at the cut."""
     return ticks_of(read_messages(path, strict=True))

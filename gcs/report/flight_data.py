@@ -94,7 +94,8 @@ def _joined(group: list[RecordedTick]) -> RecordedTick:
     if len(group) == 1:
         return group[0]
     first = group[0]
-    return RecordedTick(first.t_s, first.tau_s, tuple(a for g in group for a in g.agents), separate=True)
+    batches = tuple(size for g in group for size in (g.batches or (len(g.agents),)))
+    return RecordedTick(first.t_s, first.tau_s, tuple(a for g in group for a in g.agents), batches)
 
 
 def load_flight(path: Path) -> FlightData:

@@ -113,3 +113,30 @@ def test_signing_is_refused_on_a_px4_sih_build_without_it(tmp_path, no_flight):
     key.chmod(0o600)
     line = one_error_line(run(["fly", "--autopilot", "px4-sih", "--signing-key", str(key)]))
     assert "no MAVLink signing" in line
+
+
+@pytest.mark.parametrize(
+    ("args", "problem"),
+    [
+        (["--aircraft", "l0", "--aircraft", "l1", "--connect", "udpin://0.0.0.0:14540"],
+         "one --connect per --aircraft, in its order: 2 aircraft, 1 links"),
+        (["--aircraft", "l0", "--aircraft", "l0", "--connect", "udpin://0.0.0.0:14540",
+          "--connect", "udpin://0.0.0.0:14541"], "names each aircraft once: l0, l0"),
+        (["--aircraft", "l0", "--aircraft", "x9", "--connect", "udpin://0.0.0.0:14540",
+          "--connect", "udpin://0.0.0.0:14541"], "no aircraft 'x9'"),
+    ],
+)  # fmt: skip
+def test_a_group_agent_needs_a_link_per_aircraft_each_named_once(args, problem):
+    line = one_error_line(run(["agent", *args, "--zenoh-connect", "tcp/127.0.0.1:7447"]))
+    assert problem in line
+
+
+@pytest.mark.parametrize(
+    ("args", "problem"),
+    [
+        (["--distributed", "--aircraft-per-agent", "0"], "--aircraft-per-agent is 1 or more"),
+        (["--aircraft-per-agent", "2"], "groups the agents of --distributed"),
+    ],
+)
+def test_aircraft_per_agent_is_a_positive_count_of_distributed_flights(args, problem, no_flight):
+    assert problem in one_error_line(run(["fly", *args]))

@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import asyncio
 import json
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -31,6 +29,7 @@ from gcs.mission.generate import generate_mission_toml
 from gcs.record.reader import read_messages
 from gcs.replay.engine import replay
 from gcs.replay.ticks import read_ticks
+from tests.gcs.flight.distributed_kit import fly_three_distributed
 
 # one worker flies the module's flight (its fixture), the tests read it
 pytestmark = [pytest.mark.timeout(240), pytest.mark.xdist_group("distributed")]
@@ -107,22 +106,7 @@ def test_a_second_agent_for_one_aircraft_refuses_naming_the_first(tmp_path: Path
 
 @pytest.fixture(scope="module")
 def distributed_flight(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
-    work = tmp_path_factory.mktemp("distributed")
-    mission_path = work / "three.toml"
-    mission_path.write_text(generate_mission_toml(1, 1))
-    record, summary = work / "flight.mcap", work / "summary.json"
-    router = f"tcp/127.0.0.1:{free_tcp_port()}"
-    api, fleet = free_port_run(3), free_port_run(3)
-    cmd = [
-        sys.executable, "-m", "gcs.cli", "fly", "--distributed", "--mission", str(mission_path),
-        "--duration", "4", "--record", str(record), "--summary-json", str(summary),
-        "--base-port", str(api), "--fleet-base-port", str(fleet), "--no-qgc-link", "--zenoh-listen", router,
-    ]  # fmt: skip
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=200)
-    out = done.stdout + done.stderr
-    assert summary.exists(), out
-    return {"rc": done.returncode, "out": out, "record": record,
-            "summary": json.loads(summary.read_text()), "agents": work / "flight-agents"}  # fmt: skip
+    return fly_three_distributed(tmp_path_factory.mktemp("distributed"))
 
 
 def test_every_aircraft_flies_and_lands_under_its_own_agent(distributed_flight):

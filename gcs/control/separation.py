@@ -16,6 +16,13 @@ the pair's inputs:
 
     −r_ijᵀ (u_i − u_j) ≤ B_ij = γ h + A s / √(2 A (d − D_s)) + (|Δv|² − s²) / d − k s,
 
+A pair inside D_s (commands act an actuation delay late, estimates are noisy: it happens) has no
+h of the paper's; there h_ij = s + γ (d − D_s), which meets the paper's at d = D_s and whose
+condition asks the pair back out to D_s as a critically damped spring at γ, so the term A s / √…
+becomes γ s. (Taken as the paper's with d − D_s clamped to a tiny positive room, it was ±10²
+m/s² by the sign of a noisy closing rate: the guard shoved a pair at its 20 m/s² cap one tick
+and let it close the next; on the wall clock two leaders came 0.48 m apart so.)
+
 r_ij = Δp / d. Each aircraft takes half of B_ij (the paper's decentralised split for equal α), so
 aircraft i alone keeps −r_ijᵀ u_i ≤ B_ij / 2 for every j within range. Its guarded command is
 the nearest to its nominal one in that set and in the box |u| ≤ max(u_max, |u_nom|) per axis (the
@@ -83,9 +90,12 @@ def pair_rows(pos_m: F64, vel_m_s: F64, p: GuardParams) -> BarrierRows:
     r = dp / d[:, None]
     s = np.einsum("ij,ij->i", r, dv)
     big_a = 2.0 * p.brake_m_s2
-    room = np.maximum(d - p.barrier_m, 0.0)
-    h = np.sqrt(2.0 * big_a * room) + s
-    brake = big_a * s / np.sqrt(2.0 * big_a * np.maximum(room, _CLOSE_M))
+    room = d - p.barrier_m
+    outside = room > 0.0
+    h = np.where(outside, np.sqrt(2.0 * big_a * np.maximum(room, 0.0)) + s, s + p.gamma_1_s * room)
+    brake = np.where(
+        outside, big_a * s / np.sqrt(2.0 * big_a * np.maximum(room, _CLOSE_M)), p.gamma_1_s * s
+    )
     tangential = (np.einsum("ij,ij->i", dv, dv) - s**2) / d
     b_pair = p.gamma_1_s * h + brake + tangential - p.drag_1_s * s
     half = 0.5 * b_pair

@@ -146,3 +146,27 @@ def test_an_aircraft_guarded_alone_against_the_others_gets_its_joint_command(fle
     assert alone.infeasible[0] == joint.infeasible[i]
     assert np.allclose(alone.u_m_s2[0], joint.u_m_s2[i], atol=1e-6), (alone.u_m_s2[0], joint.u_m_s2[i])
     assert np.array_equal(alone.u_m_s2[1:], others_u[1:])
+
+
+def _inside(closing_m_s: float) -> np.ndarray:
+    """The guarded command of a pair 0.5 m apart (inside D_s = 0.55 m) closing at this rate."""
+    pos = np.array([[0.0, 0, 0], [0.5, 0, 0]])
+    vel = np.array([[closing_m_s / 2, 0, 0], [-closing_m_s / 2, 0, 0]])
+    return guard_commands(pos, vel, np.zeros((2, 3)), P).u_m_s2
+
+
+def test_inside_the_barrier_the_pair_is_sent_back_out_gently_whatever_the_noise_on_its_rate():
+    """Noise of ±0.05 m/s on the closing rate (an estimate's) must not swing the command: the
+    paper's barrier taken with a tiny room there asked for ±7 m/s² by the rate's sign."""
+    closing, opening = _inside(0.05), _inside(-0.05)
+    assert closing[0, 0] < 0 < closing[1, 0]  # pushed apart, each its way
+    assert np.abs(closing - opening).max() < 0.5, (closing, opening)
+    assert np.abs(_inside(0.3)).max() < 2.0  # closing fast inside: firmly, within the box
+
+
+def test_inside_the_barrier_the_condition_meets_the_papers_at_the_barrier():
+    pos_out = np.array([[0.0, 0, 0], [0.55 + 1e-9, 0, 0]])
+    pos_in = np.array([[0.0, 0, 0], [0.55 - 1e-9, 0, 0]])
+    vel = np.array([[0.1, 0, 0], [-0.1, 0, 0]])
+    h_out, h_in = pair_rows(pos_out, vel, P).h, pair_rows(pos_in, vel, P).h
+    assert np.allclose(h_out, h_in, atol=1e-3)  # h = s on both sides of d = D_s

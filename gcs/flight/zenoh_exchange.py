@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import time
 
 import numpy as np
 
@@ -55,16 +56,20 @@ class ZenohExchange:
 
         Only an agent whose live neighbours have not all published this tick waits (in
         lockstep: for peers in other processes); the rest is read at once, and each
-        neighbour's state becomes arrays once however many agents read it.
+        neighbour's state becomes arrays once however many agents read it. The wait is one
+        `wait_s` for the whole tick, however many of this process's agents wait (a group agent
+        waiting its 5 real-time ms once per aircraft ran its six aircraft at 25 Hz).
         """
         seen = {}
+        deadline = time.monotonic() + self._wait_s
         for agent, names in requests.items():
             bus = self._buses[agent]
             alive = [
                 n for n in names if (last := bus.latest(n)) is None or stamp_s - last.stamp_s <= self._stale_s
             ]
             if alive and not bus.complete(alive, stamp_s):
-                await bus.gather(alive, stamp_s, self._wait_s)
+                if (left_s := deadline - time.monotonic()) > 0:
+                    await bus.gather(alive, stamp_s, left_s)
                 if not bus.complete(alive, stamp_s):
                     self.late += 1
                     log.debug("%s at %.3f s: no state of this tick from %s", agent, stamp_s,

@@ -61,3 +61,30 @@ def test_gather_all_reads_each_agents_neighbours_and_shares_read_only_arrays():
         pass
     else:
         raise AssertionError("a neighbour's shared state must not be writable")
+
+
+def test_a_group_waits_for_a_late_remote_neighbour_once_per_tick_not_once_per_aircraft():
+    """Real time across processes: a state of the tick never comes (the other process ticks at
+    its own instants), so each tick waits its wait_s; two aircraft of one process that listen to
+    it wait that once between them (waited once per aircraft, a group of six ran at 25 Hz)."""
+
+    async def scenario():
+        port = free_port_run(1)
+        here = BusConfig(prefix=f"t{port}", listen=(f"tcp/127.0.0.1:{port}",), stale_after_s=1.0)
+        there = BusConfig(prefix=f"t{port}", listen=(), connect=(f"tcp/127.0.0.1:{port}",), stale_after_s=1.0)
+        with ZenohSession(here) as session, ZenohSession(there) as other:
+            ex = ZenohExchange(session, {"a": ("z",), "b": ("z",)}, wait_s=0.3)
+            remote = ZenohExchange(other, {"z": ()}, wait_s=0.3)
+            for _ in range(50):  # until z's state of t = 0 has come through
+                remote.publish("z", 0.0, state(9.0, 0.0))
+                await asyncio.sleep(0.05)
+                if ex.latest("a", "z") is not None:
+                    break
+            started = time.perf_counter()
+            seen = await ex.gather_all({"a": ("z",), "b": ("z",)}, 0.02)  # z's state of 0.02 never comes
+            return seen, time.perf_counter() - started, ex.late
+
+    seen, waited, late = asyncio.run(scenario())
+    assert seen["a"]["z"].pos_m[0] == 9.0 and seen["b"]["z"].pos_m[0] == 9.0  # the last one heard
+    assert late == 2  # both gave up on this tick's state
+    assert 0.3 <= waited < 0.55, waited  # one wait of 0.3 s, not two

@@ -222,13 +222,12 @@ def fly_command(
         bool, typer.Option(help="Arm nobody unless every pre-flight check passes for every aircraft.")
     ] = True,
     separation_guard: Annotated[
-        bool | None,
+        bool,
         typer.Option(
             help="Keep the mission's [safety] min_separation_m between aircraft (off: the paper's law). "
-            "Default: on for the mock, off on PX4 (px4-sih, --connect), where the 11-aircraft triangle "
-            "was measured to leave its geofence guarded (docs/safety.md)."
+            "On PX4's GPS it separates estimates, not aircraft (docs/safety.md)."
         ),
-    ] = None,
+    ] = True,
     ideal_mock: Annotated[
         bool, typer.Option(help="The mock as the paper's model: no actuation delay, no estimator error.")
     ] = False,
@@ -302,13 +301,6 @@ def fly_command(
     given = link is not None or link_direction is not None
     if given and (connect or autopilot != "mock"):
         _fail("--link-* impair the built-in mock fleet's links: not with --connect or --autopilot px4-sih")
-    if separation_guard is None:
-        separation_guard = not connect and autopilot == "mock"
-        if not separation_guard:
-            logging.getLogger("gcs.flight").warning(
-                "separation guard off on PX4 by default: guarded, the triangle on PX4 SIH left its geofence"
-                " (docs/safety.md); --separation-guard turns it on"
-            )
     m = _mission(mission)
     signing_key = signing_key or m.link.signing_key_file
     if signing_key is not None:

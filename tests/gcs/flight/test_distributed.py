@@ -29,9 +29,8 @@ from gcs.mission.generate import generate_mission_toml
 from gcs.record.reader import read_messages
 from gcs.replay.engine import replay
 from gcs.replay.ticks import read_ticks
-from tests.gcs.flight.distributed_kit import fly_three_distributed
 
-# one worker flies the module's flight (its fixture), the tests read it
+# one worker flies the session's distributed flights (tests/gcs/flight/conftest.py), the tests read them
 pytestmark = [pytest.mark.timeout(240), pytest.mark.xdist_group("distributed")]
 
 
@@ -102,11 +101,6 @@ def test_a_second_agent_for_one_aircraft_refuses_naming_the_first(tmp_path: Path
                 server.close()
 
     asyncio.run(main())
-
-
-@pytest.fixture(scope="module")
-def distributed_flight(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
-    return fly_three_distributed(tmp_path_factory.mktemp("distributed"))
 
 
 def test_every_aircraft_flies_and_lands_under_its_own_agent(distributed_flight):

@@ -3,11 +3,13 @@
 A three-aircraft mission (l0, l1, f1_1) in two agent processes, l0 and l1 in one, f1_1 alone:
 every aircraft lands, the supervisor still sees an agent per aircraft (every order acknowledged
 by each), the group's recording holds both its aircraft, and the merged recording replays
-exactly, the group's tick as one batch of two and f1_1's alone.
+exactly, the group's tick as one batch of two and f1_1's alone. In lockstep the group flies
+the flight an agent per aircraft flies, to the bit.
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -16,14 +18,9 @@ from gcs.flight.supervisor import part_file
 from gcs.record.reader import read_messages
 from gcs.replay.engine import replay
 from gcs.replay.ticks import read_ticks
-from tests.gcs.flight.distributed_kit import fly_three_distributed
 
-pytestmark = [pytest.mark.timeout(240), pytest.mark.xdist_group("distributed_groups")]
-
-
-@pytest.fixture(scope="module")
-def grouped_flight(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
-    return fly_three_distributed(tmp_path_factory.mktemp("grouped"), "--aircraft-per-agent", "2")
+# the worker of test_distributed, whose flight (tests/gcs/flight/conftest.py) these compare with
+pytestmark = [pytest.mark.timeout(240), pytest.mark.xdist_group("distributed")]
 
 
 def test_two_processes_fly_three_aircraft_and_each_aircraft_answers_for_itself(grouped_flight):
@@ -56,3 +53,23 @@ def test_the_merged_recording_replays_exactly_a_batch_per_process(grouped_flight
     assert sorted(result.vehicles) == ["f1_1", "l0", "l1"]
     assert all(d.ticks == len(ticks) for d in result.vehicles.values())
     assert result.largest == 0.0
+
+
+def _setpoints(record: Path) -> dict[str, list[tuple[float, tuple[float, ...], float]]]:
+    out: dict[str, list[tuple[float, tuple[float, ...], float]]] = {}
+    for m in read_messages(record):
+        if m.topic.startswith("/agent/") and m.topic.endswith("/setpoint"):
+            sp = json.loads(m.data)
+            out.setdefault(m.topic.split("/")[2], []).append((sp["t_s"], tuple(sp["q_wxyz"]), sp["thrust"]))
+    return out
+
+
+def test_in_lockstep_the_group_flies_the_flight_of_an_agent_per_aircraft_to_the_bit(
+    grouped_flight, distributed_flight
+):
+    grouped = _setpoints(Path(grouped_flight["record"]))
+    alone = _setpoints(Path(distributed_flight["record"]))
+    assert sorted(grouped) == sorted(alone) == ["f1_1", "l0", "l1"]
+    for name in alone:
+        assert len(grouped[name]) == len(alone[name]) > 150, name
+        assert grouped[name] == alone[name], name  # every tick's attitude and thrust, exactly

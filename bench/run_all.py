@@ -3,7 +3,7 @@
     .venv/bin/python -m bench.run_all [--quick] [--only NAME ...] [--json bench/results.json]
 
 Names: control, codec, fleet, mavsdk, loop (benchmarks 1 and 5), scale (benchmark 2),
-scale-modes (benchmark 2 in one process and distributed, side by side).
+scale-modes (benchmark 2 in one process, distributed, and by two group agents, side by side).
 Every figure carries the 1-minute load average when it was taken; see docs/benchmarks.md.
 """
 
@@ -47,7 +47,7 @@ def _registry(record: bool, uvloop: bool) -> dict[str, tuple[str, Benchmark]]:
             functools.partial(bench_scale.run, record=record, uvloop=uvloop),
         ),
         "scale-modes": (
-            "2, both modes: one process and one agent process per aircraft (--distributed), recording on",
+            "2, the modes: one process, an agent process per aircraft, two group agents; recording on",
             bench_scale_modes.run,
         ),
     }

@@ -31,12 +31,19 @@ SIH_DEFAULT_LOCATION = GeoPoint(47.397742, 8.545594, 489.4)
 # truth over 15 take-offs positioned by mocap (2026-12-16). Spawn points are spaced by twice this
 # more (`gcs.flight.plan`); the mock climbs straight.
 PX4_SIH_TAKEOFF_WANDER_M = 0.65
+# The mock's, which models PX4's estimator errors (seeded tilt and velocity errors): 0.17-0.23 m
+# median, 0.42 m at most, over the triangle's 66 take-offs of seeds 0-5 (2026-12-17); spaced for
+# none, l2 and l3 came 0.38 and 0.44 m apart climbing with seeds 1 and 4.
+MOCK_TAKEOFF_WANDER_M = 0.42
 
 
-def takeoff_wander_m(autopilot: str, connect: bool) -> float:
-    """The sideways wander the spawn points of this autopilot allow for (none: the mock's
-    take-off is straight up; `--connect` vehicles stand where they were put)."""
-    return PX4_SIH_TAKEOFF_WANDER_M if autopilot == "px4-sih" and not connect else 0.0
+def takeoff_wander_m(autopilot: str, connect: bool, ideal: bool = False) -> float:
+    """The sideways wander the spawn points of this autopilot allow for (none for `--connect`:
+    those vehicles stand where they were put; none for the ideal mock, the paper's model, whose
+    estimates are exact and whose climb is straight)."""
+    if connect or (ideal and autopilot == "mock"):
+        return 0.0
+    return PX4_SIH_TAKEOFF_WANDER_M if autopilot == "px4-sih" else MOCK_TAKEOFF_WANDER_M
 
 
 def spawn_world(mission: Mission) -> GeoPoint:

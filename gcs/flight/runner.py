@@ -100,9 +100,14 @@ class FlyOptions:
     signing_key: bytes | None = field(default=None, repr=False)  # MAVLink 2 signing on every link
 
 
+def fleet_plan(opts: FlyOptions) -> tuple[AircraftPlan, ...]:
+    """The mission's plan with spawn points spaced for these autopilots' take-off wander."""
+    return flight_plan(opts.mission, takeoff_wander_m(opts.autopilot, bool(opts.connect), opts.ideal_mock))
+
+
 async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightResult:
     mission = opts.mission
-    plan = flight_plan(mission, takeoff_wander_m(opts.autopilot, bool(opts.connect)))
+    plan = fleet_plan(opts)
     hierarchy = build_hierarchy(mission)
     duration = mission.duration_s if opts.duration_s is None else opts.duration_s
     clock: SimClock | WallClock = SimClock() if opts.lockstep else WallClock()

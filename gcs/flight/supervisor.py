@@ -32,9 +32,8 @@ from gcs.bus.supervision import AgentStatus, OrderAck, StatusBoard, ask_all
 from gcs.bus.zenoh_bus import BusConfig, ZenohSession
 from gcs.flight.agreed_instants import FleetWord, WordSchedule
 from gcs.flight.operator import Ack, OperatorInbox
-from gcs.flight.plan import flight_plan
 from gcs.flight.result import lockstep_timeouts_note
-from gcs.flight.runner import FlyOptions, autopilots_for
+from gcs.flight.runner import FlyOptions, autopilots_for, fleet_plan
 
 log = logging.getLogger(__name__)
 ORDER_TRIES = 3
@@ -160,7 +159,7 @@ async def supervise(
 ) -> SupervisorRun:
     """Fly `opts.mission` with one agent process per aircraft; returns once all have ended."""
     mission = opts.mission
-    plan = flight_plan(mission)
+    plan = fleet_plan(opts)  # spawn points as `gcs fly`'s
     wall0 = time.perf_counter()
     async with contextlib.AsyncExitStack() as stack:
         router_config = launch.zenoh_config("router")

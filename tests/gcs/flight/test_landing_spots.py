@@ -40,11 +40,14 @@ def test_the_triangle_spawns_apart_on_the_ground():
 
 
 def test_on_px4_sih_the_triangle_spawns_apart_by_its_take_offs_wander_too():
-    from gcs.autopilot import PX4_SIH_TAKEOFF_WANDER_M, takeoff_wander_m
+    from gcs.autopilot import MOCK_TAKEOFF_WANDER_M, PX4_SIH_TAKEOFF_WANDER_M, takeoff_wander_m
 
     mission = load_mission("triangle")
     wander = takeoff_wander_m("px4-sih", connect=False)
-    assert wander == PX4_SIH_TAKEOFF_WANDER_M and takeoff_wander_m("mock", connect=False) == 0.0
+    assert wander == PX4_SIH_TAKEOFF_WANDER_M
+    assert takeoff_wander_m("mock", connect=False) == MOCK_TAKEOFF_WANDER_M
+    assert takeoff_wander_m("mock", connect=False, ideal=True) == 0.0  # the paper's model climbs straight
+    assert takeoff_wander_m("px4-sih", connect=True) == 0.0
     spawn = np.array([p.spawn_ned_m[:2] for p in flight_plan(mission, wander)])
     i, j = np.triu_indices(len(spawn), k=1)
     gap = np.linalg.norm(spawn[i] - spawn[j], axis=1).min()

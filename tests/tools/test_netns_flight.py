@@ -58,8 +58,9 @@ FLIGHT_BUDGET_S = 210.0  # the supervisor's whole run, on two shared cores: abou
 HARDWARE_NICE = -20
 MERGE_GRACE_S = 60.0  # merging the 11 parts takes 9-16 s here
 LATENCY_MS, JITTER_MS, LOSS = 20.0, 10.0, 0.02
-# The fleet's seed is `gcs fly`'s default: with seed 1 the triangle misses in one process too
-# (l2 and l3 0.38 m apart in take-off, docs/safety.md). The relay's draws have their own.
+# The fleet's seed is `gcs fly`'s default (with seed 1, before the spawn points were spaced for
+# the mock's take-off wander, the triangle missed in one process too: docs/safety.md). The
+# relay's draws have their own.
 FLEET_SEED, RELAY_SEED = 0, 1
 API_BASE, FLEET_BASE, BUS_BASE, ROUTER_PORT = 14540, 14580, 7450, 7447
 GROUPS = ("agents-a", "agents-b")

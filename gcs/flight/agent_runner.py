@@ -29,6 +29,7 @@ from gcs.bus.wire_time import wire_time_for
 from gcs.bus.zenoh_bus import BusConfig, ZenohSession
 from gcs.clock import SimClock, WallClock
 from gcs.control.hierarchy import build_hierarchy
+from gcs.flight.agent_files import SEPARATOR
 from gcs.flight.fleet_orders import OnceForTheGroup, Supervised, SupervisedGroup
 from gcs.flight.loop import FlightLoop
 from gcs.flight.operator import OperatorInbox
@@ -125,6 +126,8 @@ def _check_group(mission: Mission, names: tuple[str, ...], connect: tuple[str, .
         raise AgentRefused(f"mission {mission.name} has no aircraft {missing} (its aircraft: {known})")
     if not names or len(set(names)) != len(names):
         raise AgentRefused(f"each aircraft once: {', '.join(names) or 'none given'}")
+    if len(names) > 1 and any(SEPARATOR in n for n in names):
+        raise AgentRefused(f"in a group no aircraft's name may hold {SEPARATOR!r}: it names the files")
     if len(connect) != len(names):
         raise AgentRefused(
             f"one link to each aircraft's autopilot (--connect), in --aircraft order: "

@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from gcs.flight.agent_files import group_name
 from gcs.flight.agent_runner import AgentRefused, fly_agent
 from gcs.flight.objectives import flight_summary
 from gcs.flight.session import FlySettings, flight_metadata
@@ -24,11 +25,6 @@ from gcs.mission.model import Mission
 from gcs.record.recorder import FlightRecorder
 
 log = logging.getLogger(__name__)
-
-
-def group_name(aircraft: tuple[str, ...]) -> str:
-    """How an agent's files and metadata name what it flies: `l0`, or a group's `l0+f1`."""
-    return "+".join(aircraft)
 
 
 def run_agent(mission: Mission, aircraft: tuple[str, ...], settings: FlySettings) -> int:

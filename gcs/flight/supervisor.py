@@ -30,6 +30,7 @@ from gcs.bus.router import ZenohRouter
 from gcs.bus.secure_config import SUPERVISOR_CN
 from gcs.bus.supervision import AgentStatus, OrderAck, StatusBoard, ask_all
 from gcs.bus.zenoh_bus import BusConfig, ZenohSession
+from gcs.flight.agent_files import group_name, part_file
 from gcs.flight.agreed_instants import FleetWord, WordSchedule
 from gcs.flight.operator import Ack, OperatorInbox
 from gcs.flight.result import lockstep_timeouts_note
@@ -103,18 +104,6 @@ class RemoteAgent:
             self._last, self._heard_s, self.pid = status, now, status.pid
         terminal = self._last is not None and self._last.phase in TERMINAL
         self.ended = terminal or now - self._heard_s > self.gone_after_s
-
-
-def part_file(agents_dir: Path, name: str, suffix: str) -> Path:
-    """Aircraft `name`'s file in `agents_dir`: its own agent's, else the group agent's whose name
-    (`gcs.flight.agent_session.group_name`) includes it; its own agent's path if neither is there."""
-    own = agents_dir / f"{name}{suffix}"
-    if own.exists():
-        return own
-    for path in sorted(agents_dir.glob(f"*+*{suffix}")):
-        if name in path.name[: -len(suffix)].split("+"):
-            return path
-    return own
 
 
 @dataclass
@@ -280,7 +269,7 @@ async def supervise_remote(
 
 async def _start_agent(launch: AgentLaunch, names: list[str], urls: list[str]) -> list[AgentProcess]:
     """One `gcs agent` process for these aircraft (one, or a group): an AgentProcess each."""
-    group = "+".join(names)  # gcs.flight.agent_session.group_name
+    group = group_name(names)
     record = launch.work_dir / f"{group}.mcap"
     summary = launch.work_dir / f"{group}.json"
     log_path = launch.work_dir / f"{group}.log"

@@ -33,14 +33,15 @@ Rules:
   `REORDER_WINDOW` messages. The output is chunked and indexed as FlightRecorder's files are
   (same chunk size, zstd), and is written to a temporary file that replaces `out` only if the
   merge succeeded.
-- Setpoints are kept as recorded. An agent process computes its setpoint alone, so each is
-  batch_index 0 of batch_size 1. gcs/replay/ticks.py groups a tick's
-  /agent/<name>/control|bus|setpoint messages by `t_s` and takes a tick whose rows are all
-  0 of 1 as agents that computed alone (`separate`). It then replays each agent alone, and the
-  tick's other agents are its guard's peers. So the merge must keep each tick's messages
-  together. Ordering by log time does that, because a tick's messages all carry the tick's
-  time. Renumbering the rows as one batch would make replay guard them jointly, which is not
-  what the agents computed. No part message is re-encoded.
+- Setpoints are kept as recorded. An agent process computes its aircraft's setpoints as one
+  batch (batch_index 0 to batch_size − 1; one aircraft: 0 of 1). gcs/replay/ticks.py groups a
+  tick's /agent/<name>/control|bus|setpoint messages by `t_s` and cuts them, in the order
+  they come, into runs that each start at row 0: one per process (`RecordedTick.batches`). It
+  then replays each batch as its process computed it, and the tick's other agents are its
+  guard's peers. So the merge must keep each part's messages of a tick together and in order.
+  Ordering by log time does that, because a tick's messages all carry the tick's time and ties
+  keep part order. Renumbering the rows as one batch would make replay guard them jointly,
+  which is not what the agents computed. No part message is re-encoded.
 - Events: every part's are kept, in the one `/events` channel, except that a fleet-wide event
   (vehicle null) recorded alike by several parts at one instant (every agent records the
   mission's start and its landing) is kept once.

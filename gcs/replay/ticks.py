@@ -133,6 +133,8 @@ def _assemble(t_s: float, parts: dict[str, dict[str, dict[str, Any]]]) -> Record
         at += size
     ticks = tuple(r[2] for r in rows)
     return RecordedTick(t_s, tau, ticks, tuple(batches) if len(batches) > 1 else ())
+
+
 def read_ticks(path: Path) -> Iterator[RecordedTick]:
     """Every complete recorded tick in order; a cut file raises `RecordingTruncated` at the cut."""
     return ticks_of(read_messages(path, strict=True))

@@ -40,6 +40,7 @@ from typing import Any
 
 import pytest
 
+from gcs.flight.agent_files import group_name
 from gcs.flight.objectives import failed_objectives
 from gcs.mission import load_mission
 from gcs.replay.engine import replay
@@ -103,7 +104,7 @@ def _units(names: tuple[str, ...]) -> list[Unit]:
     if PER_AIRCRAFT:
         return [(n, _group_of(i, len(names)), [(i, n)]) for i, n in enumerate(names)]
     flies = {g: [(i, n) for i, n in enumerate(names) if _group_of(i, len(names)) == g] for g in GROUPS}
-    return [("+".join(n for _, n in f), g, f) for g, f in flies.items()]
+    return [(group_name([n for _, n in f]), g, f) for g, f in flies.items()]
 
 
 def _fly(net: StarNetwork, work: Path, duration: list[str]) -> dict[str, Any]:

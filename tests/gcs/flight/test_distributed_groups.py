@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from gcs.flight.supervisor import part_file
+from gcs.flight.agent_files import part_file
 from gcs.record.reader import read_messages
 from gcs.replay.engine import replay
 from gcs.replay.ticks import read_ticks

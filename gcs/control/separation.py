@@ -187,6 +187,8 @@ def _one_row_projection(a: F64, b: F64, u_nom: F64, box: F64) -> F64 | None:
     if len(broken) != 1:
         return None
     r = a[broken[0]]
+    if float(r @ r) < _TOLERANCE_M_S2:  # two aircraft at one point: the row has no direction
+        return None
     u = u_nom - (excess[broken[0]] / float(r @ r)) * r
     if (a @ u - b <= _TOLERANCE_M_S2).all() and (np.abs(u) <= box + _TOLERANCE_M_S2).all():
         return u

@@ -35,6 +35,7 @@ from gcs.vehicle.commands import (
     VehicleError,
     VehicleLost,
     VehicleUnseen,
+    px4_mode_name,
 )
 from gcs.vehicle.config import Phase, VehicleConfig
 from gcs.vehicle.frames import SiteReference, VehicleFrame
@@ -46,6 +47,9 @@ log = logging.getLogger(__name__)
 ORIGIN_REQUEST_PERIOD_S = 1.0
 # Refusals that pre-arm checks still settling give; ARM retries them until its timeout.
 _RETRYABLE = (ids.MAV_RESULT_TEMPORARILY_REJECTED, ids.MAV_RESULT_DENIED, ids.MAV_RESULT_FAILED)
+
+
+_AUTO_LOITER = (ids.PX4_MAIN_MODE_AUTO, ids.PX4_AUTO_SUB_MODE_LOITER)
 
 
 class Vehicle:
@@ -401,13 +405,25 @@ class Vehicle:
         return out
 
     def _takeoff(self, now_s: float) -> list[bytes]:
+        """Done at the start height, or when PX4 ends its take-off short of it by its own
+        acceptance (AUTO_LOITER, armed, in the air): GOTO_START flies the rest."""
         done, out = self._commands(now_s)
-        pos = self.telemetry.pos_ned_m
+        tel = self.telemetry
+        pos = tel.pos_ned_m
         target_down = self.config.start_ned_m[2]
-        if done and pos is not None and pos[2] <= target_down + self.config.takeoff_tolerance_m:
-            self._enter(Phase.GOTO_START)
-            return out + self._goto_start(now_s)
-        waiting = f"the start height ({-target_down:g} m above the site)"
+        mode = (tel.px4_main_mode, tel.px4_sub_mode)
+        in_air = tel.landed_state == ids.MAV_LANDED_STATE_IN_AIR  # not a stale on-ground LOITER
+        px4_done = tel.armed and in_air and mode == _AUTO_LOITER
+        if done and pos is not None:
+            short_m = pos[2] - target_down
+            if short_m <= self.config.takeoff_tolerance_m or px4_done:
+                if short_m > self.config.takeoff_tolerance_m:
+                    log.warning("vehicle %s: PX4 ended its take-off %.2f m below the start height; "
+                                "GOTO_START climbs the rest", self.name, short_m)  # fmt: skip
+                self._enter(Phase.GOTO_START)
+                return out + self._goto_start(now_s)
+        height = "no position yet" if pos is None else f"at {-pos[2]:.2f} m"
+        waiting = f"the start height ({-target_down:g} m above the site; {height}, in {px4_mode_name(*mode)})"
         self._timed_out(now_s, self.config.takeoff_timeout_s, waiting)
         return out
 

@@ -30,6 +30,8 @@ class FakeAutopilot:
     origin_offset_ned_m: tuple[float, float, float] = (0.6, -0.4, 0.2)
     sends_origin: bool = True  # GPS_GLOBAL_ORIGIN once its stream is configured
     refuse: dict[int, int] = field(default_factory=dict)  # command -> MAV_RESULT
+    takeoff_short_m: float = 0.0  # NAV_TAKEOFF's climb stops this far below the altitude asked
+    takeoff_to_loiter: bool = False  # at the end of its climb AUTO_TAKEOFF becomes AUTO_LOITER (PX4)
     t_s: float = 0.0
     armed: bool = False
     main_mode: int = 4
@@ -101,6 +103,8 @@ class FakeAutopilot:
             self.pos = [
                 p + (d / dist * step if dist > 1e-9 else 0.0) for p, d in zip(self.pos, delta, strict=True)
             ]
+            if (self.main_mode, self.sub_mode) == (4, 2) and dist < 1e-9 and self.takeoff_to_loiter:
+                self.sub_mode = 3
             if self.sub_mode == 6 and self.main_mode == 4 and self.on_ground:
                 self.target = None  # touched down
                 self._landed_since_s = self.t_s
@@ -148,7 +152,7 @@ class FakeAutopilot:
             if not self.armed:
                 return 2
             self.main_mode, self.sub_mode = 4, 2
-            self.target = [self.pos[0], self.pos[1], -(p[6] - HOME_ALT_M)]
+            self.target = [self.pos[0], self.pos[1], -(p[6] - HOME_ALT_M) + self.takeoff_short_m]
             return 0
         if command == 176:
             recent = [t for t, _ in self.setpoints if self.t_s - t <= 0.5]

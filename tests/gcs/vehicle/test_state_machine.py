@@ -101,6 +101,27 @@ def test_a_refused_arm_is_retried_while_pre_arm_settles_then_times_out_naming_it
     assert flight.phases[0] == FLOW
 
 
+def test_a_take_off_px4_ends_short_of_the_start_height_goes_on_and_climbs_the_rest(caplog):
+    """PX4 ends AUTO_TAKEOFF by its own acceptance and holds in AUTO_LOITER; 1.5 m short is
+    beyond the state machine's own tolerance (0.8 m), so only PX4's word ends TAKEOFF there."""
+    ap = FakeAutopilot(sysid=1, takeoff_short_m=1.5, takeoff_to_loiter=True)
+    flight = Flight.make([config()], [ap])
+    fly_to_ready(flight)
+    assert flight.phases[0] == FLOW
+    assert "PX4 ended its take-off 1.50 m below the start height" in caplog.text
+    assert math.dist(flight.vehicles[0].telemetry.pos_ned_m, (2.0, 1.0, -3.0)) < 0.3
+
+
+def test_a_take_off_stuck_short_times_out_naming_the_height_and_the_mode():
+    ap = FakeAutopilot(sysid=1, takeoff_short_m=1.5)  # stays in AUTO_TAKEOFF, 1.5 m short
+    flight = Flight.make([config(takeoff_timeout_s=5.0)], [ap])
+    vehicle = flight.vehicles[0]
+    flight.run(1000, lambda t: vehicle.phase is Phase.FAILED)
+    assert isinstance(vehicle.error, PhaseTimeout) and vehicle.error.phase == "TAKEOFF"
+    waiting = "waiting for the start height (3 m above the site; at 1.50 m, in AUTO_TAKEOFF)"
+    assert waiting in str(vehicle.error)
+
+
 def test_unacknowledged_command_is_retried_then_times_out():
     ap = FakeAutopilot(sysid=1, ignore_commands=frozenset({400}))
     flight = Flight.make([config()], [ap])

@@ -20,7 +20,7 @@ import os
 import signal
 import subprocess
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -192,6 +192,7 @@ class Px4SihFleet:
         work_dir: Path, api_base_port: int, fleet_base_port: int, qgc_link: bool,
         gcs_base_port: int = 18570, start_timeout_s: float = 30.0,
         truth_ports: tuple[int, int] | None = None, positioning: Positioning = "gps",
+        params: Mapping[str, Mapping[str, float]] | None = None,
     ) -> None:  # fmt: skip
         self.px4_dir, self.plan, self.world, self.vehicle = px4_dir, tuple(plan), world, vehicle
         self.work_dir, self.api_base_port, self.fleet_base_port = work_dir, api_base_port, fleet_base_port
@@ -202,6 +203,10 @@ class Px4SihFleet:
         self.positioning = positioning  # "gps": SIH's GPS and baro; "mocap": gcs.autopilot.sih_truth
         self.truth: SihTruthLinks | None = None
         self.urls = tuple(f"udpin://127.0.0.1:{api_base_port + i}" for i in range(len(plan)))
+        self.params = {} if params is None else params  # per aircraft, set at boot (PX4_PARAM_<NAME>)
+        unknown = sorted(set(self.params) - {p.name for p in self.plan})
+        if unknown:
+            raise ValueError(f"PX4 parameters for aircraft not in the mission: {', '.join(unknown)}")
         self.instances: list[Instance] = []
         self._claims = InstanceClaims()
 
@@ -280,6 +285,7 @@ class Px4SihFleet:
             "PX4_PARAM_MAV_SYS_ID": str(p.sysid), "PX4_PARAM_SDLOG_BACKEND": "0",
             **{f"PX4_PARAM_{k}": f"{v:.6g}" for k, v in airframe_params(self.vehicle).items()},
             **(_mocap_env() if self.positioning == "mocap" else {}),
+            **{f"PX4_PARAM_{k}": f"{v:.6g}" for k, v in self.params.get(p.name, {}).items()},
         }  # fmt: skip
         out = (wd / "px4.log").open("wb")
         try:

@@ -89,7 +89,8 @@ class FlyOptions:
     bus: BusConfig | None = None  # zenoh endpoints; None: loopback peer, scouting off
     seed: int = 0
     refuse_arm: tuple[str, ...] = ()  # mock fleet: these aircraft fail pre-arm checks
-    mock_params: dict[str, dict[str, float]] = field(default_factory=dict)  # mock fleet: PX4 params
+    # per aircraft, PX4 parameters at boot: the mock's flash, PX4 SIH's PX4_PARAM_<NAME> (a low battery, say)
+    autopilot_params: dict[str, dict[str, float]] = field(default_factory=dict)
     kill_at_s: dict[str, float] = field(default_factory=dict)  # mock fleet: power loss
     discovery_timeout_s: float = 30.0  # an aircraft never heard from this long: UNSEEN, flight over
     link_impairment: LinkImpairment | None = None  # mock fleet: its links impaired (firmware_sim)
@@ -202,12 +203,13 @@ def autopilots_for(opts: FlyOptions, plan: tuple[AircraftPlan, ...]) -> Autopilo
             find_px4_sih(opts.px4_sih_dir), plan, spawn_world(mission), mission.vehicle, work,
             opts.api_base_port, opts.fleet_base_port, qgc,
             truth_ports=(free_port_run(len(plan)), free_port_run(len(plan))), positioning=opts.positioning,
+            params=opts.autopilot_params,
         )  # fmt: skip
     from gcs.autopilot.mock import MockFleet, mission_fleet
 
     fleet = mission_fleet(
         mission, plan, opts.lockstep, opts.api_base_port, opts.fleet_base_port, qgc, opts.seed,
-        opts.refuse_arm, opts.ideal_mock, opts.link_impairment, opts.mock_params,
+        opts.refuse_arm, opts.ideal_mock, opts.link_impairment, opts.autopilot_params,
         signing_key=opts.signing_key,
     )  # fmt: skip
     return MockFleet(fleet, opts.api_base_port)

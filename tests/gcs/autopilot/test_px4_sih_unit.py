@@ -4,7 +4,15 @@ from pathlib import Path
 
 import pytest
 
-from gcs.autopilot.px4_sih import InstanceClaims, Px4SihError, airframe_params, find_px4_sih, mavlink_script
+from gcs.autopilot.px4_sih import (
+    InstanceClaims,
+    Px4SihError,
+    Px4SihFleet,
+    airframe_params,
+    find_px4_sih,
+    mavlink_script,
+)
+from gcs.flight.plan import flight_plan
 from gcs.mission import load_mission
 
 
@@ -42,3 +50,10 @@ def test_instance_numbers_are_never_handed_out_twice():
     finally:
         first.release()
         second.release()
+
+
+def test_parameters_for_an_aircraft_not_in_the_mission_are_refused_naming_it(tmp_path):
+    mission = load_mission("triangle")
+    with pytest.raises(ValueError, match="PX4 parameters for aircraft not in the mission: l9"):
+        Px4SihFleet(tmp_path, flight_plan(mission), None, mission.vehicle, tmp_path, 24540, 24580, False,  # type: ignore[arg-type]
+                    params={"l1": {"SIM_BAT_DRAIN": 40.0}, "l9": {"SIM_BAT_DRAIN": 40.0}})  # fmt: skip

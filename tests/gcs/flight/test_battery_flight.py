@@ -23,7 +23,7 @@ DRAINING = {"f4": {"SIM_BAT_MIN_PCT": 0.0, "SIM_BAT_DRAIN": 40.0}}
 def _fly(mission, duration_s, params=DRAINING):
     opts = FlyOptions(
         mission, duration_s=duration_s, api_base_port=free_port_run(11), fleet_base_port=free_port_run(11),
-        gcs_link=False, ideal_mock=True, mock_params=params,
+        gcs_link=False, ideal_mock=True, autopilot_params=params,
     )  # fmt: skip
     result = asyncio.run(fly(opts))
     return result, flight_summary(mission, result, None, "ideal-mock")

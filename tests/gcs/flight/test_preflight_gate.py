@@ -25,7 +25,7 @@ def _fly(mission=MISSION, **kw):
 def test_one_line_per_failed_check_and_nobody_arms():
     result, summary = _fly(
         refuse_arm=("f2",),
-        mock_params={"f5": {"SIM_GPS_GLITCH": 1}, "l3": {"SIM_BAT_START_PCT": 30.0}},
+        autopilot_params={"f5": {"SIM_GPS_GLITCH": 1}, "l3": {"SIM_BAT_START_PCT": 30.0}},
     )
     failed = result.preflight_failures
     assert len(failed) == 3, failed

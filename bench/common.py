@@ -51,6 +51,33 @@ def best_rate(fn: Callable[[], object], calls: int, repeats: int = 5) -> float:
     return calls / best
 
 
+def yardstick_s() -> float:
+    """The best of three `sum(range(10**7))`: one core's pure-Python speed, to tell a slower
+    machine from a slower commit (0.29 s on the AMD EPYC of 2026-12-17)."""
+    best = float("inf")
+    for _ in range(3):
+        start = time.perf_counter()
+        sum(range(10**7))
+        best = min(best, time.perf_counter() - start)
+    return round(best, 3)
+
+
+def cpu_ticks() -> list[int]:
+    """/proc/stat's first line: user, nice, system, idle, iowait, irq, softirq, steal (jiffies)."""
+    try:
+        return [int(x) for x in Path("/proc/stat").read_text().splitlines()[0].split()[1:9]]
+    except (OSError, ValueError, IndexError):
+        return []
+
+
+def steal_share(before: list[int], after: list[int]) -> float | None:
+    """The share of CPU time the hypervisor took between two `cpu_ticks()` (a shared VM)."""
+    if len(before) != 8 or len(after) != 8:
+        return None
+    delta = [b - a for a, b in zip(before, after, strict=True)]
+    return round(delta[7] / sum(delta), 3) if sum(delta) else None
+
+
 def machine() -> dict[str, Any]:
     model = ""
     try:
@@ -78,6 +105,7 @@ def machine() -> dict[str, Any]:
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "load_1m_5m_15m": [round(x, 2) for x in os.getloadavg()],
+        "yardstick_s": yardstick_s(),
     }
 
 

@@ -20,7 +20,7 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
-from bench.common import Figure, machine
+from bench.common import Figure, cpu_ticks, machine, steal_share
 
 Benchmark = Callable[[bool], list[Figure]]
 
@@ -91,7 +91,8 @@ def main() -> None:
     console = Console(width=None if Console().is_terminal else 150)
     info = machine()
     console.print(f"{info['cpu_model']} × {info['nproc']}, python {info['python']}, commit {info['commit']}, "
-                  f"load {info['load_1m_5m_15m']}")  # fmt: skip
+                  f"load {info['load_1m_5m_15m']}, yardstick {info['yardstick_s']} s")  # fmt: skip
+    ticks_at_start = cpu_ticks()
     figures: list[Figure] = []
     seconds: dict[str, float] = {}
     for name in names:
@@ -102,11 +103,13 @@ def main() -> None:
         seconds[name] = round(time.monotonic() - start, 1)
         figures += got
         console.print(f"{name}: {len(got)} figures in {seconds[name]} s")
+    steal = steal_share(ticks_at_start, cpu_ticks())
     console.rule("all")
+    console.print(f"CPU stolen by the hypervisor during the run: {steal}")
     console.print(table(figures))
     if args.json is not None:
         payload = {"machine": info, "quick": args.quick, "seconds_per_benchmark": seconds,
-                   "load_at_end": machine()["load_1m_5m_15m"],
+                   "load_at_end": machine()["load_1m_5m_15m"], "steal_share": steal,
                    "figures": [f.as_dict() for f in figures]}  # fmt: skip
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(payload, indent=2, default=str) + "\n", encoding="utf-8")

@@ -69,6 +69,7 @@ class Vehicle:
         self.phase = Phase.DISCOVER
         self.error: VehicleError | None = None
         self._phase_since_s = clock.now_s()
+        self._phase_since_vehicle_s: float | None = None  # the vehicle's latest stamp then
         self._queue: deque[tuple[int, tuple[float, ...]]] = deque()
         self._pending: PendingCommand | None = None
         self._last_gcs_heartbeat_s = float("-inf")
@@ -237,6 +238,7 @@ class Vehicle:
         log.info("vehicle %s: %s -> %s", self.name, self.phase.name, phase.name)
         self.phase = phase
         self._phase_since_s = self._clock.now_s()
+        self._phase_since_vehicle_s = self.telemetry.time_s
         self._queue.clear()
         self._pending = None
         if phase is Phase.CONFIGURE:
@@ -319,8 +321,16 @@ class Vehicle:
         return self._enc.command_long(self.sysid, p.command, p.params, confirmation=confirmation)
 
     def _timed_out(self, now_s: float, limit_s: float, waiting_for: str) -> None:
-        if now_s - self._phase_since_s > limit_s:
-            raise PhaseTimeout(self.name, self.phase.name, limit_s, waiting_for)
+        """A phase's limit runs out on our clock and on the vehicle's: PX4 SITL on a loaded
+        machine runs slow (PX4 SIH at 0.86 of the wall clock here, 2026-12-17), and its take-off
+        then takes longer on ours. A vehicle whose stamps stop gets three times the limit."""
+        ours = now_s - self._phase_since_s
+        if ours <= limit_s:
+            return
+        start, latest = self._phase_since_vehicle_s, self.telemetry.time_s
+        if start is not None and latest is not None and latest - start <= limit_s and ours <= 3 * limit_s:
+            return
+        raise PhaseTimeout(self.name, self.phase.name, limit_s, waiting_for)
 
     def _start_local(self) -> Vec3:
         """The start point in the vehicle's own frame, the one its setpoints are in."""
@@ -397,7 +407,7 @@ class Vehicle:
             self._queue.append(arm_params(True))
             out += self._commands(now_s)[1]
         if not self.cleared_to_arm:  # the flight's gate holds it: its clock starts when cleared
-            self._phase_since_s = now_s
+            self._phase_since_s, self._phase_since_vehicle_s = now_s, self.telemetry.time_s
             return out
         last = tel.preflight_text or ("pre-arm checks not passed" if tel.prearm_ok is False else "")
         waiting = "arming" + (f" (last: {last!r})" if last else "")

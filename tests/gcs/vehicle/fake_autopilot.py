@@ -31,6 +31,7 @@ class FakeAutopilot:
     sends_origin: bool = True  # GPS_GLOBAL_ORIGIN once its stream is configured
     refuse: dict[int, int] = field(default_factory=dict)  # command -> MAV_RESULT
     takeoff_short_m: float = 0.0  # NAV_TAKEOFF's climb stops this far below the altitude asked
+    clock_rate: float = 1.0  # its telemetry stamps run at this rate of the simulated time (PX4 SITL, loaded)
     takeoff_to_loiter: bool = False  # at the end of its climb AUTO_TAKEOFF becomes AUTO_LOITER (PX4)
     t_s: float = 0.0
     armed: bool = False
@@ -78,7 +79,7 @@ class FakeAutopilot:
         if self._origin_due and self.sends_origin:
             self._origin_due = False
             out.append(self._pack(mav.MAVLink_gps_global_origin_message(*self.origin.to_mavlink(), 0)))
-        t_ms = round(self.t_s * 1000)
+        t_ms = round(self.t_s * self.clock_rate * 1000)
         local, vel = self.to_local.position(tuple(self.pos)), self.to_local.vector(tuple(self.vel))
         out.append(self._pack(mav.MAVLink_local_position_ned_message(t_ms, *local, *vel)))
         out.append(self._pack(mav.MAVLink_attitude_quaternion_message(t_ms, 1, 0, 0, 0, 0, 0, 0)))

@@ -122,6 +122,23 @@ def test_a_take_off_stuck_short_times_out_naming_the_height_and_the_mode():
     assert waiting in str(vehicle.error)
 
 
+def test_a_phase_limit_runs_on_the_vehicles_clock_too_up_to_three_times_ours():
+    """An autopilot at half the wall clock's rate climbs on its own time: 30 s of its take-off
+    limit are 60 s of ours. Stuck, it times out when its own clock has run the limit."""
+    slow = FakeAutopilot(sysid=1, clock_rate=0.5, speed_m_s=0.06)  # within 0.8 m of 3 m in 37 s of ours
+    flight = Flight.make([config()], [slow])
+    fly_to_ready(flight, max_periods=6000)
+    assert flight.phases[0] == FLOW
+
+    stuck = FakeAutopilot(sysid=1, clock_rate=0.5, takeoff_short_m=1.5)
+    flight = Flight.make([config(takeoff_timeout_s=5.0)], [stuck])
+    vehicle = flight.vehicles[0]
+    flight.run(2000, lambda t: vehicle.phase is Phase.FAILED)
+    assert vehicle.phase is Phase.FAILED and vehicle.error.phase == "TAKEOFF"
+    taken_off = next(t for t, cmd, *_ in stuck.commands if cmd == 22)
+    assert 10.0 <= stuck.t_s - taken_off <= 10.2  # 5 s of its clock
+
+
 def test_unacknowledged_command_is_retried_then_times_out():
     ap = FakeAutopilot(sysid=1, ignore_commands=frozenset({400}))
     flight = Flight.make([config()], [ap])

@@ -10,7 +10,6 @@ not start (a bad option, another agent already flies an aircraft of it).
 from __future__ import annotations
 
 import asyncio
-import json
 import logging
 import signal
 import sys
@@ -21,6 +20,7 @@ from gcs.flight.agent_files import group_name
 from gcs.flight.agent_runner import AgentRefused, fly_agent
 from gcs.flight.objectives import flight_summary
 from gcs.flight.session import FlySettings, flight_metadata
+from gcs.flight.summary_file import write_summary
 from gcs.mission.model import Mission
 from gcs.record.recorder import FlightRecorder
 
@@ -39,8 +39,7 @@ def run_agent(mission: Mission, aircraft: tuple[str, ...], settings: FlySettings
         log.error("%s: could not open its MAVLink or zenoh sockets: %s", name, exc.strerror or exc)
         return 2
     if settings.summary_json is not None:
-        settings.summary_json.parent.mkdir(parents=True, exist_ok=True)
-        settings.summary_json.write_text(json.dumps(summary, indent=2, default=str) + "\n", encoding="utf-8")
+        write_summary(settings.summary_json, summary)
     phases = {n: summary["phases"].get(n) for n in aircraft}
     log.info("%s", ", ".join(f"{n}: {p}" for n, p in phases.items()))
     return 0 if all(p == "done" for p in phases.values()) else 1

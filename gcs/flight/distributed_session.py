@@ -4,7 +4,6 @@ the summary and the exit status, as `gcs fly` (`gcs.flight.session`) does for on
 from __future__ import annotations
 
 import asyncio
-import json
 import logging
 import signal
 import time
@@ -19,6 +18,7 @@ from gcs.bus.supervision import AgentStatus
 from gcs.flight.fleet_summary import fleet_summary
 from gcs.flight.objectives import failed_objectives
 from gcs.flight.session import FlySettings, flight_metadata, summary_table
+from gcs.flight.summary_file import write_summary
 from gcs.flight.supervisor import AgentLaunch, SupervisorRun, supervise, supervise_remote
 from gcs.mission.model import Mission
 from gcs.record.merge import merge_recordings
@@ -86,8 +86,7 @@ def _verdict(
     console.print(summary_table(mission.name, {law: summary}))
     console.print(f"{law}: merged recording written to {where}")
     if settings.summary_json is not None:
-        settings.summary_json.parent.mkdir(parents=True, exist_ok=True)
-        settings.summary_json.write_text(json.dumps(summary, indent=2, default=str) + "\n", encoding="utf-8")
+        write_summary(settings.summary_json, summary)
     if failures:
         more = f" (+{len(failures) - 1} more)" if len(failures) > 1 else ""
         console.print(f"[red]objective failed[/red] {failures[0]}{more}")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import json
 import logging
 import signal
 import sys
@@ -20,6 +19,7 @@ from gcs.autopilot.px4_sih import Px4SihError
 from gcs.bus.zenoh_bus import BusConfig
 from gcs.flight.objectives import failed_objectives, flight_summary
 from gcs.flight.runner import FlyOptions, default_log_path, fly
+from gcs.flight.summary_file import write_summary
 from gcs.flight.timing import TickTiming
 from gcs.mission.model import Mission
 from gcs.record.flight_log import record_outcome
@@ -128,8 +128,7 @@ def run_fly(console: Console, mission: Mission, settings: FlySettings) -> int:
         console.print(f"{law}: recording written to {summary['log']}")
     if summary_json is not None:
         payload = summaries[laws[0]] if len(laws) == 1 else summaries
-        summary_json.parent.mkdir(parents=True, exist_ok=True)
-        summary_json.write_text(json.dumps(payload, indent=2, default=str) + "\n", encoding="utf-8")
+        write_summary(summary_json, payload)
         console.print(f"summary written to {summary_json}")
     if len(laws) == 2:
         ft = summaries["finite-time"]["settle_time_s"].get("0.01")

@@ -46,6 +46,7 @@ def flight_summary(
         preflight_failures=result.preflight_failures,
         signing={"on": True, "received": result.signing} if result.signing else {"on": False},
         lockstep_timeouts=result.lockstep_timeouts,
+        autopilot_clock_rate=result.autopilot_clock_rate,
     )
     return summary
 

@@ -31,6 +31,9 @@ class FlightResult:
     # Periods the lockstep mock stepped on before every answer came (its wall-clock timeout):
     # each one makes the flight unrepeatable. None: not the in-process mock in lockstep.
     lockstep_timeouts: int | None = None
+    # Each autopilot's clock against ours over the flight (Vehicle.clock_rate): PX4 SITL's below
+    # 1 when its machine is short of CPU, and every PX4 behaviour then takes longer on ours.
+    autopilot_clock_rate: dict[str, float | None] = field(default_factory=dict)
 
 
 ProgressFn = Callable[[str, float, float | None], None]

@@ -106,6 +106,9 @@ def fleet_plan(opts: FlyOptions) -> tuple[AircraftPlan, ...]:
     return flight_plan(opts.mission, takeoff_wander_m(opts.autopilot, bool(opts.connect), opts.ideal_mock))
 
 
+SLOW_AUTOPILOT_CLOCK = 0.9  # an autopilot clock below this rate of ours is worth a warning
+
+
 async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightResult:
     mission = opts.mission
     plan = fleet_plan(opts)
@@ -151,6 +154,12 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
             lk.channel.close()
         result.messages = {lk.vehicle.name: message_counts(lk) for lk in links}
         result.signing = signing_counts(links)
+        rates = {lk.vehicle.name: lk.vehicle.clock_rate for lk in links}
+        result.autopilot_clock_rate = rates
+        slow = {n: r for n, r in rates.items() if r is not None and r < SLOW_AUTOPILOT_CLOCK}
+        if slow:
+            log.warning("autopilot clocks ran slow against ours (short of CPU?): %s",
+                        ", ".join(f"{n} {r:.2f}" for n, r in slow.items()))  # fmt: skip
         result.lockstep_timeouts = getattr(fleet, "lockstep_timeouts", None)
         if note := lockstep_timeouts_note(result.lockstep_timeouts):
             log.warning("%s", note)

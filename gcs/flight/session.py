@@ -224,6 +224,9 @@ def summary_table(mission: str, summaries: dict[str, dict[str, Any]]) -> Table:
     if any(s.get("closest_pair_truth") for s in summaries.values()):
         truth = (_closest(s.get("closest_pair_truth")) for s in summaries.values())
         table.add_row("closest pair, simulator's truth", *truth)
+    if any(_slowest_clock(s) for s in summaries.values()):
+        clocks = (_slowest_clock(s) or "-" for s in summaries.values())
+        table.add_row("autopilot clock / ours, slowest", *clocks)
     for name in first["messages"]:
         cells = []
         for s in summaries.values():
@@ -246,6 +249,14 @@ TIMING_ROWS = (
     ("telemetry → setpoint p99", "worst agent", lambda t: _ms(t["latency_p99_ms"])),
     ("CPU per control period, per process", "median agent", lambda t: _ms(t["cpu_ms_per_period"])),
 )
+
+
+def _slowest_clock(summary: dict[str, Any]) -> str | None:
+    rates = {n: r for n, r in (summary.get("autopilot_clock_rate") or {}).items() if r is not None}
+    if not rates:
+        return None
+    name = min(rates, key=rates.__getitem__)
+    return f"{rates[name]:.2f} ({name})"
 
 
 def _guard(summary: dict[str, Any]) -> str:

@@ -70,6 +70,8 @@ class Vehicle:
         self.error: VehicleError | None = None
         self._phase_since_s = clock.now_s()
         self._phase_since_vehicle_s: float | None = None  # the vehicle's latest stamp then
+        self._stamps_first: tuple[float, float] | None = None  # (ours, the vehicle's) first stamp
+        self._stamps_last: tuple[float, float] | None = None
         self._queue: deque[tuple[int, tuple[float, ...]]] = deque()
         self._pending: PendingCommand | None = None
         self._last_gcs_heartbeat_s = float("-inf")
@@ -96,6 +98,16 @@ class Vehicle:
     @property
     def name(self) -> str:
         return self.config.name
+
+    @property
+    def clock_rate(self) -> float | None:
+        """How fast the vehicle's clock ran against ours, from its first stamp to its latest
+        (PX4 SITL below 1 when short of CPU); None over less than 5 s. A reboot restarts it."""
+        if self._stamps_first is None or self._stamps_last is None:
+            return None
+        ours = self._stamps_last[0] - self._stamps_first[0]
+        theirs = self._stamps_last[1] - self._stamps_first[1]
+        return theirs / ours if ours >= 5.0 and theirs > 0.0 else None
 
     @property
     def telemetry(self) -> VehicleTelemetry:
@@ -183,7 +195,11 @@ class Vehicle:
         if frame.sysid != self.sysid:
             return []
         self._last_frame_s = self._clock.now_s()
+        stamp = self.telemetry.time_s
         self._tracker.apply(frame.msg_type, frame.msg, self._last_frame_s)
+        if self.telemetry.time_s is not None and self.telemetry.time_s != stamp:
+            self._stamps_last = (self._last_frame_s, self.telemetry.time_s)
+            self._stamps_first = self._stamps_first or self._stamps_last
         if frame.msg_type == "COMMAND_ACK":
             self._on_ack(frame.msg)
         elif frame.msg_type == "TIMESYNC":

@@ -46,6 +46,7 @@ def test_full_flow_discover_to_done_in_order():
     flight.run(1500, lambda t: vehicle.phase is Phase.DONE)
     assert flight.phases[0][-2:] == [Phase.LANDING, Phase.DONE]
     assert ap.commands[-1][1] == 21 and not ap.armed and vehicle.error is None
+    assert vehicle.clock_rate == pytest.approx(1.0, abs=0.01)  # lockstep: its clock is ours
 
 
 def test_offboard_is_asked_only_after_half_a_second_of_setpoints():
@@ -129,6 +130,8 @@ def test_a_phase_limit_runs_on_the_vehicles_clock_too_up_to_three_times_ours():
     flight = Flight.make([config()], [slow])
     fly_to_ready(flight, max_periods=6000)
     assert flight.phases[0] == FLOW
+
+    assert flight.vehicles[0].clock_rate == pytest.approx(0.5, abs=0.01)
 
     stuck = FakeAutopilot(sysid=1, clock_rate=0.5, takeoff_short_m=1.5)
     flight = Flight.make([config(takeoff_timeout_s=5.0)], [stuck])

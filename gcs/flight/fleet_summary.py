@@ -65,6 +65,8 @@ def fleet_summary(
     summary["errors"] = errors
     summary["messages"] = {n: s["messages"].get(n, {}) for n, s in own.items()}
     summary["link"] = {n: s.get("link", {}).get(n) for n, s in own.items()}
+    rates = {n: s.get("autopilot_clock_rate") or {} for n, s in own.items()}
+    summary["autopilot_clock_rate"] = {n: r.get(n) for n, r in rates.items()}
     summary["separation_guard"] = _guards([s.get("separation_guard") for s in agents])
     summary["geofence_breaches"] = _union(s.get("geofence_breaches") for s in agents)
     summary["battery_landed"] = _union(s.get("battery_landed") for s in agents)

@@ -94,6 +94,7 @@ def mission_fleet(
     host: str = NetworkConfig.host,
     bind_host: str = NetworkConfig.bind_host,
     signing_key: bytes | None = None,
+    lockstep_timeout_ms: int = ClockConfig.lockstep_timeout_ms,
 ) -> Fleet:
     """One simulated PX4 per aircraft, spawned on the ground below its start point.
 
@@ -102,7 +103,8 @@ def mission_fleet(
     `link_impairment` impairs every aircraft's links, seeded by `seed`; `params`: per aircraft,
     PX4 parameters as if stored in its flash (a test's low battery, say); `host`: where the
     vehicles' API links send until their ground station talks, `bind_host`: where they listen;
-    `signing_key`: MAVLink 2 signing on every vehicle's links (firmware_sim.config.FleetConfig).
+    `signing_key`: MAVLink 2 signing on every vehicle's links (firmware_sim.config.FleetConfig);
+    `lockstep_timeout_ms`: how long a period waits for every answer before it steps on.
     """
     vehicles = fleet_vehicles(mission, plan, refuse_arm, ideal, params)
     if link_impairment is not None:
@@ -125,6 +127,7 @@ def mission_fleet(
                 mode="lockstep" if lockstep else "realtime",
                 lockstep_period_ms=period_ms,
                 lockstep_hold_at_start=True,
+                lockstep_timeout_ms=lockstep_timeout_ms,
             ),
             seed=seed,
             signing_key=signing_key,

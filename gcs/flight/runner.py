@@ -116,7 +116,7 @@ async def fly(opts: FlyOptions, progress: ProgressFn | None = None) -> FlightRes
     duration = mission.duration_s if opts.duration_s is None else opts.duration_s
     clock: SimClock | WallClock = SimClock() if opts.lockstep else WallClock()
     async with contextlib.AsyncExitStack() as stack:
-        autopilots = autopilots_for(opts, plan)
+        autopilots = autopilots_for(opts, plan, IN_PROCESS_LOCKSTEP_TIMEOUT_MS)
         urls = autopilots.urls
         links: list[VehicleLink] = []
         site = mission_site(mission)
@@ -190,7 +190,15 @@ async def open_vehicle_link(
     return VehicleLink(vehicle, channel, link.gate if isinstance(link, SignedLink) else None)
 
 
-def autopilots_for(opts: FlyOptions, plan: tuple[AircraftPlan, ...]) -> Autopilots:
+# The in-process mock's lockstep waits this long for the ground station's answers: both live in
+# one process, so a late answer is a loaded machine, not a client gone (at 500 ms, lockstep
+# flights beside a busy test suite on a slow 2-core machine stepped on and were not repeatable).
+IN_PROCESS_LOCKSTEP_TIMEOUT_MS = 5000
+
+
+def autopilots_for(
+    opts: FlyOptions, plan: tuple[AircraftPlan, ...], lockstep_timeout_ms: int | None = None
+) -> Autopilots:
     """The vehicles of this flight: --connect's, PX4 SIH processes, or the in-process mock."""
     mission = opts.mission
     if opts.link_impairment is not None and (opts.connect or opts.autopilot != "mock"):
@@ -220,6 +228,7 @@ def autopilots_for(opts: FlyOptions, plan: tuple[AircraftPlan, ...]) -> Autopilo
         mission, plan, opts.lockstep, opts.api_base_port, opts.fleet_base_port, qgc, opts.seed,
         opts.refuse_arm, opts.ideal_mock, opts.link_impairment, opts.autopilot_params,
         signing_key=opts.signing_key,
+        **({} if lockstep_timeout_ms is None else {"lockstep_timeout_ms": lockstep_timeout_ms}),
     )  # fmt: skip
     return MockFleet(fleet, opts.api_base_port)
 

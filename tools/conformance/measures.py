@@ -42,6 +42,25 @@ def _modes(tr: Trace, since: float, until: float = math.inf) -> list[tuple[float
     return seen
 
 
+# Durations measured between the client's instants and the autopilot's answers: on the
+# autopilot's own clock (`clock_rate`) they are its behaviour, whatever its machine's load.
+DURATIONS = (
+    "prearm_s", "takeoff_s", "offboard_shown_s", "roll_t10_s", "roll_rise_s", "thrust_delay_s",
+    "failsafe_text_s", "failsafe_mode_s",
+)  # fmt: skip
+
+
+def clock_rate(tr: Trace) -> float:
+    """The autopilot's clock against the client's over the trace (ATTITUDE time_boot_ms). PX4
+    SIH paces itself to the wall clock only as far as its CPU lets it: 0.86 on a slow 2-core
+    machine (2026-12-17), where its rise times came out 16 % long on the wall clock."""
+    rows = tr.of("ATTITUDE")
+    if len(rows) < 2 or rows[-1][0] - rows[0][0] < 1.0:
+        return 1.0
+    (t0, first), (t1, last) = rows[0], rows[-1]
+    return (last.time_boot_ms - first.time_boot_ms) / 1000.0 / (t1 - t0)
+
+
 def stream_rates(tr: Trace) -> dict[str, float]:
     start = tr.marks["rates"]
     counts = Counter(ty for t, ty, _ in tr.messages if start <= t < start + RATE_WINDOW_S)
@@ -148,8 +167,10 @@ def measure(tr: Trace) -> dict[str, Any]:
     tko_s, tko_h, tko_max = takeoff(tr)
     fs_text, fs_mode_s, fs_mode = failsafe(tr)
     after_takeoff = " → ".join(name for _, name in _modes(tr, tr.marks["takeoff"], tr.marks["loiter"] + 0.5))
-    return {
-        "rates": stream_rates(tr),
+    rate = clock_rate(tr)
+    figures = {
+        "clock_rate": rate,
+        "rates": {ty: hz / rate for ty, hz in stream_rates(tr).items()},  # per second of its clock
         "prearm_s": tr.marks["prearm_ok"] - tr.marks["first_heartbeat"],
         "origin": "sent" if tr.of("GPS_GLOBAL_ORIGIN") else "never",
         "home_offset_m": (home.x, home.y, home.z),
@@ -177,6 +198,8 @@ def measure(tr: Trace) -> dict[str, Any]:
         "land_result": RESULTS.get(tr.notes.get("land"), "not sent"),
         "takeoff_height_target_m": TAKEOFF_HEIGHT_M,
     }
+    # its velocity is in metres per second of its clock, the client's Δt on the wall clock
+    return figures | {key: figures[key] * rate for key in DURATIONS} | {"accel_per_thrust": accel / rate}
 
 
 def _still_armed(tr: Trace) -> bool:

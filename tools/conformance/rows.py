@@ -37,6 +37,8 @@ def _same(a: Any, b: Any) -> bool:
 
 # key, label, format, tolerance text, check (None: informational), note
 SCALARS: tuple[tuple[str, str, str, str, Check | None, str], ...] = (
+    ("clock_rate", "autopilot clock / the client's (durations and rates here: on the autopilot's)", "{:.3f}",
+     "—", None, "PX4 SIH keeps the wall clock only as far as its CPU lets it"),
     ("prearm_s", "pre-arm OK after the first HEARTBEAT, s", "{:.2f}", "±1.5 s", _abs(1.5),
      "PX4 SIH: 4-6 s after boot, 3.0-5.3 s after its first HEARTBEAT over runs"),
     ("origin", "GPS_GLOBAL_ORIGIN on request", "{}", "same", _same, ""),

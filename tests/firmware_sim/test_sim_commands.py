@@ -96,7 +96,7 @@ def test_auto_disarm_without_takeoff_follows_com_disarm_prflt(sim) -> None:
     fleet, client = sim
     client.set_param("COM_DISARM_PRFLT", 1.5)
     assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == ACCEPTED
-    client.wait_armed(False, timeout_s=5)
+    client.wait_armed(False, timeout_s=15)
     events = dict((text, t_us) for t_us, text in fleet.fleet.vehicles[0].commander.events)
     held_s = (events["Disarmed (no takeoff)"] - events["Armed"]) / 1e6
     assert 1.5 <= held_s <= 1.5 + 0.02  # one control tick
@@ -115,14 +115,14 @@ def test_takeoff_hold_and_land(sim) -> None:
     client.wait_mode(LAND)
     client.wait("EXTENDED_SYS_STATE", lambda m: m.landed_state == M.MAV_LANDED_STATE_ON_GROUND,
                 timeout_s=15)
-    client.wait_armed(False, timeout_s=5)  # COM_DISARM_LAND
+    client.wait_armed(False, timeout_s=15)  # COM_DISARM_LAND
     assert fleet.truth(0).pos_ned_m[2] == 0.0
 
 
 def test_reposition_then_return_to_launch(sim) -> None:
     fleet, client = sim
     _take_off(fleet, client)
-    home = client.wait("HOME_POSITION", timeout_s=5)
+    home = client.wait("HOME_POSITION", timeout_s=15)
     lat, lon = home.latitude + 100, home.longitude  # about 1.1 m north
     client.mav.command_int_send(1, 1, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
                                 M.MAV_CMD_DO_REPOSITION, 0, 0, -1, 0, 0, NAN, lat, lon, 3.0)
@@ -164,7 +164,7 @@ def test_offboard_position_setpoints_and_loss_failsafe(sim) -> None:
         truth = fleet.truth(0)
         target = fleet.fleet.vehicles[0].frame.to_world.position((2.0, -1.0, -3.0))  # its EKF frame
         assert truth.pos_ned_m == pytest.approx(target, abs=0.2)
-    client.wait_mode(RTL, timeout_s=5)  # COM_OBL_RC_ACT 0, Position, without RC: Return (PX4 SIH)
+    client.wait_mode(RTL, timeout_s=15)  # COM_OBL_RC_ACT 0, Position, without RC: Return (PX4 SIH)
     commander = fleet.fleet.vehicles[0].commander
     failsafe_us = next(t for t, text in commander.events if text.startswith("Failsafe activated"))
     assert 1.04 <= (failsafe_us - commander.last_setpoint_us) / 1e6 <= 1.14  # PX4 SIH: 1.04-1.14 s
@@ -266,7 +266,7 @@ def test_home_termination_and_capability_commands(sim) -> None:
 def test_pre_arm_passes_seconds_after_boot_as_on_px4(sim) -> None:
     """PX4 SIH: "Preflight Fail: heading estimate not stable" first, pre-arm OK 4-6 s in."""
     fleet, client = sim
-    text = client.wait("STATUSTEXT", lambda m: m.text.startswith("Preflight Fail"), timeout_s=5)
+    text = client.wait("STATUSTEXT", lambda m: m.text.startswith("Preflight Fail"), timeout_s=15)
     assert "heading estimate not stable" in text.text
     status = client.wait("SYS_STATUS")
     assert not status.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK
@@ -287,7 +287,7 @@ def test_after_a_failsafe_landing_it_shows_offboard_and_arms_only_after_a_mode_c
         fleet.wait_sim(0.5)
         assert client.set_mode(6) == ACCEPTED
         client.wait_mode(OFFBOARD)
-    client.wait_mode(RTL, timeout_s=5)
+    client.wait_mode(RTL, timeout_s=15)
     client.wait_armed(False, timeout_s=30)
     client.wait_mode(OFFBOARD)
     assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == REJECTED

@@ -36,6 +36,12 @@ from gcs.flight.operator import Ack, OperatorInbox
 from gcs.flight.result import lockstep_timeouts_note
 from gcs.flight.runner import FlyOptions, autopilots_for, fleet_plan
 
+# The mock's lockstep waits this long for an agent's answers before it steps on: long enough for
+# agent processes on a loaded 2-core machine (at 500 ms the group and per-aircraft flights of a
+# busy suite stopped being equal), short enough that a killed agent's vehicle leaves the
+# lockstep in seconds (after three misses).
+AGENTS_LOCKSTEP_TIMEOUT_MS = 2000
+
 log = logging.getLogger(__name__)
 ORDER_TRIES = 3
 ORDER_TIMEOUT_S = 2.0
@@ -166,7 +172,8 @@ async def supervise(
         stack.callback(board.close)
         inbox = opts.operator or OperatorInbox()
         stack.callback(CommandServer(session, mission.name, inbox).close)
-        fleet = await stack.enter_async_context(autopilots_for(dataclasses.replace(opts, connect=()), plan))
+        mock = autopilots_for(dataclasses.replace(opts, connect=()), plan, AGENTS_LOCKSTEP_TIMEOUT_MS)
+        fleet = await stack.enter_async_context(mock)
         launch.work_dir.mkdir(parents=True, exist_ok=True)
         size = launch.aircraft_per_agent
         names, urls = [p.name for p in plan], list(fleet.urls)

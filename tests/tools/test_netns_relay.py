@@ -61,6 +61,12 @@ async def _settle(inbox: _Inbox, count: int, timeout_s: float = 5.0) -> None:
         await asyncio.sleep(0.01)
 
 
+async def _until(condition, timeout_s: float = 5.0) -> None:  # type: ignore[no-untyped-def]
+    deadline = time.monotonic() + timeout_s
+    while not condition() and time.monotonic() < deadline:
+        await asyncio.sleep(0.001)
+
+
 def test_udp_adds_at_least_the_latency_each_way_and_answers_the_last_sender():
     async def main() -> None:
         target, vehicle = await _inbox(), await _inbox()
@@ -104,12 +110,12 @@ def test_udp_loss_is_within_a_binomial_bound_and_the_counters_add_up():
         target, vehicle = await _inbox(), await _inbox()
         relay = await _udp_relay(target.address, Impairment(loss=p), seed=7)
         assert vehicle.transport is not None
+        d = relay.udp[0].to_target
         for i in range(n):
             vehicle.transport.sendto(struct.pack("!I", i) + bytes(60), relay.udp[0].bound)
-            if i % 50 == 49:
-                await asyncio.sleep(0.002)  # loopback's socket buffers must not be the loss
-        await asyncio.sleep(0.3)
-        d = relay.udp[0].to_target
+            if i % 50 == 49:  # loopback's socket buffers must not be the loss: the relay takes each burst
+                await _until(lambda i=i: d.packets + d.dropped > i)
+        await _settle(target, d.packets)
         lost = n - len(target.got)
         assert lost == d.dropped and d.packets == len(target.got) and d.bytes == 64 * len(target.got)
         assert d.dropped_bytes == 64 * lost

@@ -61,6 +61,16 @@ def clock_rate(tr: Trace) -> float:
     return (last.time_boot_ms - first.time_boot_ms) / 1000.0 / (t1 - t0)
 
 
+def _modes_after(tr: Trace, command: float, until: float) -> list[str]:
+    """The modes a command led to: a HEARTBEAT sent before the autopilot switched, but arriving
+    after the command, still shows the mode it was in (PX4 SIH under load, 2026-12-17)."""
+    before = _modes(tr, -math.inf, command)
+    shown = [name for _, name in _modes(tr, command, until)]
+    if before and shown and shown[0] == before[-1][1] and len(shown) > 1:
+        return shown[1:]
+    return shown
+
+
 def stream_rates(tr: Trace) -> dict[str, float]:
     start = tr.marks["rates"]
     counts = Counter(ty for t, ty, _ in tr.messages if start <= t < start + RATE_WINDOW_S)
@@ -166,7 +176,7 @@ def measure(tr: Trace) -> dict[str, Any]:
     accel, accel_delay = thrust_step(tr)
     tko_s, tko_h, tko_max = takeoff(tr)
     fs_text, fs_mode_s, fs_mode = failsafe(tr)
-    after_takeoff = " → ".join(name for _, name in _modes(tr, tr.marks["takeoff"], tr.marks["loiter"] + 0.5))
+    after_takeoff = " → ".join(_modes_after(tr, tr.marks["takeoff"], tr.marks["loiter"] + 0.5))
     rate = clock_rate(tr)
     figures = {
         "clock_rate": rate,

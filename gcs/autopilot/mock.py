@@ -94,7 +94,7 @@ def mission_fleet(
     host: str = NetworkConfig.host,
     bind_host: str = NetworkConfig.bind_host,
     signing_key: bytes | None = None,
-    lockstep_timeout_ms: int = ClockConfig.lockstep_timeout_ms,
+    lockstep_timeout_ms: int | None = None,
 ) -> Fleet:
     """One simulated PX4 per aircraft, spawned on the ground below its start point.
 
@@ -104,7 +104,8 @@ def mission_fleet(
     PX4 parameters as if stored in its flash (a test's low battery, say); `host`: where the
     vehicles' API links send until their ground station talks, `bind_host`: where they listen;
     `signing_key`: MAVLink 2 signing on every vehicle's links (firmware_sim.config.FleetConfig);
-    `lockstep_timeout_ms`: how long a period waits for every answer before it steps on.
+    `lockstep_timeout_ms`: how long a period waits for every answer before it steps on (None:
+    firmware_sim's default).
     """
     vehicles = fleet_vehicles(mission, plan, refuse_arm, ideal, params)
     if link_impairment is not None:
@@ -127,7 +128,7 @@ def mission_fleet(
                 mode="lockstep" if lockstep else "realtime",
                 lockstep_period_ms=period_ms,
                 lockstep_hold_at_start=True,
-                lockstep_timeout_ms=lockstep_timeout_ms,
+                lockstep_timeout_ms=lockstep_timeout_ms or ClockConfig.lockstep_timeout_ms,
             ),
             seed=seed,
             signing_key=signing_key,

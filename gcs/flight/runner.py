@@ -228,7 +228,7 @@ def autopilots_for(
         mission, plan, opts.lockstep, opts.api_base_port, opts.fleet_base_port, qgc, opts.seed,
         opts.refuse_arm, opts.ideal_mock, opts.link_impairment, opts.autopilot_params,
         signing_key=opts.signing_key,
-        **({} if lockstep_timeout_ms is None else {"lockstep_timeout_ms": lockstep_timeout_ms}),
+        lockstep_timeout_ms=lockstep_timeout_ms,
     )  # fmt: skip
     return MockFleet(fleet, opts.api_base_port)
 

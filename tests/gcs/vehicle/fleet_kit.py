@@ -79,7 +79,9 @@ async def fleet_flight(
     clock: Clock = SimClock() if realtime_speed is None else WallClock()
     client_base, links = await _open_block(gcs_vehicles, clock, tap, rng)
     if realtime_speed is None:
-        sim_clock = ClockConfig(mode="lockstep")
+        # held at start, as `gcs fly`'s fleet: without it the periods paced through before our
+        # first answer vary with the machine's load, and so does the whole flight (docs/lockstep.md)
+        sim_clock = ClockConfig(mode="lockstep", lockstep_hold_at_start=True)
     else:
         sim_clock = ClockConfig(mode="realtime", speed=realtime_speed)
     try:

@@ -109,6 +109,9 @@ def test_lockstep_flights_are_bit_for_bit_reproducible():
     assert asyncio.run(fly_to_ready()) == asyncio.run(fly_to_ready())
 
 
+# On the wall clock at 4x: beside two lockstep workers on two cores its 3 x 1 s (simulated, 0.75 s
+# of wall time) command retries ran out in CONFIGURE (2026-12-17), so it runs in the wall-clock group.
+@pytest.mark.wall_clock
 def test_realtime_flight_lands_and_answers_timesync_at_once():
     async def main():
         answers = []

@@ -12,7 +12,7 @@ from tools.conformance.session import run
 
 pytestmark = pytest.mark.timeout(300)
 HELD = (
-    "pre-arm OK after the first HEARTBEAT, s",
+    "pre-arm OK after boot (its clock), s",
     "GPS_GLOBAL_ORIGIN on request",
     "SET_MESSAGE_INTERVAL HEARTBEAT 10 Hz",
     "modes after NAV_TAKEOFF",

@@ -57,6 +57,11 @@ FLIGHT_BUDGET_S = 210.0  # the supervisor's whole run, on two shared cores: abou
 # fleet's simulation fell 5-8 s behind the wall clock in the mission (netns.py sets the group's
 # priority too).
 HARDWARE_NICE = -20
+# The flight's own processes (agents, router, supervisor) run ahead of the other workers' lockstep
+# tests, as every wall-clock test does (tests/conftest.py): each in a session of its own is its own
+# autogroup, which does not inherit the test's priority. At the default they had no more of the CPU
+# than the whole of pytest's workers, and l2 and l3 came 0.265 m apart in a CI run (2026-12-17).
+FLIGHT_NICE = -10
 MERGE_GRACE_S = 60.0  # merging the 11 parts takes 9-16 s here
 LATENCY_MS, JITTER_MS, LOSS = 20.0, 10.0, 0.02
 # The fleet's seed is `gcs fly`'s default (with seed 1, before the spawn points were spaced for
@@ -132,7 +137,8 @@ def _fly(net: StarNetwork, work: Path, duration: list[str]) -> dict[str, Any]:
         "--clock", "realtime", *duration, "--agents-dir", str(agents_dir),
         "--record", str(work / "merged.mcap"), "--summary-json", str(summary),
     ]  # fmt: skip
-    supervise = net.start("router", [sys.executable, *supervise_argv], logs / "supervise.log")
+    supervise_log = logs / "supervise.log"
+    supervise = net.start("router", [sys.executable, *supervise_argv], supervise_log, nice=FLIGHT_NICE)
 
     agents_ended = None
     deadline = time.monotonic() + FLIGHT_BUDGET_S
@@ -186,7 +192,8 @@ class _CpuSampler:
 def _start_router(net: StarNetwork, logs: Path) -> tuple[str, subprocess.Popen[bytes]]:
     url = f"tcp/{net.leaves['router'].address}:{ROUTER_PORT}"
     log = logs / "router.log"
-    proc = net.start("router", [sys.executable, "-m", "gcs.cli", "router", "--listen", url], log)
+    argv = [sys.executable, "-m", "gcs.cli", "router", "--listen", url]
+    proc = net.start("router", argv, log, nice=FLIGHT_NICE)
     _wait_for("router", lambda: "listening on" in " ".join(log.read_text().split()), proc, log, 30)
     return url, proc
 
@@ -225,7 +232,7 @@ def _start_agent(
         "--record", str(agents_dir / f"{label}.mcap"), "--summary-json", str(agents_dir / f"{label}.json"),
         *duration,
     ]  # fmt: skip
-    return net.start(ns.role, argv, logs / f"{label}.log")
+    return net.start(ns.role, argv, logs / f"{label}.log", nice=FLIGHT_NICE)
 
 
 def _rate(direction: dict[str, Any], started_unix: float, window: tuple[float, float]) -> float:

@@ -45,7 +45,7 @@ def _modes(tr: Trace, since: float, until: float = math.inf) -> list[tuple[float
 # Durations measured between the client's instants and the autopilot's answers: on the
 # autopilot's own clock (`clock_rate`) they are its behaviour, whatever its machine's load.
 DURATIONS = (
-    "prearm_s", "takeoff_s", "offboard_shown_s", "roll_t10_s", "roll_rise_s", "thrust_delay_s",
+    "takeoff_s", "offboard_shown_s", "roll_t10_s", "roll_rise_s", "thrust_delay_s",
     "failsafe_text_s", "failsafe_mode_s",
 )  # fmt: skip
 
@@ -59,6 +59,14 @@ def clock_rate(tr: Trace) -> float:
         return 1.0
     (t0, first), (t1, last) = rows[0], rows[-1]
     return (last.time_boot_ms - first.time_boot_ms) / 1000.0 / (t1 - t0)
+
+
+def prearm_after_boot_s(tr: Trace) -> float:
+    """When pre-arm first showed OK, on the autopilot's clock since its boot (the first ATTITUDE
+    stamp at or after it). Not since the client's first HEARTBEAT: on a loaded machine PX4 SIH
+    had booted well before the client listened (2.80 s after that HEARTBEAT, 2026-12-17)."""
+    after = tr.of("ATTITUDE", tr.marks["prearm_ok"])
+    return after[0][1].time_boot_ms / 1000.0 if after else math.nan
 
 
 def _modes_after(tr: Trace, command: float, until: float) -> list[str]:
@@ -181,7 +189,7 @@ def measure(tr: Trace) -> dict[str, Any]:
     figures = {
         "clock_rate": rate,
         "rates": {ty: hz / rate for ty, hz in stream_rates(tr).items()},  # per second of its clock
-        "prearm_s": tr.marks["prearm_ok"] - tr.marks["first_heartbeat"],
+        "prearm_s": prearm_after_boot_s(tr),
         "origin": "sent" if tr.of("GPS_GLOBAL_ORIGIN") else "never",
         "home_offset_m": (home.x, home.y, home.z),
         "heartbeat_10hz": RESULTS.get(tr.notes["heartbeat_10hz"], "?"),

@@ -39,8 +39,8 @@ def _same(a: Any, b: Any) -> bool:
 SCALARS: tuple[tuple[str, str, str, str, Check | None, str], ...] = (
     ("clock_rate", "autopilot clock / the client's (durations and rates here: on the autopilot's)", "{:.3f}",
      "—", None, "PX4 SIH keeps the wall clock only as far as its CPU lets it"),
-    ("prearm_s", "pre-arm OK after the first HEARTBEAT, s", "{:.2f}", "±1.5 s", _abs(1.5),
-     "PX4 SIH: 4-6 s after boot, 3.0-5.3 s after its first HEARTBEAT over runs"),
+    ("prearm_s", "pre-arm OK after boot (its clock), s", "{:.2f}", "±1.5 s", _abs(1.5),
+     "PX4 SIH: 4-6 s"),
     ("origin", "GPS_GLOBAL_ORIGIN on request", "{}", "same", _same, ""),
     ("heartbeat_10hz", "SET_MESSAGE_INTERVAL HEARTBEAT 10 Hz", "{}", "same", _same, ""),
     ("flight_sw", "AUTOPILOT_VERSION flight_sw_version", "{}", "—", None,

@@ -1,0 +1,37 @@
+"""The conformance measures on synthetic traces: what the client's timing must not change."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+from tools.conformance.client import Trace
+from tools.conformance.measures import _modes_after, clock_rate, prearm_after_boot_s
+
+
+def _attitude(t_client_s: float, boot_s: float) -> tuple[float, str, SimpleNamespace]:
+    return (t_client_s, "ATTITUDE", SimpleNamespace(time_boot_ms=round(boot_s * 1000)))
+
+
+def _heartbeat(t_client_s: float, main_mode: int, sub_mode: int) -> tuple[float, str, SimpleNamespace]:
+    return (t_client_s, "HEARTBEAT", SimpleNamespace(custom_mode=main_mode << 16 | sub_mode << 24))
+
+
+def test_pre_arm_is_timed_from_the_autopilots_boot_however_late_the_client_listened():
+    for late_s in (0.0, 1.7):  # the client's clock starts late_s after the autopilot booted
+        tr = Trace(messages=[_attitude(k * 0.1, late_s + k * 0.1) for k in range(100)])
+        tr.marks |= {"first_heartbeat": 0.0, "prearm_ok": 4.3 - late_s}
+        assert abs(prearm_after_boot_s(tr) - 4.3) < 1e-9
+
+
+def test_the_autopilots_clock_rate_is_its_stamps_over_the_clients_seconds():
+    tr = Trace(messages=[_attitude(k * 0.1, 5.0 + k * 0.09) for k in range(50)])
+    assert abs(clock_rate(tr) - 0.9) < 1e-9
+
+
+def test_a_heartbeat_still_showing_the_mode_before_the_command_is_not_what_it_led_to():
+    posctl, takeoff, loiter = (3, 0), (4, 2), (4, 3)
+    tr = Trace(messages=[_heartbeat(9.8, *posctl), _heartbeat(10.1, *posctl), _heartbeat(10.3, *takeoff),
+                         _heartbeat(14.0, *loiter)])  # fmt: skip
+    late = _modes_after(tr, 10.0, 15.0)
+    tr.messages.pop(1)
+    assert late == _modes_after(tr, 10.0, 15.0) and len(late) == 2

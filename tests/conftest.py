@@ -36,10 +36,16 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """Under pytest-xdist, every test that starts PX4 SIH, or flies many processes on the wall
     clock (`wall_clock`), runs on the same worker, one after another: PX4's instances of two
     such tests would share its ports, and two such flights the cores, each starving the other's
-    real-time loop (a PX4 SIH flight beside the namespaced distributed one lost all its links)."""
+    real-time loop (a PX4 SIH flight beside the namespaced distributed one lost all its links).
+
+    Every other test runs on one worker with the rest of its module: a module's fixtures (whole
+    flights, most of them) are then flown once, not once per worker that ran one of its tests
+    (the ideal-model reproduction's two flights were flown five times, 70 s each, 2026-12-17)."""
     for item in items:
         if "px4_sih_dir" in getattr(item, "fixturenames", ()) or item.get_closest_marker("wall_clock"):
             item.add_marker(pytest.mark.xdist_group(WALL_CLOCK_GROUP))
+        elif item.get_closest_marker("xdist_group") is None:  # a group of its own stays
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::", 1)[0]))
 
 
 @pytest.fixture(autouse=True)

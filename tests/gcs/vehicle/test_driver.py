@@ -1,10 +1,12 @@
-"""The lockstep driver's waiting rules, with fake autopilots whose reports we hold back."""
+"""The drivers' waiting rules, with fake autopilots whose reports we hold back, on virtual time
+(in-memory links: every wait is measured exactly, whatever the machine's load)."""
 
 import asyncio
 
 import pytest
 from fake_autopilot import FakeAutopilot
 from harness import DT_S, Flight, config
+from virtual_time import LoopClock, run_on_virtual_time
 
 from gcs.vehicle.driver import LockstepDriver, LockstepStalled
 
@@ -28,7 +30,7 @@ def test_late_vehicle_is_waited_for_once_and_its_late_report_answered_without_a_
         held = emit(1, hold_report=True)
         t0 = loop.time()
         assert await driver.next_period() == pytest.approx(0.02)
-        assert loop.time() - t0 >= 0.05  # waited for b, once
+        assert loop.time() - t0 == pytest.approx(0.05)  # waited for b, once
         driver.finish_period(0.02)
         assert aps[0].timesync_answers == [20_000_000] and aps[1].timesync_answers == []
 
@@ -36,14 +38,14 @@ def test_late_vehicle_is_waited_for_once_and_its_late_report_answered_without_a_
         emit(0)
         t0 = loop.time()
         assert await driver.next_period() == pytest.approx(0.04)  # b is late: not waited for
-        assert loop.time() - t0 < 0.04
+        assert loop.time() - t0 == 0.0
         assert aps[1].timesync_answers == [20_000_000]  # answered at once, no second tick
         driver.finish_period(0.04)
         emit(0), emit(1)  # b is a period behind now: its 0.04 is answered, a's 0.06 ticked
         assert await driver.next_period() == pytest.approx(0.06)
         assert aps[1].timesync_answers == [20_000_000, 40_000_000]
 
-    asyncio.run(main())
+    run_on_virtual_time(main())
 
 
 def test_a_silent_fleet_stalls_the_driver_with_an_error():
@@ -53,19 +55,18 @@ def test_a_silent_fleet_stalls_the_driver_with_an_error():
         with pytest.raises(LockstepStalled, match="no vehicle reported"):
             await driver.next_period()
 
-    asyncio.run(main())
+    run_on_virtual_time(main())
 
 
 def _realtime_flight(n: int):  # type: ignore[no-untyped-def]
     import dataclasses
 
-    from gcs.clock import WallClock
     from gcs.mavlink.channel import MavlinkChannel
     from gcs.mavlink.fake_link import FakeLink
     from gcs.vehicle.driver import VehicleLink
     from gcs.vehicle.state_machine import Vehicle
 
-    clock = WallClock()
+    clock = LoopClock()
     aps, links, ends = [], [], []
     for i in range(n):
         gcs_end, ap_end = FakeLink.pair()
@@ -99,12 +100,12 @@ def test_a_telemetry_paced_period_starts_when_every_position_has_arrived():
         loop.call_later(0.015, stream, 0)
         loop.call_later(0.017, stream, 1)
         await driver.next_period()
-        assert 0.016 <= loop.time() - t0 < 0.02  # before the clock would have started it
+        assert loop.time() - t0 == pytest.approx(0.017)  # before the clock would have started it
         # One vehicle silent: the period starts a quarter period after it was due (20 ms after
         # the last one started), not when the other's position came (2 ms) nor never.
         t0 = loop.time()
         loop.call_later(0.002, stream, 0)
         await driver.next_period()
-        assert 0.024 <= loop.time() - t0 < 0.045
+        assert loop.time() - t0 == pytest.approx(0.025)
 
-    asyncio.run(main())
+    run_on_virtual_time(main())

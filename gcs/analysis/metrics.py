@@ -21,7 +21,14 @@ def formation_error(trace: Trace, hierarchy: Hierarchy) -> F64:
     """e(t) = max over leaders and axes of |p_i − Δ_i + mean(Δ) − p_l0|."""
     shape = hierarchy.offsets_m - hierarchy.formation_center_m
     err = trace.leader_pos_m - shape[None] - trace.l0_pos_m[:, None, :]
-    return np.nanmax(np.abs(err), axis=(1, 2))
+    # fmax skips NaN: a tick with no leader measured is NaN, without nanmax's all-NaN warning
+    return np.fmax.reduce(np.abs(err).reshape(len(err), -1), axis=1)
+
+
+def _rms_of_measured(squares: F64) -> float:
+    """√mean over the samples there are; NaN (not measured) with none, e.g. every follower landed."""
+    measured = squares[~np.isnan(squares)]
+    return float(np.sqrt(measured.mean())) if measured.size else float("nan")
 
 
 def settle_time(t_s: F64, error: F64, threshold: float) -> float | None:
@@ -52,6 +59,7 @@ def summarize(
     steady = t >= t[-1] - STEADY_WINDOW_S
     leader_of = hierarchy.leader_of_follower
     vel_err = trace.follower_vel_m_s - trace.leader_vel_m_s[:, leader_of]
+    vel_sq_steady = (vel_err[steady] ** 2).sum(axis=2)
     rel = trace.follower_pos_m - trace.leader_pos_m[:, leader_of]
     drift = np.linalg.norm(rel - rel[:1], axis=2)  # NaN where an aircraft had no sample
     l0_accel = trace.l0_u_m_s2 - drag_per_mass_1_s * trace.l0_vel_m_s
@@ -70,9 +78,7 @@ def summarize(
             str(h): settle_time(t, err, h) for h in dict.fromkeys(SETTLE_THRESHOLDS_M + extra_thresholds_m)
         },
         "steady_formation_error_m": float(np.nanmax(err[steady])),
-        "follower_velocity_error_m_s": float(np.sqrt(np.nanmean((vel_err[steady] ** 2).sum(axis=2))))
-        if has_followers
-        else 0.0,
+        "follower_velocity_error_m_s": _rms_of_measured(vel_sq_steady) if has_followers else 0.0,
         "follower_offset_drift_m": float(np.nanmax(drift)) if has_followers else 0.0,
         "min_separation_m": min_separation(trace),
         "leader_accel_bound_ratio": float(np.nanmax(np.abs(trace.leader_u_m_s2) / bound)),

@@ -1,0 +1,73 @@
+"""The geofence's breach on real PX4 (bending and both actions are tested on the mock in
+lockstep, tests/gcs/flight/test_geofence_flight.py): two PX4 SIH instances (l0, l1) fly the
+generated one-cluster mission under a ceiling of 12.5 m, bending off. The formation climbs: l1,
+which starts 1.9 m above l0, crosses first and lands alone (nobody steers by it) while l0 flies
+on; l0, which steers everyone, crosses later (0.08 s to several seconds in the flights of
+2026-12-17: in the formation the two fly at about one height) or the mission ends first, and its
+breach lands the fleet. Each with a log line and an event in the record."""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+import json
+
+import pytest
+
+from gcs.flight.free_ports import free_port_run
+from gcs.flight.objectives import failed_objectives, flight_summary
+from gcs.flight.runner import FlyOptions, fly
+from gcs.mission import load_mission
+from gcs.mission.generate import generate_mission_toml
+from gcs.record.reader import read_messages
+from gcs.record.recorder import FlightRecorder
+
+pytestmark = pytest.mark.timeout(240)
+
+CEILING_M = 12.5  # above the site: l0 starts at 10 m, l1 at 11.9 m
+DURATION_S = 20.0
+
+
+@pytest.fixture(scope="module")
+def flown(px4_sih_dir, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("px4-geofence")
+    text = generate_mission_toml(clusters=1, followers=0)
+    (folder / "m.toml").write_text(text)
+    generated = load_mission(str(folder / "m.toml"))
+    fence = dataclasses.replace(generated.geofence, ceiling_m=CEILING_M, bend=False)
+    mission = dataclasses.replace(generated, geofence=fence)
+    path = folder / "f.mcap"
+    meta = {"mission": mission.name, "law": "finite-time", "clock": "realtime", "command_line": "tests"}
+    recorder = FlightRecorder(path, meta, {"mission.toml": text})
+    opts = FlyOptions(
+        mission, lockstep=False, autopilot="px4-sih", px4_sih_dir=px4_sih_dir,
+        autopilot_log_dir=folder / "px4", duration_s=DURATION_S,
+        api_base_port=free_port_run(2), fleet_base_port=free_port_run(2), gcs_link=False, recorder=recorder,
+    )  # fmt: skip
+    try:
+        result = asyncio.run(fly(opts))
+    finally:
+        recorder.close()
+    return mission, result, flight_summary(mission, result, None, "px4-sih"), path
+
+
+def test_on_px4_a_crossing_leader_lands_alone_and_l0_crossing_lands_everyone(flown):
+    mission, result, summary, path = flown
+    breaches = {name: t for name, (t, _) in summary["geofence_breaches"].items()}
+    assert "l1" in breaches, "l1 never crossed the ceiling: the test could not fail"
+    assert "l1 crossed the geofence" in failed_objectives(mission, summary)
+    events = [json.loads(m.data) for m in read_messages(path) if m.topic == "/events"]
+    assert {e["vehicle"] for e in events if e["kind"] == "geofence_breach"} == set(breaches)
+    lands = {e["detail"]: e["data"].get("vehicles") for e in events if e["kind"] == "land"}
+    assert lands.get("l1 crossed the geofence") == ["l1"], lands  # it alone: nobody steers by it
+    phases = [e for e in events if e["kind"] == "phase"]
+    # out of the mission: to landing, or first clearing (an aircraft above another moves aside)
+    landing_at = {e["vehicle"]: e["t_s"] for e in phases if e["detail"].startswith("mission -> ")}
+    assert landing_at["l1"] - breaches["l1"] < 0.1, (landing_at, breaches)
+    tr, start = result.trace, result.mission_start_s or 0.0
+    if "l0" in breaches:  # it steers everyone: its breach, not l1's, landed it and ended the mission
+        assert breaches["l1"] < breaches["l0"] <= landing_at["l0"], (landing_at, breaches)
+        assert "l0 crossed the geofence" in lands and tr.t_s[-1] + start <= breaches["l0"] + 0.5, lands
+    else:  # it flew on to the mission's end
+        assert landing_at["l0"] > breaches["l1"] and tr.t_s[-1] > DURATION_S - 1.0, (landing_at, breaches)
+    assert set(result.phases.values()) == {"done"}, result.phases

@@ -1,0 +1,42 @@
+"""The pre-flight gate on real PX4 (every check is failed on the mock in lockstep,
+tests/gcs/flight/test_preflight_gate.py): two PX4 SIH instances (l0, l1), l1 with PX4's battery
+simulator off (SIM_BAT_ENABLE 0), so it reports no charge at all. The gate names l1 and the
+battery check, once, and nobody arms; l0's checks pass on PX4 as in every PX4 flight."""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+
+import pytest
+
+from gcs.flight.free_ports import free_port_run
+from gcs.flight.objectives import failed_objectives, flight_summary
+from gcs.flight.runner import FlyOptions, fly
+from gcs.mission import load_mission
+from gcs.mission.generate import generate_mission_toml
+
+pytestmark = pytest.mark.timeout(180)
+
+GATE_S = 15.0  # [safety] preflight_timeout_s: PX4's own checks pass 4-6 s after boot
+
+
+def test_on_px4_a_battery_reporting_no_charge_fails_its_check_and_nobody_arms(px4_sih_dir, tmp_path):
+    (tmp_path / "m.toml").write_text(generate_mission_toml(clusters=1, followers=0))
+    generated = load_mission(str(tmp_path / "m.toml"))
+    mission = dataclasses.replace(
+        generated, safety=dataclasses.replace(generated.safety, preflight_timeout_s=GATE_S)
+    )
+    opts = FlyOptions(
+        mission, lockstep=False, autopilot="px4-sih", px4_sih_dir=px4_sih_dir,
+        autopilot_log_dir=tmp_path / "px4", duration_s=10.0,
+        api_base_port=free_port_run(2), fleet_base_port=free_port_run(2), gcs_link=False,
+        autopilot_params={"l1": {"SIM_BAT_ENABLE": 0}},
+    )  # fmt: skip
+    result = asyncio.run(fly(opts))
+    summary = flight_summary(mission, result, None, "px4-sih")
+    failed = result.preflight_failures
+    assert failed == ["l1: pre-flight check 'battery' failed: not reported, below 50%"], failed
+    assert failed_objectives(mission, summary)[:1] == failed
+    assert summary["sim_time_s"] == 0.0 and "steady_formation_error_m" not in summary  # never flew
+    assert set(result.phases.values()) == {"done"}, result.phases

@@ -30,6 +30,9 @@ def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line(
         "markers", "wall_clock: flies on the wall clock with many processes (run one at a time)"
     )
+    config.addinivalue_line(
+        "markers", "runs_last: a wall-clock test most starved by the lockstep workers: run at the end"
+    )
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
@@ -46,6 +49,9 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
             item.add_marker(pytest.mark.xdist_group(WALL_CLOCK_GROUP))
         elif item.get_closest_marker("xdist_group") is None:  # a group of its own stays
             item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::", 1)[0]))
+    # The wall-clock group's worker takes its tests in this order; by its end the other workers
+    # have finished theirs, so the flights whose real-time loops starve first fly on idle cores.
+    items.sort(key=lambda item: item.get_closest_marker("runs_last") is not None)
 
 
 @pytest.fixture(autouse=True)

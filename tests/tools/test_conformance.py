@@ -11,8 +11,10 @@ from tools.conformance.rows import rows
 from tools.conformance.session import run
 
 pytestmark = pytest.mark.timeout(300)
+# Not held here: pre-arm after boot. PX4 SIH's own boot work takes longer on a loaded machine
+# (4.32 s quiet, 6.37 s beside a test suite's lockstep workers, 2026-12-17); the mock's 4.3 s is
+# the quiet figure, compared in the full table (docs/px4-conformance.md).
 HELD = (
-    "pre-arm OK after boot (its clock), s",
     "GPS_GLOBAL_ORIGIN on request",
     "SET_MESSAGE_INTERVAL HEARTBEAT 10 Hz",
     "modes after NAV_TAKEOFF",

@@ -16,7 +16,9 @@ from test_px4_sih_flight import _processes_under
 from gcs.flight.free_ports import free_port_run, free_tcp_port
 
 GCS = [sys.executable, "-m", "gcs.cli"]
-pytestmark = pytest.mark.timeout(300)
+# Four agents and four PX4 in real time: beside two lockstep workers on this 2-core machine it
+# ran at ~40 Hz and missed its objectives in about half the runs (2026-12-17).
+pytestmark = [pytest.mark.timeout(300), pytest.mark.runs_last]
 
 
 def test_four_px4_sih_instances_each_flown_by_its_own_agent(px4_sih_dir, tmp_path):

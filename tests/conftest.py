@@ -49,8 +49,9 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
             item.add_marker(pytest.mark.xdist_group(WALL_CLOCK_GROUP))
         elif item.get_closest_marker("xdist_group") is None:  # a group of its own stays
             item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::", 1)[0]))
-    # The wall-clock group's worker takes its tests in this order; by its end the other workers
-    # have finished theirs, so the flights whose real-time loops starve first fly on idle cores.
+    # The wall-clock group's worker takes its tests in this order. It is the suite's longest, so
+    # by its end the other workers have usually finished and its most CPU-starved flights get
+    # the cores to themselves (not measured per run).
     items.sort(key=lambda item: item.get_closest_marker("runs_last") is not None)
 
 

@@ -17,7 +17,7 @@ from gcs.flight.free_ports import free_port_run, free_tcp_port
 
 GCS = [sys.executable, "-m", "gcs.cli"]
 # Four agents and four PX4 in real time: beside two lockstep workers on this 2-core machine it
-# ran at ~40 Hz and missed its objectives in about half the runs (2026-12-17).
+# ran at ~40 Hz and missed its objectives in four of seven suite runs (2026-12-17).
 pytestmark = [pytest.mark.timeout(300), pytest.mark.runs_last]
 
 

@@ -8,19 +8,14 @@ breach lands the fleet. Each with a log line and an event in the record."""
 
 from __future__ import annotations
 
-import asyncio
 import dataclasses
 import json
 
 import pytest
+from px4_flight_kit import fly_recorded_on_px4, generated_mission
 
-from gcs.flight.free_ports import free_port_run
-from gcs.flight.objectives import failed_objectives, flight_summary
-from gcs.flight.runner import FlyOptions, fly
-from gcs.mission import load_mission
-from gcs.mission.generate import generate_mission_toml
+from gcs.flight.objectives import failed_objectives
 from gcs.record.reader import read_messages
-from gcs.record.recorder import FlightRecorder
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -31,24 +26,11 @@ DURATION_S = 20.0
 @pytest.fixture(scope="module")
 def flown(px4_sih_dir, tmp_path_factory):
     folder = tmp_path_factory.mktemp("px4-geofence")
-    text = generate_mission_toml(clusters=1, followers=0)
-    (folder / "m.toml").write_text(text)
-    generated = load_mission(str(folder / "m.toml"))
+    generated, text = generated_mission(folder, clusters=1, followers=0)
     fence = dataclasses.replace(generated.geofence, ceiling_m=CEILING_M, bend=False)
     mission = dataclasses.replace(generated, geofence=fence)
-    path = folder / "f.mcap"
-    meta = {"mission": mission.name, "law": "finite-time", "clock": "realtime", "command_line": "tests"}
-    recorder = FlightRecorder(path, meta, {"mission.toml": text})
-    opts = FlyOptions(
-        mission, lockstep=False, autopilot="px4-sih", px4_sih_dir=px4_sih_dir,
-        autopilot_log_dir=folder / "px4", duration_s=DURATION_S,
-        api_base_port=free_port_run(2), fleet_base_port=free_port_run(2), gcs_link=False, recorder=recorder,
-    )  # fmt: skip
-    try:
-        result = asyncio.run(fly(opts))
-    finally:
-        recorder.close()
-    return mission, result, flight_summary(mission, result, None, "px4-sih"), path
+    result, summary, path = fly_recorded_on_px4(mission, text, folder, px4_sih_dir, duration_s=DURATION_S)
+    return mission, result, summary, path
 
 
 def test_on_px4_a_crossing_leader_lands_alone_and_l0_crossing_lands_everyone(flown):

@@ -9,12 +9,11 @@ import asyncio
 import dataclasses
 
 import pytest
+from px4_flight_kit import generated_mission
 
 from gcs.flight.free_ports import free_port_run
 from gcs.flight.objectives import failed_objectives, flight_summary
 from gcs.flight.runner import FlyOptions, fly
-from gcs.mission import load_mission
-from gcs.mission.generate import generate_mission_toml
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -22,8 +21,7 @@ GATE_S = 15.0  # [safety] preflight_timeout_s: PX4's own checks pass 4-6 s after
 
 
 def test_on_px4_a_battery_reporting_no_charge_fails_its_check_and_nobody_arms(px4_sih_dir, tmp_path):
-    (tmp_path / "m.toml").write_text(generate_mission_toml(clusters=1, followers=0))
-    generated = load_mission(str(tmp_path / "m.toml"))
+    generated, _ = generated_mission(tmp_path, clusters=1, followers=0)
     mission = dataclasses.replace(
         generated, safety=dataclasses.replace(generated.safety, preflight_timeout_s=GATE_S)
     )

@@ -11,21 +11,15 @@ elsewhere), in one real-time flight of three PX4 SIH instances (l0, l1 and its f
 
 from __future__ import annotations
 
-import asyncio
 import json
 from typing import Any
 
 import numpy as np
 import pytest
+from px4_flight_kit import fly_recorded_on_px4, generated_mission
 from pymavlink.dialects.v20 import common
 
-from gcs.flight.free_ports import free_port_run
-from gcs.flight.objectives import flight_summary
-from gcs.flight.runner import FlyOptions, fly
-from gcs.mission import load_mission
-from gcs.mission.generate import generate_mission_toml
 from gcs.record.reader import read_messages
-from gcs.record.recorder import FlightRecorder
 from gcs.replay.engine import replay
 
 pytestmark = pytest.mark.timeout(240)
@@ -37,25 +31,13 @@ DRAINING = {"SIM_BAT_MIN_PCT": 0.0, "SIM_BAT_DRAIN": 40.0}
 @pytest.fixture(scope="module")
 def flown(px4_sih_dir, tmp_path_factory):
     folder = tmp_path_factory.mktemp("px4-safety")
-    text = generate_mission_toml(clusters=1, followers=1)
-    (folder / "m.toml").write_text(text)
-    mission = load_mission(str(folder / "m.toml"))
+    mission, text = generated_mission(folder, clusters=1, followers=1)
     follower = mission.followers[0].name
-    path = folder / "f.mcap"
-    meta = {"mission": mission.name, "law": "finite-time", "clock": "realtime", "command_line": "tests"}
-    recorder = FlightRecorder(path, meta, {"mission.toml": text})
-    opts = FlyOptions(
-        mission, lockstep=False, autopilot="px4-sih", px4_sih_dir=px4_sih_dir,
-        autopilot_log_dir=folder / "px4", duration_s=40.0,
-        api_base_port=free_port_run(3), fleet_base_port=free_port_run(3), gcs_link=False,
-        autopilot_params={follower: DRAINING}, recorder=recorder,
+    result, summary, path = fly_recorded_on_px4(
+        mission, text, folder, px4_sih_dir, duration_s=40.0, autopilot_params={follower: DRAINING},
         operator_at_s=((HOLD_S, "hold"), (RESUME_S, "resume"), (ABORT_S, "abort")),
     )  # fmt: skip
-    try:
-        result = asyncio.run(fly(opts))
-    finally:
-        recorder.close()
-    return mission, result, flight_summary(mission, result, None, "px4-sih"), path
+    return mission, result, summary, path
 
 
 def test_px4s_drained_battery_lands_that_aircraft_and_the_others_fly_on(flown):

@@ -28,31 +28,30 @@ WALL_CLOCK_NICE = -10  # where permitted (CI runs as root): the group's flights 
 
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line(
-        "markers", "wall_clock: flies on the wall clock with many processes (run one at a time)"
-    )
-    config.addinivalue_line(
-        "markers", "runs_last: a wall-clock test most starved by the lockstep workers: run at the end"
+        "markers",
+        "wall_clock: flies on the wall clock with many processes (run one at a time, alone: "
+        "python -m tools.run_tests); every test that starts PX4 SIH carries it too",
     )
 
 
+@pytest.hookimpl(tryfirst=True)  # before `-m` selects: `-m wall_clock` must see PX4's tests
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Under pytest-xdist, every test that starts PX4 SIH, or flies many processes on the wall
-    clock (`wall_clock`), runs on the same worker, one after another: PX4's instances of two
-    such tests would share its ports, and two such flights the cores, each starving the other's
-    real-time loop (a PX4 SIH flight beside the namespaced distributed one lost all its links).
+    """Every test that starts PX4 SIH is a wall-clock test. Under pytest-xdist the wall-clock
+    tests run on the same worker, one after another: PX4's instances of two such tests would
+    share its ports, and two such flights the cores, each starving the other's real-time loop
+    (a PX4 SIH flight beside the namespaced distributed one lost all its links). The README's
+    runner (tools/run_tests.py) runs them after every other test, alone.
 
     Every other test runs on one worker with the rest of its module: a module's fixtures (whole
     flights, most of them) are then flown once, not once per worker that ran one of its tests
     (the ideal-model reproduction's two flights were flown five times, 70 s each, 2026-12-17)."""
     for item in items:
-        if "px4_sih_dir" in getattr(item, "fixturenames", ()) or item.get_closest_marker("wall_clock"):
+        if "px4_sih_dir" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.wall_clock)
+        if item.get_closest_marker("wall_clock"):
             item.add_marker(pytest.mark.xdist_group(WALL_CLOCK_GROUP))
         elif item.get_closest_marker("xdist_group") is None:  # a group of its own stays
             item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::", 1)[0]))
-    # The wall-clock group's worker takes its tests in this order. It is the suite's longest, so
-    # by its end the other workers have usually finished and its most CPU-starved flights get
-    # the cores to themselves (not measured per run).
-    items.sort(key=lambda item: item.get_closest_marker("runs_last") is not None)
 
 
 @pytest.fixture(autouse=True)

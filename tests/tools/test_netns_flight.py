@@ -72,7 +72,7 @@ API_BASE, FLEET_BASE, BUS_BASE, ROUTER_PORT = 14540, 14580, 7450, 7447
 GROUPS = ("agents-a", "agents-b")
 BENCH = Path(__file__).resolve().parents[2] / "bench" / "netns_flight.json"
 
-pytestmark = [pytest.mark.wall_clock, pytest.mark.runs_last, pytest.mark.timeout(FLIGHT_BUDGET_S + 90)]
+pytestmark = [pytest.mark.wall_clock, pytest.mark.timeout(FLIGHT_BUDGET_S + 90)]
 
 
 def _netns_unavailable() -> str | None:

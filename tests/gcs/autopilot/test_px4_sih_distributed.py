@@ -17,8 +17,9 @@ from gcs.flight.free_ports import free_port_run, free_tcp_port
 
 GCS = [sys.executable, "-m", "gcs.cli"]
 # Four agents and four PX4 in real time: beside two lockstep workers on this 2-core machine it
-# ran at ~40 Hz and missed its objectives in four of seven suite runs (2026-12-17).
-pytestmark = [pytest.mark.timeout(300), pytest.mark.runs_last]
+# ran at ~40 Hz and missed its objectives in four of seven suite runs (2026-12-17); the README's
+# runner (tools/run_tests.py) flies it with the machine to itself.
+pytestmark = pytest.mark.timeout(300)
 
 
 def test_four_px4_sih_instances_each_flown_by_its_own_agent(px4_sih_dir, tmp_path):

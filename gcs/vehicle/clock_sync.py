@@ -4,10 +4,12 @@ We send TIMESYNC(tc1 = 0, ts1 = our time T1); the autopilot answers with tc1 = i
 and ts1 = T1, and the answer arrives at T2. With the two legs of the trip equal, the vehicle's
 clock is ahead of ours by Tv − (T1 + T2) / 2 and a frame takes (T2 − T1) / 2 to arrive. Jitter and
 queueing make legs unequal; the round trip with the least delay is the one least distorted
-(NTP's clock filter). Clocks also run at different rates (PX4 SIH's ran 2.3 % slower than the
-wall clock here: 0.19 s over a window of answers), so the offset is a line through the answers
-whose round trip is within `rtt_slack_s` of the fastest, over the last `window`, evaluated now;
-the latency a frame usually sees is half the median round trip. A
+(NTP's clock filter). Clocks also run at different rates, and PX4 SIH's rate wanders: 0.98 of
+the wall clock on a quiet machine, 0.82-0.97 on a loaded one, changing every few seconds
+(2026-12-17). So the offset is a line through the answers whose round trip is within
+`rtt_slack_s` of the fastest (or, with fewer than three such over `MIN_FIT_SPAN_S`, the better
+half of the window), over the last `window` answers (1.6 s at `VehicleConfig.timesync_period_s`),
+evaluated now; the latency a frame usually sees is half the median round trip. A
 vehicle's clock does not jump without a reboot, so a sample whose offset disagrees with the
 estimate by more than `reset_s` over `reset_after` answers in a row is a new clock, not noise.
 """
@@ -16,6 +18,8 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+
+MIN_FIT_SPAN_S = 0.5  # answers closer together than this cannot tell a rate from their noise
 
 
 @dataclass(frozen=True)
@@ -74,25 +78,26 @@ class ClockSync:
     def _refit(self) -> None:
         trips = sorted(s.round_trip_s for s in self._samples)
         self._latency_s = trips[len(trips) // 2] / 2.0  # read every tick: computed per answer
-        fastest = min(s.round_trip_s for s in self._samples)
+        fastest = trips[0]
         good = [s for s in self._samples if s.round_trip_s <= fastest + self._rtt_slack_s]
-        self._t_ref = good[-1].at_s
-        if len(good) < 3 or good[-1].at_s - good[0].at_s < 1.0:
-            best = min(good, key=lambda s: s.round_trip_s)
-            self._fit = (best.offset_s, 0.0)
-            self._t_ref = best.at_s
+        if len(good) < 3 or good[-1].at_s - good[0].at_s < MIN_FIT_SPAN_S:
+            # Too few clean answers to see a rate: the better half of the window, noisier but
+            # rate-aware (PX4 SIH's clock ran 3-18 % slow, changing every few seconds: an
+            # offset alone was 0.2 s wrong within the window, 2026-12-17)
+            good = [s for s in self._samples if s.round_trip_s <= trips[(len(trips) - 1) // 2]]
+        best = min(good, key=lambda s: s.round_trip_s)
+        self._fit, self._t_ref = (best.offset_s, 0.0), best.at_s
+        if len(good) < 3 or good[-1].at_s - good[0].at_s < MIN_FIT_SPAN_S:
             return
-        t = [s.at_s - self._t_ref for s in good]
+        t_ref = good[-1].at_s
+        t = [s.at_s - t_ref for s in good]
         y = [s.offset_s for s in good]
         n, st, sy = len(t), sum(t), sum(y)
         stt, sty = sum(x * x for x in t), sum(x * v for x, v in zip(t, y, strict=True))
         rate = (n * sty - st * sy) / (n * stt - st * st)
-        if abs(rate) * (t[-1] - t[0]) < fastest + self._rtt_slack_s:
-            # A drift smaller than one answer can resolve is noise: fitting it would extrapolate it.
-            best = min(good, key=lambda s: s.round_trip_s)
-            self._fit, self._t_ref = (best.offset_s, 0.0), best.at_s
-            return
-        self._fit = ((sy - rate * st) / n, rate)
+        if abs(rate) * (t[-1] - t[0]) < max(s.round_trip_s for s in good):
+            return  # a drift smaller than the answers can resolve is noise: fitting it would extrapolate it
+        self._fit, self._t_ref = ((sy - rate * st) / n, rate), t_ref
 
     def offset_at(self, t_s: float) -> float:
         """The vehicle's clock minus ours at our time t."""

@@ -44,7 +44,9 @@ class VehicleConfig:
     lost_after_s: float = 3.0  # no frame of any kind this long after discovery: LOST
     discover_timeout_s: float | None = 30.0  # never heard from this long: UNSEEN (None: wait)
     gcs_heartbeat_period_s: float = 1.0
-    timesync_period_s: float = 0.5  # our TIMESYNC requests: the vehicle's clock and the latency
+    # our TIMESYNC requests (the vehicle's clock and the latency): 10 Hz, as PX4 asks us, so the
+    # clock sync follows a rate that wanders within seconds (gcs.vehicle.clock_sync)
+    timesync_period_s: float = 0.1
     configure_timeout_s: float = 20.0  # for the EKF origin, first position and attitude
     prearm_timeout_s: float = 30.0  # PX4 passes pre-arm 4-6 s after boot
     takeoff_tolerance_m: float = 0.8  # close enough to go on (PX4 SIH stops 0.35-0.5 m short)

@@ -6,6 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gcs.vehicle.clock_sync import ClockSync
+from gcs.vehicle.config import VehicleConfig
 
 
 def exchange(sync, now_s, offset_s, up_s, down_s):
@@ -64,3 +65,50 @@ def test_a_clock_that_runs_slow_is_followed_not_averaged():
         t += 0.5
     stamp_now = t * rate + 7.0  # a sample the vehicle stamps now
     assert sync.to_local_s(stamp_now) == pytest.approx(t, abs=0.005)
+
+
+class SihClock:
+    """A vehicle clock that runs slow at a rate that changes every few seconds, as PX4 SIH's did
+    on a loaded 2-core machine (0.82-0.97 of ours, from the TIMESYNC answers of a failed CI
+    flight, 2026-12-17), on a link whose round trips were 1-21 ms (10-90 %), with a queued
+    straggler now and then (up to 110 ms)."""
+
+    def __init__(self, seed: int, duration_s: float = 60.0, step_s: float = 0.001) -> None:
+        self.rng = np.random.default_rng(seed)
+        segments = int(duration_s / 2.5) + 1
+        rates = np.repeat(self.rng.uniform(0.82, 0.97, segments), round(2.5 / step_s))
+        self.t = np.arange(len(rates)) * step_s
+        self.tau = 30.0 + np.concatenate([[0.0], np.cumsum(rates[:-1]) * step_s])
+
+    def at(self, t_s: float) -> float:
+        return float(np.interp(t_s, self.t, self.tau))
+
+    def leg_s(self) -> float:
+        queued = self.rng.uniform(0.005, 0.05) if self.rng.random() < 0.1 else 0.0
+        return 0.0005 + self.rng.exponential(0.0025) + queued
+
+
+def mapping_errors(period_s: float, seed: int) -> np.ndarray:
+    """|our time of a vehicle stamp − the truth| for stamps taken at 42 Hz, after 10 s."""
+    clock, sync, errors = SihClock(seed), ClockSync(), []
+    t = 0.0
+    while t < 55.0:
+        up, down = clock.leg_s(), clock.leg_s()
+        ts1 = sync.request(t)
+        sync.on_answer(round(clock.at(t + up) * 1e9), ts1, t + up + down)
+        for stamp_t in np.arange(t + up + down, t + period_s, 1 / 42):
+            if stamp_t > 10.0:
+                errors.append(abs(sync.to_local_s(clock.at(stamp_t)) - stamp_t))
+        t += period_s
+    return np.array(errors)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_clock_whose_rate_wanders_maps_stamps_to_within_a_few_periods(seed):
+    """A stamp mapped d off puts its aircraft d off in time in the figures of merit (1 m/s: d
+    metres). Before (answers at 2 Hz, an offset alone from the one fastest answer when fewer
+    than three were within 2 ms of it) the 99th percentile was 0.65-0.78 s here, and the
+    recorded flight's sample ages reached 1.5 s; at 10 Hz with that fallback, 0.19-0.20 s."""
+    errors = mapping_errors(VehicleConfig("l0", (0.0, 0.0, 0.0)).timesync_period_s, seed)
+    shown = np.percentile(errors, [50, 90, 99, 100])
+    assert np.median(errors) < 0.005 and np.percentile(errors, 99) < 0.06, shown  # 3 control periods

@@ -56,6 +56,9 @@ def pack_tick(tick: Any) -> PackedTick:
         predicted = tick.measured is not None
         compensated = tick.compensation is not None
         guarded = tick.guard is not None
+        # only where the measurements were carried (to_tick hands the measurements back when no
+        # sample had an age, as in lockstep: nothing new to record)
+        carried = tick.at_tick is not None and tick.at_tick is not tick.measured and name in tick.at_tick
         if predicted:  # the vehicle's measurement first, then what the law acted on
             measured = tick.measured[name]
             arrays += (measured.pos_m, measured.vel_m_s)
@@ -63,6 +66,8 @@ def pack_tick(tick: Any) -> PackedTick:
             arrays.append(tick.compensation[name])
         if guarded:
             arrays.append(tick.guard[name])
+        if carried:
+            arrays += (tick.at_tick[name].pos_m, tick.at_tick[name].vel_m_s)
         arrays += (own.pos_m, own.vel_m_s, out.u_m_s2)
         layout, scalars = [], []
         for key, value in out.internals.items():
@@ -85,7 +90,7 @@ def pack_tick(tick: Any) -> PackedTick:
         agents.append(
             (name, predicted, compensated, guarded, layout, scalars, received, q is not None,
              tick.thrust.get(name), tick.limited.get(name),
-             None if tick.sample_age_s is None else tick.sample_age_s.get(name), list(peers))
+             None if tick.sample_age_s is None else tick.sample_age_s.get(name), list(peers), carried)
         )  # fmt: skip
     flat = np.concatenate(arrays, dtype=np.float64) if arrays else np.empty(0)
     return agents, flat.tobytes()
@@ -105,10 +110,11 @@ def tick_messages(t_s: float, tau_s: float, packed: PackedTick) -> Iterator[Json
     batch_size = len(agents)  # the rows of this tick's attitude_setpoint call, in order
     for index, agent in enumerate(agents):
         name, predicted, compensated, guarded, layout, scalars, received, has_setpoint, thrust = agent[:9]
-        limited, age, peer_names = agent[9:]
+        limited, age, peer_names, carried = agent[9:]
         measured = (take(3), take(3)) if predicted else None
         compensation = take(3) if compensated else None
         guard = take(3) if guarded else None
+        at_tick = (take(3), take(3)) if carried else None
         pos, vel, u = take(3), take(3), take(3)
         internals: dict[str, Any] = {}
         others = iter(scalars)
@@ -132,6 +138,8 @@ def tick_messages(t_s: float, tau_s: float, packed: PackedTick) -> Iterator[Json
             control["guard_m_s2"] = guard
         if age is not None:  # the prediction carried the measurement from this long ago
             control["sample_age_s"] = age
+        if at_tick is not None:  # the measurement carried to this tick: what the figures of merit judged
+            control |= {"at_tick_pos_m": at_tick[0], "at_tick_vel_m_s": at_tick[1]}
         yield f"/agent/{name}/control", "gcs.AgentControl", schemas.AGENT_CONTROL, t_s, control
         inbox = {
             sender: {"pos_m": take(3), "vel_m_s": take(3), "u_m_s2": take(3), "stamp_s": s, "stale": stale}

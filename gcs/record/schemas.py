@@ -42,6 +42,7 @@ AGENT_CONTROL = _obj(
         "disturbance_m_s2": VEC3,  # with the disturbance stage: d̂, and u − d̂ was sent
         "guard_m_s2": VEC3,  # with the separation guard: its Δu, and u + Δu was flown
         "sample_age_s": NUM,  # how old the measurement was when the prediction carried it
+        "at_tick_pos_m": VEC3, "at_tick_vel_m_s": VEC3,  # the measurement carried to the tick
         "internals": _obj(
             {},
             {

@@ -39,6 +39,7 @@ class AgentTick:
     disturbance_m_s2: F64 | None = None  # d̂, when u − d̂ was sent
     guard_m_s2: F64 | None = None  # the separation guard's Δu, when u + Δu was flown
     guard_peers: dict[str, Kinematics] | None = None  # `gcs agent`: the others its guard kept clear of
+    at_tick: Kinematics | None = None  # the measurement carried to this tick (the figures of merit's)
 
 
 @dataclass(frozen=True)
@@ -82,6 +83,9 @@ class RecordedTick:
             guard={a.name: a.guard_m_s2 for a in self.agents}  # type: ignore[misc]
             if all(a.guard_m_s2 is not None for a in self.agents)
             else None,
+            at_tick={a.name: a.at_tick for a in self.agents}  # type: ignore[misc]
+            if all(a.at_tick is not None for a in self.agents)
+            else None,
         )
 
 
@@ -107,6 +111,7 @@ def _agent(name: str, parts: dict[str, dict[str, Any]]) -> tuple[int, int, Agent
         {n: Kinematics(_vec(v["pos_m"]), _vec(v["vel_m_s"])) for n, v in b["guard_peers"].items()}
         if "guard_peers" in b
         else None,
+        Kinematics(_vec(c["at_tick_pos_m"]), _vec(c["at_tick_vel_m_s"])) if "at_tick_pos_m" in c else None,
     )  # fmt: skip
     return s["batch_index"], s["batch_size"], tick
 

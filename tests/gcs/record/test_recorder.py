@@ -197,3 +197,34 @@ def test_recorded_tick_values_read_back_to_the_identical_doubles(values):
     assert same(received["stamp_s"], values[9]) and received["stale"] is False
     assert same(setpoint["q_wxyz"], v[9:13]) and same(setpoint["thrust"], values[11])
     assert setpoint["batch_index"] == 0 and setpoint["batch_size"] == 1
+
+
+def test_measurements_carried_to_the_tick_are_recorded_only_where_they_were_carried():
+    """The live figures of merit judge each aircraft where its measurement was carried to the
+    tick (by its sample age); the record keeps that, so `gcs report` judges the same states."""
+    import jsonschema
+
+    from gcs.record import schemas
+    from gcs.replay.ticks import _agent
+
+    measured = {"l1": Kinematics(np.array([1.0, 2.0, 3.0]), np.array([0.5, 0.0, 0.0]))}
+    carried = {"l1": Kinematics(np.array([1.01, 2.0, 3.0]), np.array([0.5, 0.0, 0.0]))}
+    out = AgentOutput(np.zeros(3), {})
+
+    def control(at_tick):
+        tick = TickResult(
+            own=measured, seen={"l1": {}}, outputs={"l1": out}, q_wxyz={"l1": np.array([1.0, 0, 0, 0])},
+            thrust={"l1": 0.5}, limited={"l1": False}, measured=measured, at_tick=at_tick,
+            sample_age_s={"l1": 0.02},
+        )  # fmt: skip
+        msgs = {m[0]: m for m in tick_messages(1.0, 0.5, pack_tick(tick))}
+        jsonschema.validate(msgs["/agent/l1/control"][4], schemas.AGENT_CONTROL)
+        parts = {"control": msgs["/agent/l1/control"][4], "bus": msgs["/agent/l1/bus"][4],
+                 "setpoint": msgs["/agent/l1/setpoint"][4]}  # fmt: skip
+        return parts["control"], _agent("l1", parts)[2]
+
+    recorded, read = control(carried)
+    assert recorded["at_tick_pos_m"] == [1.01, 2.0, 3.0] and recorded["pos_m"] == [1.0, 2.0, 3.0]
+    assert read.at_tick is not None and read.at_tick.pos_m.tolist() == [1.01, 2.0, 3.0]
+    recorded, read = control(measured)  # nothing carried (lockstep): the measurements themselves
+    assert "at_tick_pos_m" not in recorded and read.at_tick is None

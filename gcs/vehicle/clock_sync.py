@@ -80,14 +80,14 @@ class ClockSync:
         self._latency_s = trips[len(trips) // 2] / 2.0  # read every tick: computed per answer
         fastest = trips[0]
         good = [s for s in self._samples if s.round_trip_s <= fastest + self._rtt_slack_s]
-        if len(good) < 3 or good[-1].at_s - good[0].at_s < MIN_FIT_SPAN_S:
+        if not _shows_a_rate(good):
             # Too few clean answers to see a rate: the better half of the window, noisier but
             # rate-aware (PX4 SIH's clock ran 3-18 % slow, changing every few seconds: an
             # offset alone was 0.2 s wrong within the window, 2026-12-17)
             good = [s for s in self._samples if s.round_trip_s <= trips[(len(trips) - 1) // 2]]
         best = min(good, key=lambda s: s.round_trip_s)
         self._fit, self._t_ref = (best.offset_s, 0.0), best.at_s
-        if len(good) < 3 or good[-1].at_s - good[0].at_s < MIN_FIT_SPAN_S:
+        if not _shows_a_rate(good):
             return
         t_ref = good[-1].at_s
         t = [s.at_s - t_ref for s in good]
@@ -120,3 +120,8 @@ class ClockSync:
         """A vehicle stamp on our clock (the offset taken where the stamp falls)."""
         guess = vehicle_stamp_s - self.offset_s
         return vehicle_stamp_s - self.offset_at(guess)
+
+
+def _shows_a_rate(samples: list[ClockSample]) -> bool:
+    """Enough answers, far enough apart, for a line through them to mean a rate."""
+    return len(samples) >= 3 and samples[-1].at_s - samples[0].at_s >= MIN_FIT_SPAN_S

@@ -64,29 +64,38 @@ def tracking_input(
 
 
 class HoldableReference:
-    """The reference with the operator's hold (`gcs ctl hold`, `resume`): held at mission time
-    τ, it stays at p_d of that instant with ṗ_d = p̈_d = 0, so l0, and the formation with it,
-    holds still; resumed, it goes on from there (its time lags τ by the time held). Never held,
-    it is the curve, bit for bit."""
+    """The reference with holds: held at mission time τ, it stays at p_d of that instant with
+    ṗ_d = p̈_d = 0, so l0, and the formation with it, holds still; resumed, it goes on from there
+    (its time lags τ by the time held). Never held, it is the curve, bit for bit.
+
+    A hold has a reason (the operator's `gcs ctl hold`; telemetry too old to fly on), and the
+    reference is held while any reason is: the operator's resume does not resume a reference
+    that stale telemetry holds, nor fresh telemetry one the operator holds."""
 
     def __init__(self, curve: ReferenceCurve) -> None:
         self._curve = curve
         self._paused_s = 0.0
         self._held_since_tau_s: float | None = None
         self._held: ReferenceSample | None = None
+        self._reasons: set[str] = set()
 
     @property
     def held(self) -> bool:
         return self._held is not None
 
-    def hold(self, tau_s: float) -> None:
+    def held_for(self, reason: str) -> bool:
+        return reason in self._reasons
+
+    def hold(self, tau_s: float, reason: str = "operator") -> None:
+        self._reasons.add(reason)
         if self._held is None:
             at = self._curve.at(tau_s - self._paused_s)
             self._held_since_tau_s = tau_s
             self._held = ReferenceSample(at.pos_m, np.zeros(3), np.zeros(3))
 
-    def resume(self, tau_s: float) -> None:
-        if self._held is not None:
+    def resume(self, tau_s: float, reason: str = "operator") -> None:
+        self._reasons.discard(reason)
+        if self._held is not None and not self._reasons:
             assert self._held_since_tau_s is not None
             self._paused_s += tau_s - self._held_since_tau_s
             self._held = self._held_since_tau_s = None

@@ -70,6 +70,7 @@ def fleet_summary(
     summary["separation_guard"] = _guards([s.get("separation_guard") for s in agents])
     summary["geofence_breaches"] = _union(s.get("geofence_breaches") for s in agents)
     summary["battery_landed"] = _union(s.get("battery_landed") for s in agents)
+    summary["stale_telemetry"] = _union(s.get("stale_telemetry") for s in agents)
     summary["preflight_failures"] = [f for s in agents for f in s.get("preflight_failures") or []]
     signed = {
         n: c

@@ -36,6 +36,7 @@ from gcs.flight.result import FlightResult, ProgressFn
 from gcs.flight.separation_stage import SeparationGuard
 from gcs.flight.separation_watch import SeparationWatch
 from gcs.flight.silent_peers import SilentPeerWatch
+from gcs.flight.stale_watch import STALE_HOLD, StaleTelemetryWatch
 from gcs.flight.trace_builder import TraceBuilder
 from gcs.flight.truth_watch import TruthWatch
 from gcs.mission.model import Mission, Prediction
@@ -116,6 +117,8 @@ class FlightLoop:
                 v.cleared_to_arm = False
         low = mission.safety.land_below_battery
         self.battery_watch = BatteryWatch(low) if low > 0 else None
+        stale_s = mission.safety.stale_telemetry_s
+        self.stale_watch = StaleTelemetryWatch(stale_s) if stale_s > 0 else None
         self.separation = SeparationWatch()
         self.truth = truth  # the simulator's ground truth (PX4 SIH), measured only
         self.operator = opts.operator or OperatorInbox()
@@ -210,6 +213,7 @@ class FlightLoop:
             geofence_breaches=None if self.fence_watch is None else dict(self.fence_watch.breached),
             preflight_failures=[] if self.gate is None else [str(f) for f in self.gate.failures],
             battery_landed=None if self.battery_watch is None else dict(self.battery_watch.landed),
+            stale_telemetry=None if self.stale_watch is None else self.stale_watch.summary(),
         )
 
     def _start_or_abort(self, t: float, phases: dict[str, Phase]) -> None:
@@ -335,11 +339,14 @@ class FlightLoop:
                 log.warning("killed %s at mission time %.2f s (test)", name, tau)
                 self.flog.event(t, "kill", name, "simulated power loss (test)")
         flying = {n for n, v in self.vehicles.items() if v.phase is Phase.MISSION}
+        stale = self._judge_the_telemetry(t, tau, flying)
         tick = await formation_tick(
             tau, t, self.agents, self.vehicles, flying, self.frame, self.exchange, self.limits,
             self.mission.yaw_ned_rad, self.last_u, self.predictor, self.compensator,
             self.guard, self.guard_peers, self.mission.link.lost_after_s,
         )  # fmt: skip
+        for name in stale:  # after the tick: the law ran (and is recorded), its setpoint is not sent
+            self.vehicles[name].brake()
         self.last_tick, self.last_tick_s = tick, t
         self._land_who_steers_by_the_lost(t)
         self._land_if_a_peer_fell_silent(t)
@@ -348,6 +355,34 @@ class FlightLoop:
             log.info("mission time %.1f s reached: landing", tau)
             self.flog.event(t, "land", None, "mission time reached" if flying else "no aircraft flying")
         return tick
+
+    def _judge_the_telemetry(self, t: float, tau: float, flying: set[str]) -> tuple[str, ...]:
+        """`gcs.flight.stale_watch`: who is braked this period instead of flown on old samples.
+        The reference holds while anyone is (before the tick, as the operator's hold, so `gcs
+        replay` applies it where the flight did), when this loop flies the whole fleet; an agent
+        process flying part of it only brakes (one process's hold would set its reference apart
+        from the others')."""
+        watch = self.stale_watch
+        if watch is None:
+            return ()
+        change = watch.check(t, {n: self.vehicles[n].sample_age_s(t) for n in flying})
+        for name, age in change.became_stale.items():
+            text = f"its newest position is {age:.2f} s old: braking on its autopilot's estimate"
+            log.warning("%s: %s", name, text)
+            self.flog.event(t, "stale_telemetry", name, text, age_s=round(age, 4), tau_s=tau)
+        for name, spell in change.fresh_again.items():
+            text = f"telemetry fresh again after {spell:.2f} s: flown on it"
+            log.info("%s: %s", name, text)
+            self.flog.event(t, "fresh_telemetry", name, text, stale_for_s=round(spell, 4), tau_s=tau)
+        if not isinstance(self.decisions, WholeFleet):
+            return watch.stale
+        reference = self.agents[self.mission.exogenous.name].reference
+        if bool(watch.stale) != reference.held_for(STALE_HOLD):
+            command = "hold" if watch.stale else "resume"
+            getattr(reference, command)(tau, STALE_HOLD)
+            text = "reference held: stale telemetry" if watch.stale else "reference resumed: telemetry fresh"
+            self.flog.event(t, "reference", None, text, command=command, reason=STALE_HOLD, tau_s=tau)
+        return watch.stale
 
     def _book(self, t: float, tick: TickResult) -> None:
         assert self.state.mission_start_s is not None

@@ -43,6 +43,7 @@ def flight_summary(
         closest_pair_truth=result.closest_pair_truth,
         geofence_breaches=result.geofence_breaches,
         battery_landed=result.battery_landed,
+        stale_telemetry=result.stale_telemetry,
         preflight_failures=result.preflight_failures,
         signing={"on": True, "received": result.signing} if result.signing else {"on": False},
         lockstep_timeouts=result.lockstep_timeouts,

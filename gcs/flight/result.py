@@ -26,6 +26,7 @@ class FlightResult:
     preflight_failures: list[str] = field(default_factory=list)  # gcs.flight.preflight_gate
     battery_landed: dict[str, object] | None = None  # gcs.flight.battery_watch; None: off
     geofence_breaches: dict[str, object] | None = None  # gcs.flight.fence_watch; None: no fence
+    stale_telemetry: dict[str, object] | None = None  # gcs.flight.stale_watch; None: off
     separation_guard: dict[str, object] | None = None  # gcs.flight.separation_stage; None: off
     signing: dict[str, dict[str, int]] | None = None  # frames received by verdict; None: unsigned
     # Periods the lockstep mock stepped on before every answer came (its wall-clock timeout):

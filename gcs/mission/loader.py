@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import tomllib
 from pathlib import Path
 
@@ -233,7 +234,7 @@ def _disturbance_observer(t: Table) -> DisturbanceObserverConfig:
 
 def _safety(t: Table) -> SafetyConfig:
     d = SafetyConfig()
-    return SafetyConfig(
+    safety = SafetyConfig(
         separation_guard=t.boolean("separation_guard", d.separation_guard),
         min_separation_m=t.number("min_separation_m", d.min_separation_m, positive=True),
         margin_m=_at_least_zero(t, "margin_m", d.margin_m),
@@ -243,7 +244,11 @@ def _safety(t: Table) -> SafetyConfig:
         land_below_battery=_fraction(t, "land_below_battery", d.land_below_battery),
         arm_above_battery=_fraction(t, "arm_above_battery", d.arm_above_battery),
         preflight_timeout_s=t.number("preflight_timeout_s", d.preflight_timeout_s, positive=True),
+        stale_telemetry_s=t.number("stale_telemetry_s", d.stale_telemetry_s),
     )
+    if not 0.0 <= safety.stale_telemetry_s < math.inf:
+        raise t.error("stale_telemetry_s", "a time in seconds >= 0 (0: off)", safety.stale_telemetry_s)
+    return safety
 
 
 def _geofence(t: Table) -> GeofenceConfig:

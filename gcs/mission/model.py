@@ -183,6 +183,10 @@ class SafetyConfig:
     # at least this charge, and all its other checks pass.
     arm_above_battery: float = 0.5
     preflight_timeout_s: float = 45.0  # checks still failing this long after all are configured
+    # An aircraft whose newest position is older than this (our clock) is not flown on it: it
+    # brakes on its autopilot's own estimate and the reference holds (gcs.flight.stale_watch).
+    # 0: off. Ten times the 95th percentile of sample ages on a loaded machine (46-50 ms).
+    stale_telemetry_s: float = 0.5
 
     @property
     def barrier_m(self) -> float:

@@ -95,8 +95,8 @@ def replay(path: Path, law: str | None = None, gains: dict[str, float] | None = 
     try:
         for tick in read_ticks(path):
             while holds and holds[0][0] <= tick.tau_s:  # applied before the tick, as in flight
-                tau, command = holds.pop(0)
-                getattr(reference, command)(tau)  # hold or resume
+                tau, command, reason = holds.pop(0)
+                getattr(reference, command)(tau, reason)  # hold or resume
             for one in tick.split():
                 _replay_tick(one, agents, mission.yaw_ned_rad, limits, guard, diffs)
             count, last_tau = count + 1, tick.tau_s
@@ -112,16 +112,21 @@ def replay(path: Path, law: str | None = None, gains: dict[str, float] | None = 
     return ReplayResult(flight, law, gains, count, vehicles, truncated, last_tau)
 
 
-def _reference_holds(path: Path) -> list[tuple[float, str]]:
-    """The operator's accepted holds and resumes (`gcs.flight.operator`), by mission time."""
+def _reference_holds(path: Path) -> list[tuple[float, str, str]]:
+    """The reference's holds and resumes by mission time, with their reasons: the operator's
+    accepted ones (`gcs.flight.operator`) and stale telemetry's (`gcs.flight.stale_watch`)."""
     out = []
     with contextlib.suppress(RecordingTruncated):
         for msg in read_messages(path):
             if msg.topic == "/events":
                 e = json.loads(msg.data)
                 d = e.get("data", {})
-                if e["kind"] == "operator" and d.get("accepted") and d.get("command") in ("hold", "resume"):
-                    out.append((float(d["tau_s"]), d["command"]))
+                if d.get("command") not in ("hold", "resume"):
+                    continue
+                if e["kind"] == "operator" and d.get("accepted"):
+                    out.append((float(d["tau_s"]), d["command"], "operator"))
+                elif e["kind"] == "reference":
+                    out.append((float(d["tau_s"]), d["command"], d["reason"]))
     return out
 
 

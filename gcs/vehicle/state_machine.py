@@ -90,6 +90,7 @@ class Vehicle:
         self.cleared_to_arm = True  # the flight's pre-flight gate holds it False until all pass
         self._disarm_sent = False
         self._attitude_sp: tuple[Quat, float] | None = None
+        self.braking = False  # MISSION: velocity zero on the autopilot's estimate, not the setpoint
         self._period_ts1_ns: int | None = None  # the request to answer
         self._last_period_ns: int | None = None  # the latest request seen
         self.pending_period_s: float | None = None  # lockstep: period end this vehicle reported
@@ -144,6 +145,14 @@ class Vehicle:
         """This tick's setpoint in MISSION; the last one is repeated until replaced."""
         q = tuple(float(x) for x in q_wxyz)
         self._attitude_sp = (q, float(thrust))  # type: ignore[assignment]
+        self.braking = False
+
+    def brake(self) -> None:
+        """In MISSION, until the next attitude setpoint: stop and hold still on the autopilot's
+        own estimate (a velocity setpoint of zero in OFFBOARD), for when our view of the
+        aircraft is too old to fly it on (gcs.flight.stale_watch). No mode change, so the next
+        setpoint takes over at once."""
+        self.braking = True
 
     def request_land(self, spot_ned_m: Vec3 | None = None) -> None:
         """Land from any flying phase (and from FAILED while armed); no-op when terminal. A
@@ -484,6 +493,10 @@ class Vehicle:
         if self._attitude_sp is None:
             return [self._hold_start(now_s)]  # no command yet: keep offboard alive safely
         assert self.sysid is not None
+        if self.braking:
+            still = (0.0, 0.0, 0.0)
+            yaw = self.config.start_yaw_ned_rad
+            return [self._enc.set_position_target_local_ned(int(now_s * 1000), self.sysid, None, still, yaw)]
         q, thrust = self._attitude_sp
         return [self._enc.set_attitude_target(int(now_s * 1000), self.sysid, q, thrust)]
 

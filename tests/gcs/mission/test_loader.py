@@ -111,3 +111,12 @@ def test_link_names_a_signing_key_file_relative_to_the_mission(tmp_path):
     assert mission.link.signing_key_file == tmp_path / "fleet.key"
     with pytest.raises(MissionConfigError, match="signing_key_file"):
         load_mission(variant(tmp_path, "[safety]", "[link]\nsigning_key_file = 7\n[safety]"))
+
+
+def test_stale_telemetry_is_a_time_in_seconds_or_0_for_off(tmp_path):
+    assert load_mission("triangle").safety.stale_telemetry_s == 0.5
+    off = variant(tmp_path, "stale_telemetry_s = 0.5", "stale_telemetry_s = 0")
+    assert load_mission(off).safety.stale_telemetry_s == 0.0
+    bad = variant(tmp_path, "stale_telemetry_s = 0.5", "stale_telemetry_s = -0.1")
+    with pytest.raises(MissionConfigError, match=r"stale_telemetry_s.*a time in seconds >= 0 \(0: off\)"):
+        load_mission(bad)

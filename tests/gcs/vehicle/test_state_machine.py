@@ -285,3 +285,26 @@ def test_a_vehicle_waits_for_the_site_another_one_gives():
                          site=SiteReference(adopt_from="a"))  # fmt: skip
     flight.run(200, lambda t: flight.vehicles[1].phase is Phase.FAILED)
     assert "waiting for the mission site (EKF origin of a)" in str(flight.vehicles[1].error)
+
+
+def test_a_braked_vehicle_asks_its_autopilot_for_velocity_zero_until_the_next_attitude_setpoint():
+    from gcs.mavlink.codec import Decoder
+
+    ap = FakeAutopilot(sysid=1)
+    flight = Flight.make([config()], [ap])
+    vehicle = flight.vehicles[0]
+    fly_to_ready(flight)
+    vehicle.start_mission()
+    vehicle.set_attitude_target((1, 0, 0, 0), 0.5)
+    flight.run(5)
+    vehicle.brake()
+    flight.run(5)
+    assert ap.setpoints[-1][1] == "SET_POSITION_TARGET_LOCAL_NED"
+    decoder = Decoder()
+    frames = [f for datagram in flight.sent[0][-5:] for f in decoder.decode(datagram)]
+    sp = [f.msg for f in frames if f.msg_type == "SET_POSITION_TARGET_LOCAL_NED"][-1]
+    assert sp.type_mask & 0b111 == 0b111 and not sp.type_mask & 0b111000  # position ignored, velocity used
+    assert (sp.vx, sp.vy, sp.vz) == (0.0, 0.0, 0.0) and vehicle.phase is Phase.MISSION
+    vehicle.set_attitude_target((1, 0, 0, 0), 0.5)
+    flight.run(2)
+    assert ap.setpoints[-1][1] == "SET_ATTITUDE_TARGET" and not vehicle.braking

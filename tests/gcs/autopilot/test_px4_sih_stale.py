@@ -1,0 +1,110 @@
+"""Telemetry too old to fly on, on real PX4 (gcs.flight.stale_watch; the mock's lockstep twin,
+with and without the stage, is tests/gcs/flight/test_stale_telemetry_flight.py): two PX4 SIH
+instances (l0, l1) fly the generated one-cluster mission in real time, and at mission time
+10 s the ground station stops reading its sockets for 1.5 s while it goes on sending, as it
+did on this machine under load (docs/safety.md). The kernel buffers what PX4 sends; when
+reading resumes the backlog comes in a burst, oldest first. The ground station must brake both
+aircraft on PX4's own estimate (velocity zero in OFFBOARD) while its samples are too old, hold
+the reference, and fly on once they are fresh."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+from typing import Any
+
+import numpy as np
+import pytest
+from px4_flight_kit import fly_recorded_on_px4, generated_mission
+from pymavlink.dialects.v20 import common
+
+from gcs.mavlink.transport import UdpLink
+from gcs.record.reader import read_messages
+from gcs.replay.engine import replay
+
+pytestmark = pytest.mark.timeout(240)
+
+DEAF_AT_S, DEAF_FOR_S = 10.0, 1.5  # mission time, and how long nothing is read
+
+
+class StopsReading:
+    """A progress callback: at mission time `DEAF_AT_S` it stops every vehicle link's socket
+    being read (asyncio's pause_reading) and starts it again `DEAF_FOR_S` later."""
+
+    def __init__(self, links: list[UdpLink]) -> None:
+        self.links = links
+        self.started = False
+
+    def __call__(self, shown: str, t: float, tau: float | None) -> None:
+        if self.started or tau is None or tau < DEAF_AT_S:
+            return
+        self.started = True
+        transports = [link._transport for link in self.links if link._transport is not None]
+        for transport in transports:
+            transport.pause_reading()  # type: ignore[attr-defined]
+        asyncio.get_running_loop().call_later(DEAF_FOR_S, lambda: [tr.resume_reading() for tr in transports])
+
+
+@pytest.fixture(scope="module")
+def flown(px4_sih_dir, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("px4-stale")
+    mission, text = generated_mission(folder, clusters=1, followers=0)
+    links: list[UdpLink] = []
+    opened = UdpLink.open.__func__  # type: ignore[attr-defined]
+
+    async def open_and_keep(cls: type[UdpLink], url: str) -> UdpLink:
+        link = await opened(cls, url)
+        links.append(link)
+        return link
+
+    deaf = StopsReading(links)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(UdpLink, "open", classmethod(open_and_keep))
+        result, summary, path = fly_recorded_on_px4(mission, text, folder, px4_sih_dir, deaf, duration_s=20.0)
+    assert deaf.started and len(links) == len(mission.agent_names)
+    return mission, result, summary, path
+
+
+def test_on_px4_every_aircraft_is_braked_while_its_telemetry_is_stale_and_all_land(flown):
+    mission, result, summary, _ = flown
+    stale = summary["stale_telemetry"]
+    assert set(stale) == set(mission.agent_names), stale
+    for name, figures in stale.items():  # stale from 0.5 s into the 1.5 s to its end: ~50 periods
+        assert figures["periods"] >= 25 and figures["oldest_age_s"] >= 1.0, (name, figures)
+    assert set(result.phases.values()) == {"done"}, result.phases
+
+
+def test_on_px4_the_velocity_zero_setpoints_went_out_and_px4_stopped_on_them(flown):
+    mission, _, _, path = flown
+    events = [(m.log_time_ns, json.loads(m.data)) for m in read_messages(path) if m.topic == "/events"]
+    for name in mission.agent_names:
+        spells = ("stale_telemetry", "fresh_telemetry")
+        spell = [t for t, e in events if e.get("vehicle") == name and e["kind"] in spells]
+        began_ns, ended_ns = spell[0], spell[1]
+        tx = [m for t, m in _decoded(path, name, "tx") if began_ns <= t <= ended_ns]
+        braking = [m for m in tx if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"
+                   and m.type_mask & 0b111 == 0b111 and (m.vx, m.vy, m.vz) == (0.0, 0.0, 0.0)]  # fmt: skip
+        attitude = [m for m in tx if m.get_type() == "SET_ATTITUDE_TARGET"]
+        assert len(braking) >= 20 and len(attitude) <= 1, (name, len(braking), len(attitude))
+        # PX4's own samples (by its clock): its speed when we last heard it before the stall,
+        # and over the last half second of the stall, when it had had a second of our braking
+        rx = [(m.time_boot_ms / 1e3, float(np.linalg.norm((m.vx, m.vy, m.vz))), t)
+              for t, m in _decoded(path, name, "rx") if m.get_type() == "LOCAL_POSITION_NED"]  # fmt: skip
+        before = [(px4_s, v) for px4_s, v, t in rx if t < began_ns]
+        px4_deaf_s, speed_before = before[-1]  # near enough: the last sample read before it
+        late = [v for px4_s, v, _ in rx if px4_deaf_s + 1.0 <= px4_s <= px4_deaf_s + DEAF_FOR_S]
+        assert late and max(late) < max(0.3, 0.3 * speed_before), (name, speed_before, late)
+
+
+def test_on_px4_the_reference_held_while_stale_and_the_flight_replays_exactly(flown):
+    _, _, _, path = flown
+    events = [json.loads(m.data) for m in read_messages(path) if m.topic == "/events"]
+    holds = [(e["data"]["command"], e["data"]["reason"]) for e in events if e["kind"] == "reference"]
+    assert holds[:2] == [("hold", "stale telemetry"), ("resume", "stale telemetry")], holds
+    assert replay(path).largest == 0.0
+
+
+def _decoded(path, name: str, direction: str) -> list[tuple[int, Any]]:  # type: ignore[no-untyped-def]
+    parser = common.MAVLink(None)
+    return [(m.log_time_ns, parser.parse_char(m.data)) for m in read_messages(path)
+            if m.topic == f"/mavlink/{name}/{direction}"]  # fmt: skip

@@ -1,7 +1,7 @@
 """Telemetry too old to fly on, on real PX4 (gcs.flight.stale_watch; the mock's lockstep twin,
 with and without the stage, is tests/gcs/flight/test_stale_telemetry_flight.py): two PX4 SIH
 instances (l0, l1) fly the generated one-cluster mission in real time, and at mission time
-10 s the ground station stops reading its sockets for 1.5 s while it goes on sending, as it
+10 s the ground station stops reading its sockets for 2.5 s while it goes on sending, as it
 did on this machine under load (docs/safety.md). The kernel buffers what PX4 sends; when
 reading resumes the backlog comes in a burst, oldest first. The ground station must brake both
 aircraft on PX4's own estimate (velocity zero in OFFBOARD) while its samples are too old, hold
@@ -24,7 +24,9 @@ from gcs.replay.engine import replay
 
 pytestmark = pytest.mark.timeout(240)
 
-DEAF_AT_S, DEAF_FOR_S = 10.0, 1.5  # mission time, and how long nothing is read
+# Mission time, and how long nothing is read: under the 3 s after which a silent link is lost,
+# and long enough for PX4 to stop (from 0.5-1.1 m/s it took 1-1.5 s after the first braked period)
+DEAF_AT_S, DEAF_FOR_S = 10.0, 2.5
 
 
 class StopsReading:
@@ -69,8 +71,8 @@ def test_on_px4_every_aircraft_is_braked_while_its_telemetry_is_stale_and_all_la
     mission, result, summary, _ = flown
     stale = summary["stale_telemetry"]
     assert set(stale) == set(mission.agent_names), stale
-    for name, figures in stale.items():  # stale from 0.5 s into the 1.5 s to its end: ~50 periods
-        assert figures["periods"] >= 25 and figures["oldest_age_s"] >= 1.0, (name, figures)
+    for name, figures in stale.items():  # stale from 0.5 s into the 2.5 s to its end: ~100 periods
+        assert figures["periods"] >= 75 and figures["oldest_age_s"] >= 2.0, (name, figures)
     assert set(result.phases.values()) == {"done"}, result.phases
 
 
@@ -86,14 +88,19 @@ def test_on_px4_the_velocity_zero_setpoints_went_out_and_px4_stopped_on_them(flo
                    and m.type_mask & 0b111 == 0b111 and (m.vx, m.vy, m.vz) == (0.0, 0.0, 0.0)]  # fmt: skip
         attitude = [m for m in tx if m.get_type() == "SET_ATTITUDE_TARGET"]
         assert len(braking) >= 20 and len(attitude) <= 1, (name, len(braking), len(attitude))
-        # PX4's own samples (by its clock): its speed when we last heard it before the stall,
-        # and over the last half second of the stall, when it had had a second of our braking
+        # PX4's own samples (by its clock): the fastest it flew in the stall's first second (the
+        # law flies on frozen samples for its first 0.5 s, and PX4 answers braking ~0.2 s later),
+        # then it comes to a stop, and on its own velocity hold drifts, slowly
         rx = [(m.time_boot_ms / 1e3, float(np.linalg.norm((m.vx, m.vy, m.vz))), t)
               for t, m in _decoded(path, name, "rx") if m.get_type() == "LOCAL_POSITION_NED"]  # fmt: skip
-        before = [(px4_s, v) for px4_s, v, t in rx if t < began_ns]
-        px4_deaf_s, speed_before = before[-1]  # near enough: the last sample read before it
-        late = [v for px4_s, v, _ in rx if px4_deaf_s + 1.0 <= px4_s <= px4_deaf_s + DEAF_FOR_S]
-        assert late and max(late) < max(0.3, 0.3 * speed_before), (name, speed_before, late)
+        deaf_s = [px4_s for px4_s, _, t in rx if t < began_ns][-1]  # the last sample read before it
+        early = [v for px4_s, v, _ in rx if deaf_s <= px4_s <= deaf_s + 1.0]
+        braked = [v for px4_s, v, _ in rx if deaf_s + 1.0 <= px4_s <= deaf_s + DEAF_FOR_S]
+        late = [v for px4_s, v, _ in rx if deaf_s + 1.5 <= px4_s <= deaf_s + DEAF_FOR_S]
+        assert early and braked and late, (name, len(early), len(braked), len(late))
+        # measured (2026-12-17): peak 1.32 and 1.31 m/s, stopped at 0.050 and 0.057 m/s, drifting
+        # at up to 0.281 and 0.279 m/s in the last second
+        assert min(braked) < 0.15 and max(late) < 0.5 * max(early), (name, max(early), min(braked), late)
 
 
 def test_on_px4_the_reference_held_while_stale_and_the_flight_replays_exactly(flown):

@@ -135,6 +135,16 @@ class UdpLink:
             return
         self._transport.sendto(data, self._peer)
 
+    def pause_reading(self) -> None:
+        """Stop reading the socket: the kernel buffers what comes, as far as its buffer goes, and
+        it is read, oldest first, after `resume_reading` (tests: a stalled ground station)."""
+        if self._transport is not None:
+            self._transport.pause_reading()  # type: ignore[attr-defined]
+
+    def resume_reading(self) -> None:
+        if self._transport is not None:
+            self._transport.resume_reading()  # type: ignore[attr-defined]
+
     def close(self) -> None:
         if self._transport is not None:
             self._transport.close()

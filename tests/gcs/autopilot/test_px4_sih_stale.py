@@ -31,7 +31,7 @@ DEAF_AT_S, DEAF_FOR_S = 10.0, 2.5
 
 class StopsReading:
     """A progress callback: at mission time `DEAF_AT_S` it stops every vehicle link's socket
-    being read (asyncio's pause_reading) and starts it again `DEAF_FOR_S` later."""
+    being read (`UdpLink.pause_reading`) and starts it again `DEAF_FOR_S` later."""
 
     def __init__(self, links: list[UdpLink]) -> None:
         self.links = links
@@ -41,10 +41,9 @@ class StopsReading:
         if self.started or tau is None or tau < DEAF_AT_S:
             return
         self.started = True
-        transports = [link._transport for link in self.links if link._transport is not None]
-        for transport in transports:
-            transport.pause_reading()  # type: ignore[attr-defined]
-        asyncio.get_running_loop().call_later(DEAF_FOR_S, lambda: [tr.resume_reading() for tr in transports])
+        for link in self.links:
+            link.pause_reading()
+        asyncio.get_running_loop().call_later(DEAF_FOR_S, lambda: [link.resume_reading() for link in self.links])
 
 
 @pytest.fixture(scope="module")

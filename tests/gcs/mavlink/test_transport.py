@@ -182,3 +182,27 @@ async def _refused_datagram_keeps_the_peer():
         channel.close()
         for link in (vehicle, stranger):
             link.close()
+
+
+
+def test_a_paused_link_reads_nothing_until_resumed_then_all_of_it_in_order():
+    asyncio.run(_paused_then_resumed())
+
+
+async def _paused_then_resumed():
+    server = await UdpLink.open("udpin://127.0.0.1:0")
+    client = await UdpLink.open(f"udpout://127.0.0.1:{server.local_address[1]}")
+    try:
+        got: list[bytes] = []
+        server.set_receiver(got.append)
+        server.pause_reading()
+        for i in range(100):
+            client.send(b"%d" % i)
+        await asyncio.sleep(0.05)
+        assert got == []  # paused: the kernel holds them
+        server.resume_reading()
+        await _wait_for(lambda: len(got) == 100)
+        assert got == [b"%d" % i for i in range(100)]
+    finally:
+        server.close()
+        client.close()

@@ -310,11 +310,13 @@ class FlightLoop:
                 return Ack(text, False, "no mission flying", t, tau)
             reference = self.agents[self.mission.exogenous.name].reference
             if command is Command.HOLD:
-                detail = "already held" if reference.held else "reference held"
+                detail = "already held" if reference.held_for("operator") else "reference held"
                 reference.hold(tau)
             else:
-                detail = "reference resumed" if reference.held else "not held"
+                detail = "reference resumed" if reference.held_for("operator") else "not held"
                 reference.resume(tau)
+                if reference.held:  # by another reason: the operator's resume does not end it
+                    detail += f" by the operator; still held: {STALE_HOLD}"
             return Ack(text, True, detail, t, tau)
         if command is Command.LAND:
             if s.landing:

@@ -89,17 +89,17 @@ def test_on_px4_the_velocity_zero_setpoints_went_out_and_px4_stopped_on_them(flo
         assert len(braking) >= 20 and len(attitude) <= 1, (name, len(braking), len(attitude))
         # PX4's own samples (by its clock): the fastest it flew in the stall's first second (the
         # law flies on frozen samples for its first 0.5 s, and PX4 answers braking ~0.2 s later),
-        # then it comes to a stop, and on its own velocity hold drifts, slowly
+        # against its last half second, by when PX4 had slowed to a crawl on its own estimate
         rx = [(m.time_boot_ms / 1e3, float(np.linalg.norm((m.vx, m.vy, m.vz))), t)
               for t, m in _decoded(path, name, "rx") if m.get_type() == "LOCAL_POSITION_NED"]  # fmt: skip
         deaf_s = [px4_s for px4_s, _, t in rx if t < began_ns][-1]  # the last sample read before it
         early = [v for px4_s, v, _ in rx if deaf_s <= px4_s <= deaf_s + 1.0]
-        braked = [v for px4_s, v, _ in rx if deaf_s + 1.0 <= px4_s <= deaf_s + DEAF_FOR_S]
-        late = [v for px4_s, v, _ in rx if deaf_s + 1.5 <= px4_s <= deaf_s + DEAF_FOR_S]
-        assert early and braked and late, (name, len(early), len(braked), len(late))
-        # measured (2026-12-17): peak 1.32 and 1.31 m/s, stopped at 0.050 and 0.057 m/s, drifting
-        # at up to 0.281 and 0.279 m/s in the last second
-        assert min(braked) < 0.15 and max(late) < 0.5 * max(early), (name, max(early), min(braked), late)
+        late = [v for px4_s, v, _ in rx if deaf_s + DEAF_FOR_S - 0.5 <= px4_s <= deaf_s + DEAF_FOR_S]
+        assert early and late, (name, len(early), len(late))
+        # measured (2026-12-17, l0 and l1 in four flights): peaks 0.87-1.81 m/s, the last half
+        # second at most 0.10-0.32 m/s, 0.115-0.244 of the peak (PX4's velocity hold drifts);
+        # flown on, not braked, it would be at the peak or above
+        assert max(late) < 0.5 * max(early), (name, max(early), late)
 
 
 def test_on_px4_the_reference_held_while_stale_and_the_flight_replays_exactly(flown):

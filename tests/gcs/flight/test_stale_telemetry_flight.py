@@ -27,14 +27,14 @@ MISSION = load_mission("triangle")
 OUTAGE_S = (25.0, 26.5)
 
 
-def _fly(stale_telemetry_s, recorder=None):
+def _fly(stale_telemetry_s, recorder=None, operator_at_s=()):
     mission = dataclasses.replace(
         MISSION, safety=dataclasses.replace(MISSION.safety, stale_telemetry_s=stale_telemetry_s)
     )
     link = LinkImpairment(ImpairmentConfig(outages_s=(OUTAGE_S,)), "down")
     opts = FlyOptions(
         mission, duration_s=25.0, api_base_port=free_port_run(11), fleet_base_port=free_port_run(11),
-        gcs_link=False, ideal_mock=True, link_impairment=link, recorder=recorder,
+        gcs_link=False, ideal_mock=True, link_impairment=link, recorder=recorder, operator_at_s=operator_at_s,
     )  # fmt: skip
     result = asyncio.run(fly(opts))
     return result, flight_summary(mission, result, None, "ideal-mock")
@@ -46,7 +46,8 @@ def braked(tmp_path_factory):
     meta = {"mission": MISSION.name, "law": "finite-time", "clock": "lockstep", "command_line": "tests"}
     recorder = FlightRecorder(path, meta, {"mission.toml": Path(MISSION.source).read_text()})
     try:
-        result, summary = _fly(MISSION.safety.stale_telemetry_s, recorder)
+        # an operator's resume in the spell (τ 8.6-9.6 s) must not end the stale hold
+        result, summary = _fly(MISSION.safety.stale_telemetry_s, recorder, ((9.0, "resume"),))
     finally:
         recorder.close()
     return result, summary, path
@@ -90,6 +91,8 @@ def test_the_spells_and_the_reference_hold_are_recorded_and_the_flight_replays_e
     assert kinds.count("stale_telemetry") == kinds.count("fresh_telemetry") == len(MISSION.agent_names)
     holds = [(e["data"]["command"], e["data"]["reason"]) for e in events if e["kind"] == "reference"]
     assert holds == [("hold", "stale telemetry"), ("resume", "stale telemetry")]
+    ops = [e["detail"] for e in events if e["kind"] == "operator"]
+    assert ops == ["resume: not held by the operator; still held: stale telemetry"]
     taus = [e["data"]["tau_s"] for e in events if e["kind"] == "reference"]
     start = result.mission_start_s
     assert OUTAGE_S[0] - start + 0.45 < taus[0] < taus[1] <= OUTAGE_S[1] - start + 0.05

@@ -96,7 +96,7 @@ def test_on_px4_the_velocity_zero_setpoints_went_out_and_px4_stopped_on_them(flo
         early = [v for px4_s, v, _ in rx if deaf_s <= px4_s <= deaf_s + 1.0]
         late = [v for px4_s, v, _ in rx if deaf_s + DEAF_FOR_S - 0.5 <= px4_s <= deaf_s + DEAF_FOR_S]
         assert early and late, (name, len(early), len(late))
-        # measured (2026-12-17, l0 and l1 in four flights): peaks 0.87-1.81 m/s, the last half
+        # measured (2026-12-17, l0 and l1 in three flights): peaks 0.87-1.81 m/s, the last half
         # second at most 0.10-0.32 m/s, 0.115-0.244 of the peak (PX4's velocity hold drifts);
         # flown on, not braked, it would be at the peak or above
         assert max(late) < 0.5 * max(early), (name, max(early), late)

@@ -43,7 +43,11 @@ class StopsReading:
         self.started = True
         for link in self.links:
             link.pause_reading()
-        asyncio.get_running_loop().call_later(DEAF_FOR_S, lambda: [link.resume_reading() for link in self.links])
+        asyncio.get_running_loop().call_later(DEAF_FOR_S, self._resume)
+
+    def _resume(self) -> None:
+        for link in self.links:
+            link.resume_reading()
 
 
 @pytest.fixture(scope="module")

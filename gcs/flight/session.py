@@ -218,6 +218,7 @@ def summary_table(mission: str, summaries: dict[str, dict[str, Any]]) -> Table:
         "follower ticks saturated", *(str(s["saturated_follower_ticks"]) for s in summaries.values())
     )
     table.add_row("separation guard: ticks changed", *(_guard(s) for s in summaries.values()))
+    table.add_row("stale telemetry: periods braked", *(_stale(s) for s in summaries.values()))
     table.add_row("MAVLink signing: frames dropped", *(_signing(s) for s in summaries.values()))
     closest = (_closest(s.get("closest_pair")) for s in summaries.values())
     table.add_row("closest pair, whole flight", *closest)
@@ -249,6 +250,18 @@ TIMING_ROWS = (
     ("telemetry → setpoint p99", "worst agent", lambda t: _ms(t["latency_p99_ms"])),
     ("CPU per control period, per process", "median agent", lambda t: _ms(t["cpu_ms_per_period"])),
 )
+
+
+def _stale(summary: dict[str, Any]) -> str:
+    """Periods braked on stale telemetry (gcs.flight.stale_watch), all aircraft, and the worst."""
+    spells = summary.get("stale_telemetry")
+    if spells is None:
+        return "off"
+    if not spells:
+        return "0"
+    worst = max(spells, key=lambda n: spells[n]["periods"])
+    total = sum(s["periods"] for s in spells.values())
+    return f"{total} ({len(spells)} aircraft; {worst}: {spells[worst]['longest_s']:.2f} s)"
 
 
 def _slowest_clock(summary: dict[str, Any]) -> str | None:

@@ -16,3 +16,16 @@ def test_the_table_shows_each_vehicles_link_and_telemetry_counts():
     row = next(line for line in console.export_text().splitlines() if "l0:" in line)
     assert "sent / received / lost / reordered / duplicated / stale" in row
     assert "12 / 34 / 1 / 2 / 3 / 4" in row
+
+
+def test_the_table_says_how_long_stale_telemetry_braked_whom():
+    base = {"real_time_factor": 2.0, "saturated_follower_ticks": 0, "phases": {}, "messages": {}}
+    spells = {"l0": {"periods": 50, "spells": 1, "longest_s": 1.0, "oldest_age_s": 1.5},
+              "f1": {"periods": 7, "spells": 2, "longest_s": 0.08, "oldest_age_s": 0.6}}  # fmt: skip
+    cells = {}
+    for key, value in (("braked", spells), ("none", {}), ("off", None)):
+        console = Console(width=200, record=True)
+        console.print(_table("triangle", {"finite-time": {**base, "stale_telemetry": value}}))
+        cells[key] = next(line for line in console.export_text().splitlines() if "stale telemetry" in line)
+    assert "57 (2 aircraft; l0: 1.00 s)" in cells["braked"]
+    assert cells["none"].rstrip(" │").endswith("0") and cells["off"].rstrip(" │").endswith("off")

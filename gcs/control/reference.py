@@ -63,6 +63,9 @@ def tracking_input(
     )
 
 
+OPERATOR_HOLD = "operator"  # `gcs ctl hold`'s reason (gcs.flight.operator)
+
+
 class HoldableReference:
     """The reference with holds: held at mission time τ, it stays at p_d of that instant with
     ṗ_d = p̈_d = 0, so l0, and the formation with it, holds still; resumed, it goes on from there
@@ -86,14 +89,14 @@ class HoldableReference:
     def held_for(self, reason: str) -> bool:
         return reason in self._reasons
 
-    def hold(self, tau_s: float, reason: str = "operator") -> None:
+    def hold(self, tau_s: float, reason: str = OPERATOR_HOLD) -> None:
         self._reasons.add(reason)
         if self._held is None:
             at = self._curve.at(tau_s - self._paused_s)
             self._held_since_tau_s = tau_s
             self._held = ReferenceSample(at.pos_m, np.zeros(3), np.zeros(3))
 
-    def resume(self, tau_s: float, reason: str = "operator") -> None:
+    def resume(self, tau_s: float, reason: str = OPERATOR_HOLD) -> None:
         self._reasons.discard(reason)
         if self._held is not None and not self._reasons:
             assert self._held_since_tau_s is not None

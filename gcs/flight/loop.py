@@ -18,6 +18,7 @@ import numpy as np
 
 from gcs.agents.kinematics import MissionFrame
 from gcs.control.hierarchy import Hierarchy
+from gcs.control.reference import OPERATOR_HOLD
 from gcs.control.setpoint import thrust_limits
 from gcs.flight.battery_watch import BatteryWatch
 from gcs.flight.discovery import DiscoveryWatch
@@ -310,10 +311,10 @@ class FlightLoop:
                 return Ack(text, False, "no mission flying", t, tau)
             reference = self.agents[self.mission.exogenous.name].reference
             if command is Command.HOLD:
-                detail = "already held" if reference.held_for("operator") else "reference held"
+                detail = "already held" if reference.held_for(OPERATOR_HOLD) else "reference held"
                 reference.hold(tau)
             else:
-                detail = "reference resumed" if reference.held_for("operator") else "not held"
+                detail = "reference resumed" if reference.held_for(OPERATOR_HOLD) else "not held"
                 reference.resume(tau)
                 if reference.held:  # by another reason: the operator's resume does not end it
                     detail += f" by the operator; still held: {STALE_HOLD}"

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import tomllib
 from pathlib import Path
 
@@ -246,7 +245,7 @@ def _safety(t: Table) -> SafetyConfig:
         preflight_timeout_s=t.number("preflight_timeout_s", d.preflight_timeout_s, positive=True),
         stale_telemetry_s=t.number("stale_telemetry_s", d.stale_telemetry_s),
     )
-    if not 0.0 <= safety.stale_telemetry_s < math.inf:
+    if safety.stale_telemetry_s < 0:  # `number` has already refused what is not finite
         raise t.error("stale_telemetry_s", "a time in seconds >= 0 (0: off)", safety.stale_telemetry_s)
     return safety
 

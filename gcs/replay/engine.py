@@ -20,6 +20,7 @@ import numpy as np
 from flightmath.thrust_attitude import ThrustLimits
 from gcs.agents.controllers import agent_commands, build_agents
 from gcs.control.hierarchy import build_hierarchy
+from gcs.control.reference import OPERATOR_HOLD
 from gcs.control.separation import GuardParams
 from gcs.control.setpoint import attitude_setpoint, thrust_limits
 from gcs.flight.fence_watch import mission_fence
@@ -124,7 +125,7 @@ def _reference_holds(path: Path) -> list[tuple[float, str, str]]:
                 if d.get("command") not in ("hold", "resume"):
                     continue
                 if e["kind"] == "operator" and d.get("accepted"):
-                    out.append((float(d["tau_s"]), d["command"], "operator"))
+                    out.append((float(d["tau_s"]), d["command"], OPERATOR_HOLD))
                 elif e["kind"] == "reference":
                     out.append((float(d["tau_s"]), d["command"], d["reason"]))
     return out

@@ -195,7 +195,10 @@ class Px4SihFleet:
         params: Mapping[str, Mapping[str, float]] | None = None,
     ) -> None:  # fmt: skip
         self.px4_dir, self.plan, self.world, self.vehicle = px4_dir, tuple(plan), world, vehicle
-        self.work_dir, self.api_base_port, self.fleet_base_port = work_dir, api_base_port, fleet_base_port
+        # absolute: PX4 is started in its folder and also told it (-w), so a relative path
+        # ("logs/…", `gcs fly`'s default) would be taken from inside itself and not exist
+        self.work_dir = Path(work_dir).resolve()
+        self.api_base_port, self.fleet_base_port = api_base_port, fleet_base_port
         self.qgc_link, self.gcs_base_port, self.start_timeout_s = qgc_link, gcs_base_port, start_timeout_s
         self.truth_ports = truth_ports  # (PX4's base, ours): SIH ground truth of instance i on + i
         if positioning == "mocap" and truth_ports is None:

@@ -57,3 +57,13 @@ def test_parameters_for_an_aircraft_not_in_the_mission_are_refused_naming_it(tmp
     with pytest.raises(ValueError, match="PX4 parameters for aircraft not in the mission: l9"):
         Px4SihFleet(tmp_path, flight_plan(mission), None, mission.vehicle, tmp_path, 24540, 24580, False,  # type: ignore[arg-type]
                     params={"l1": {"SIM_BAT_DRAIN": 40.0}, "l9": {"SIM_BAT_DRAIN": 40.0}})  # fmt: skip
+
+
+def test_a_relative_work_folder_is_made_absolute_as_px4_is_started_inside_it(tmp_path, monkeypatch):
+    # `gcs fly --autopilot px4-sih` keeps PX4's folders under "logs/…": PX4, started in its
+    # folder and told it again with -w, failed to create "logs/…/l0" from inside it (2026-12-17)
+    monkeypatch.chdir(tmp_path)
+    mission = load_mission("triangle")
+    fleet = Px4SihFleet(tmp_path, flight_plan(mission), None, mission.vehicle, Path("logs/f"), 24540,  # type: ignore[arg-type]
+                        24580, False)  # fmt: skip
+    assert fleet.work_dir == tmp_path / "logs" / "f"

@@ -41,6 +41,7 @@ class StaleTelemetryWatch:
         self.stale_after_s = stale_after_s
         self._since: dict[str, float] = {}  # the stale now: since when (our clock, s)
         self._spells: dict[str, _Spells] = {}
+        self._last_s = 0.0  # the latest check: a spell still open at the end lasted until then
 
     @property
     def stale(self) -> tuple[str, ...]:
@@ -50,6 +51,7 @@ class StaleTelemetryWatch:
         """`ages_s`: the age of each flying aircraft's newest position at `t_s`. An aircraft
         that is no longer flying (landing, lost) ends its spell too."""
         change = StaleChange()
+        self._last_s = t_s
         for name, age in ages_s.items():
             if age > self.stale_after_s:
                 spells = self._spells.setdefault(name, _Spells())
@@ -67,9 +69,12 @@ class StaleTelemetryWatch:
         return change
 
     def summary(self) -> dict[str, dict[str, float | int]]:
-        """Per aircraft that was ever stale: periods braked, spells, the longest, the oldest sample."""
+        """Per aircraft that was ever stale: periods braked, spells, the longest (one still open
+        counted to the latest check), the oldest sample."""
+        longest = {n: max(s.longest_s, self._last_s - self._since.get(n, self._last_s))
+                   for n, s in self._spells.items()}  # fmt: skip
         return {
-            n: {"periods": s.periods, "spells": s.spells, "longest_s": round(s.longest_s, 3),
+            n: {"periods": s.periods, "spells": s.spells, "longest_s": round(longest[n], 3),
                 "oldest_age_s": round(s.oldest_age_s, 3)}
             for n, s in self._spells.items()
         }  # fmt: skip

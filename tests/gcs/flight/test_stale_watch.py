@@ -34,3 +34,11 @@ def test_a_second_spell_is_counted_and_the_longest_kept():
 def test_a_bound_that_is_not_a_positive_time_is_refused(bound):
     with pytest.raises(ValueError, match="stale_after_s"):
         StaleTelemetryWatch(bound)
+
+
+def test_a_spell_still_open_at_the_end_counts_to_the_latest_check():
+    # the 11 PX4 SIH aircraft lost while braked showed a longest spell of 0.00 s (2026-12-17)
+    watch = StaleTelemetryWatch(0.5)
+    watch.check(1.0, {"l3": 0.6})
+    watch.check(2.5, {"l3": 2.1})
+    assert watch.summary()["l3"]["longest_s"] == 1.5

@@ -97,6 +97,10 @@ class MavlinkChannel:
         for raw in frames:
             self.send(raw)
 
+    @property
+    def frames_received(self) -> int:
+        return self._received
+
     def counters(self) -> LinkCounters:
         by_sysid: dict[int, SequenceCounts] = {}
         for (sysid, _compid), seq in self._sequences.items():

@@ -168,6 +168,12 @@ class RealtimeDriver(_Driver):
     period still starts no earlier than half a period after the last (a burst cannot tick
     twice) and no later than `slack` of a period after it was due (a lost frame costs a
     bounded wait); with nobody streaming, periods follow the clock alone.
+
+    A period never starts before the event loop has read what the sockets hold: a loop behind
+    its schedule would otherwise start every period at once, never await, and so never read
+    (measured: the 11-aircraft triangle on PX4 SIH, its mission periods costing 25-35 ms on two
+    cores beside 11 PX4s, read no frame for 3 s and lost every link). Reading a backlog takes
+    at most one period of the clock, so a flood cannot stop the loop.
     """
 
     def __init__(
@@ -198,14 +204,12 @@ class RealtimeDriver(_Driver):
         if self._follow and self._next_s is not None:
             return await self._next_on_telemetry()
         now = self.clock.now_s()
-        if self._next_s is None:
-            self._next_s = now
-        elif now < self._next_s:
+        if self._next_s is not None and now < self._next_s:
             await asyncio.sleep(self._next_s - now)
         else:
-            behind = now - self._next_s
-            if behind > self.period_s:  # overrun: skip missed periods rather than burst
-                self._next_s = now
+            await self._read_the_sockets()
+            if self._next_s is None or now - self._next_s > self.period_s:
+                self._next_s = now  # the first period, or an overrun: skip, rather than burst
         self._next_s += self.period_s
         self._note_positions()
         return self.clock.now_s()
@@ -215,6 +219,8 @@ class RealtimeDriver(_Driver):
         due = self._next_s
         earliest = due - self.period_s / 2
         latest = due + self.slack * self.period_s if self._streaming else due
+        if self.clock.now_s() >= latest:
+            await self._read_the_sockets()
         while True:
             now = self.clock.now_s()
             arrived = bool(self._streaming) and self._positions >= len(self._streaming) and self._all_new()
@@ -227,6 +233,22 @@ class RealtimeDriver(_Driver):
         self._next_s = max(now, due - self.period_s / 2) + self.period_s
         self._note_positions()
         return now
+
+    async def _read_the_sockets(self) -> None:
+        """Turns of the event loop until one brings no frame (or a period has gone by)."""
+        until_s = self.clock.now_s() + self.period_s
+        before = self._frames_received()
+        # A turn's reads run after this task resumes in it: each count is the turn before's.
+        await asyncio.sleep(0)
+        while self.clock.now_s() < until_s:
+            await asyncio.sleep(0)
+            now = self._frames_received()
+            if now == before:
+                return
+            before = now
+
+    def _frames_received(self) -> int:
+        return sum(link.channel.frames_received for link in self.links)
 
     def _position_stamp(self, i: int) -> float | None:
         return self.links[i].vehicle.telemetry.pos_time_s

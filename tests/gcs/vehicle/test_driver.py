@@ -109,3 +109,81 @@ def test_a_telemetry_paced_period_starts_when_every_position_has_arrived():
         assert loop.time() - t0 == pytest.approx(0.025)
 
     run_on_virtual_time(main())
+
+
+def _udp_vehicle(clock):  # type: ignore[no-untyped-def]
+    """A vehicle on a real loopback UDP link and the autopilot's socket talking to it."""
+    import dataclasses
+    import socket
+
+    from gcs.mavlink.channel import MavlinkChannel
+    from gcs.mavlink.transport import UdpLink
+    from gcs.vehicle.driver import VehicleLink
+    from gcs.vehicle.state_machine import Vehicle
+
+    async def open_():
+        udp = await UdpLink.open("udpin://127.0.0.1:0")
+        vehicle = Vehicle(dataclasses.replace(config("v0", 1), lockstep=False), clock)
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sock.connect(udp.local_address)
+        return VehicleLink(vehicle, MavlinkChannel(udp, clock)), sock
+
+    return open_()
+
+
+@pytest.mark.parametrize("follow_telemetry", [False, True])
+def test_a_loop_behind_its_periods_still_reads_every_frame_before_each_period(follow_telemetry):
+    """Each period's work costs 1.5 periods (virtual time burnt by the test): the driver is always
+    behind, yet every frame the autopilot sent before a period starts has been read by then."""
+    from gcs.vehicle.driver import RealtimeDriver
+
+    async def main():
+        clock = LoopClock()
+        link, sock = await _udp_vehicle(clock)
+        autopilot = FakeAutopilot(sysid=1)
+        driver = RealtimeDriver([link], clock, rate_hz=50.0, follow_telemetry=follow_telemetry)
+        loop = asyncio.get_running_loop()
+        sent = 0
+        for _ in range(30):
+            for raw in autopilot.period(DT_S)[:-1]:
+                sock.send(raw)
+                sent += 1
+            t_s = await driver.next_period()
+            assert link.channel.frames_received == sent
+            loop.virtual_s += 1.5 * driver.period_s  # the period's work  # type: ignore[attr-defined]
+            driver.finish_period(t_s)
+        sock.close()
+        link.close()
+
+    run_on_virtual_time(main())
+
+
+def test_reading_a_flood_takes_at_most_one_period():
+    """A socket that never runs dry (each read costs 0.1 ms and brings another datagram) keeps
+    the period from starting for one period of the clock, not for ever."""
+    from gcs.vehicle.driver import RealtimeDriver
+
+    async def main():
+        clock = LoopClock()
+        link, sock = await _udp_vehicle(clock)
+        heartbeat = FakeAutopilot(sysid=1).period(1.0)[0]
+        driver = RealtimeDriver([link], clock, rate_hz=50.0)
+        loop = asyncio.get_running_loop()
+        await driver.next_period()
+        driver.finish_period(0.0)
+
+        def flood() -> None:
+            sock.send(heartbeat)
+            loop.virtual_s += 1e-4  # type: ignore[attr-defined]
+            loop.call_soon(flood)
+
+        flood()
+        loop.virtual_s += 3 * driver.period_s  # type: ignore[attr-defined]
+        t0 = loop.time()
+        await driver.next_period()
+        assert driver.period_s <= loop.time() - t0 <= driver.period_s + 1e-3
+        assert link.channel.frames_received > 150
+        sock.close()
+        link.close()
+
+    run_on_virtual_time(main())

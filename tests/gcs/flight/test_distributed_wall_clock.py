@@ -43,3 +43,33 @@ def test_a_router_restarted_within_the_silent_bound_loses_nobody(tmp_path: Path)
     # were last heard, carried at their velocity; in the l0/l1 crossing that is not enough
     # (measured 0.275 and 0.545 m, docs/deployment.md).
     assert replay(record).largest == 0.0
+
+
+def test_a_router_down_past_the_silent_bound_lands_whoever_steers_by_a_silent_peer(tmp_path: Path):
+    """The router down 5 s from mission time 1.5 s of an 8 s mission, longer than [link]
+    lost_after_s (3 s): l1 (which tracks l0) and f1_1 (which follows l1) hear nobody, fly on their
+    last states for that bound, then land; l0, which needs no one, flies its mission to the end.
+    Everyone lands, the supervisor gets its verdict once the router is back, the record replays."""
+    mission_path = tmp_path / "three.toml"
+    mission_path.write_text(generate_mission_toml(1, 1))
+    mission = load_mission(str(mission_path))
+    record, summary = tmp_path / "outage.mcap", tmp_path / "outage.json"
+    settings = FlySettings(
+        lockstep=False, duration_s=8.0, record=record, summary_json=summary,
+        api_base_port=free_port_run(3), fleet_base_port=free_port_run(3), qgc_link=False,
+    )  # fmt: skip
+    router = f"tcp/127.0.0.1:{free_tcp_port()}"
+    run_distributed(Console(), mission, str(mission_path), settings, router, router_outage=(1.5, 5.0))
+    s = json.loads(summary.read_text())
+    assert s["phases"] == {"l0": "done", "l1": "done", "f1_1": "done"}
+    events = [json.loads(m.data) for m in read_messages(record) if m.topic == "/events"]
+    start = next(e["t_s"] for e in events if e["kind"] == "mission_start")
+    silent = {e["vehicle"]: e["t_s"] - start for e in events if "silent on the bus" in e["detail"]}
+    assert set(silent) == {"l1", "f1_1"}, events
+    bound = mission.link.lost_after_s
+    assert all(1.5 + bound - 0.5 <= tau <= 1.5 + bound + 1.0 for tau in silent.values()), silent
+    lands = [e for e in events if e["kind"] == "land" and e["vehicle"] in (None, "l0")]
+    assert any(e["t_s"] - start >= 8.0 - 0.1 for e in lands), events  # l0 flew to the end
+    # Not asserted, as above: the separation (l1 landing where it was while l0 flew on came
+    # 0.287 m from it in the first run, 2026-12-17).
+    assert replay(record).largest == 0.0

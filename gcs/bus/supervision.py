@@ -72,6 +72,8 @@ class AgentStatus:
     guard_ticks: int = 0  # ticks its separation guard changed its command
     phase_since_s: float | None = None  # when `phase` began, on the agent's flight clock
     gate_since_s: float | None = None  # when `gate` took its value
+    formation_error_m: float | None = None  # a cluster leader's, at its latest tick (gcs.flight.live_error)
+    velocity_error_m_s: float | None = None  # a follower's, against its cluster leader
 
     def encode(self) -> bytes:
         return json.dumps(asdict(self)).encode()

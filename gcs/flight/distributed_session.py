@@ -121,18 +121,27 @@ async def _flight(
 def fleet_table(stage: str, statuses: dict[str, AgentStatus], names: tuple[str, ...]) -> Table:
     """The supervisor's live view: one row per aircraft, as its agent last reported."""
     table = Table(title=f"distributed flight: {stage}", title_justify="left")
-    for column in ("aircraft", "phase", "pre-flight", "mission τ", "link", "guard ticks", "agent"):
+    for column in ("aircraft", "phase", "pre-flight", "mission τ", "link", "error", "guard ticks", "agent"):
         table.add_column(column, justify="left" if column in ("aircraft", "phase", "agent") else "right")
     for name in names:
         s = statuses.get(name)
         if s is None:
-            table.add_row(name, "[dim]not heard[/dim]", "", "", "", "", "")
+            table.add_row(name, "[dim]not heard[/dim]", "", "", "", "", "", "")
             continue
         tau = "" if s.mission_start_s is None else f"{s.t_s - s.mission_start_s:.1f} s"
         link = "" if s.link_quality is None else f"{s.link_quality:.0%}"
         phase = f"[red]{s.phase}[/red]" if s.phase in ("failed", "lost", "unseen") else s.phase
-        table.add_row(name, phase, s.gate, tau, link, str(s.guard_ticks), f"{s.pid}@{s.host}")
+        table.add_row(name, phase, s.gate, tau, link, _error(s), str(s.guard_ticks), f"{s.pid}@{s.host}")
     return table
+
+
+def _error(s: AgentStatus) -> str:
+    """A leader's formation error (m), a follower's velocity error (m/s): what its objectives judge."""
+    if s.formation_error_m is not None:
+        return f"{s.formation_error_m:.2f} m"
+    if s.velocity_error_m_s is not None:
+        return f"{s.velocity_error_m_s:.2f} m/s"
+    return ""
 
 
 def run_supervise(console: Console, mission: Mission, settings: FlySettings, router: str,

@@ -31,6 +31,7 @@ from typing import Any, Protocol
 
 from gcs.bus.supervision import AgentStatus, OrderAck
 from gcs.flight.agreed_instants import AgreedInstants
+from gcs.flight.live_error import LiveError
 from gcs.flight.operator import OperatorInbox, PendingCommand
 from gcs.vehicle.state_machine import Vehicle
 
@@ -40,6 +41,7 @@ ANSWER_WITHIN_S = 5.0  # the loop applies an operator order within a period
 WORD_WITHIN_S = 10.0  # wall s an agent waits for the supervisor's word before flying on without
 WORD_POLL_S = 0.002  # the word is set on zenoh's thread; waiting is rare and short
 LinkQuality = Callable[[str], float | None]
+ErrorOf = Callable[[str], LiveError]  # an aircraft's error now (asked only when reported)
 
 
 class Submits(Protocol):
@@ -62,9 +64,10 @@ class FleetDecisions(Protocol):
 
     def report(self, t_s: float, vehicles: dict[str, Vehicle], gate: str, failures: list[str],
                mission_start_s: float | None, link_quality: LinkQuality | None = None,
-               guard_ticks: int = 0) -> None:  # fmt: skip
+               guard_ticks: int = 0, error_of: ErrorOf | None = None) -> None:  # fmt: skip
         """Once a period, after the period's tick. `link_quality(name)`: the share of its
-        frames that arrived lately (`gcs.flight.link_watch`)."""
+        frames that arrived lately (`gcs.flight.link_watch`); `error_of(name)`: its error at
+        the latest tick (`gcs.flight.live_error`)."""
         ...
 
 
@@ -82,7 +85,7 @@ class WholeFleet:
 
     def report(self, t_s: float, vehicles: dict[str, Vehicle], gate: str, failures: list[str],
                mission_start_s: float | None, link_quality: LinkQuality | None = None,
-               guard_ticks: int = 0) -> None:  # fmt: skip
+               guard_ticks: int = 0, error_of: ErrorOf | None = None) -> None:  # fmt: skip
         return None
 
 
@@ -186,7 +189,7 @@ class Supervised:
 
     def report(self, t_s: float, vehicles: dict[str, Vehicle], gate: str, failures: list[str],
                mission_start_s: float | None, link_quality: LinkQuality | None = None,
-               guard_ticks: int = 0) -> None:  # fmt: skip
+               guard_ticks: int = 0, error_of: ErrorOf | None = None) -> None:  # fmt: skip
         v = vehicles[self.aircraft]
         if self._phase is None or self._phase[0] != v.phase.value:
             self._phase = (v.phase.value, t_s)
@@ -198,11 +201,12 @@ class Supervised:
         if key == self._last and t_s - self._last_report_s < REPORT_EVERY_S:
             return
         self._last, self._last_report_s = key, t_s
+        error = LiveError() if error_of is None else error_of(self.aircraft)
         self.publish(AgentStatus(
             self.aircraft, t_s, v.phase.value, gate, tuple(failures),
             None if v.error is None else str(v.error), mission_start_s, self._pid, self._host,
             None if link_quality is None else link_quality(self.aircraft), guard_ticks,
-            self._phase[1], self._gate[1],
+            self._phase[1], self._gate[1], error.formation_m, error.velocity_m_s,
         ))  # fmt: skip
 
 
@@ -232,9 +236,9 @@ class SupervisedGroup:
 
     def report(self, t_s: float, vehicles: dict[str, Vehicle], gate: str, failures: list[str],
                mission_start_s: float | None, link_quality: LinkQuality | None = None,
-               guard_ticks: int = 0) -> None:  # fmt: skip
+               guard_ticks: int = 0, error_of: ErrorOf | None = None) -> None:  # fmt: skip
         for m in self.members:
-            m.report(t_s, vehicles, gate, failures, mission_start_s, link_quality, guard_ticks)
+            m.report(t_s, vehicles, gate, failures, mission_start_s, link_quality, guard_ticks, error_of)
 
 
 class OnceForTheGroup:

@@ -28,6 +28,7 @@ from gcs.flight.fleet_orders import FleetDecisions, WholeFleet
 from gcs.flight.formation_step import StateExchange, TickResult, formation_tick
 from gcs.flight.landing_spots import landing_spots
 from gcs.flight.link_watch import LinkWatch
+from gcs.flight.live_error import LiveError, live_error
 from gcs.flight.lost_leaders import dependents
 from gcs.flight.operator import Ack, Command, OperatorInbox, parse
 from gcs.flight.plan import flight_plan
@@ -242,8 +243,15 @@ class FlightLoop:
         failures = [] if self.gate is None else [str(f) for f in self.gate.failures]
         guarded = 0 if self.guard is None else self.guard.counts.ticks
         self.decisions.report(
-            t, self.vehicles, gate, failures, self.state.mission_start_s, self.link_watch.quality, guarded
+            t, self.vehicles, gate, failures, self.state.mission_start_s, self.link_watch.quality, guarded,
+            self._error_of,
         )
+
+    def _error_of(self, name: str) -> LiveError:
+        """`gcs.flight.live_error` while the aircraft flies its part; not known otherwise."""
+        if self.vehicles[name].phase is not Phase.MISSION:
+            return LiveError()
+        return live_error(name, self.last_tick, self._hierarchy, self.mission.exogenous.name)
 
     def _through_the_gate(self, t: float) -> None:
         """`gcs.flight.preflight_gate`: all arm together once every check passed; a failed

@@ -29,8 +29,11 @@ the nearest to its nominal one in that set and in the box |u| ≤ max(u_max, |u_
 followers' saturation Υ; a leader's nominal command is never clipped by the guard). Only an
 aircraft whose nominal command leaves the set is changed at all: with every pair far apart the
 guard is the identity, bit for bit. Each changed aircraft's QP (3 variables, a row per nearby
-pair) is solved by OSQP on its own, as its agent would on its own companion computer: one
-aircraft's command never depends on another's nominal command.
+pair) is solved on its own, as its agent would on its own companion computer (one aircraft's
+command never depends on another's nominal command): in closed form, as the projection onto
+the one row it breaks or onto the right face of the polyhedron (`gcs.control.nearest_point`),
+and by OSQP only when no command within the cap keeps the fence's rows and the pairs' (then
+the pairs' rows may be exceeded, at a cost).
 """
 
 from __future__ import annotations
@@ -44,6 +47,7 @@ from numpy.typing import NDArray
 
 from gcs.control.barrier import BarrierRows
 from gcs.control.geofence import Fence, fence_rows
+from gcs.control.nearest_point import nearest_point
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -155,15 +159,15 @@ def _solve(a: F64, b: F64, soft: NDArray[np.bool_], u_nom: F64, u_max: float) ->
     nearest = _one_row_projection(a, b, u_nom, box)
     if nearest is not None:
         return nearest, False
+    g = np.vstack([a, np.eye(3), -np.eye(3)])
+    nearest = nearest_point(g, np.r_[b, box, box], u_nom)
+    if nearest is not None:
+        return nearest, False
     cap = np.maximum(box, FALLBACK_CAP_M_S2)
+    nearest = nearest_point(g, np.r_[b, cap, cap], u_nom)
+    if nearest is not None or not soft.any():
+        return (nearest if nearest is not None else np.clip(u_nom, -cap, cap)), True
     free = np.full(m, -np.inf)
-    in_box = sp.vstack([sp.csc_matrix(a), sp.eye(3)], format="csc")
-    x, ok = _osqp(u_nom, in_box, np.r_[free, -box], np.r_[b, box])
-    if ok:
-        return x, False
-    x, ok = _osqp(u_nom, in_box, np.r_[free, -cap], np.r_[b, cap])
-    if ok or not soft.any():
-        return (x if ok else np.clip(u_nom, -cap, cap)), True
     # one slack per pair row: a u − s ≤ b, s ≥ 0; the fence's rows hard, all within the cap
     k = int(soft.sum())
     slack = sp.csc_matrix((-np.ones(k), (np.flatnonzero(soft), np.arange(k))), shape=(m, k))
@@ -181,7 +185,7 @@ def _solve(a: F64, b: F64, soft: NDArray[np.bool_], u_nom: F64, u_max: float) ->
 def _one_row_projection(a: F64, b: F64, u_nom: F64, box: F64) -> F64 | None:
     """The QP's solution in closed form when it is the projection onto the one row the nominal
     command breaks (the usual case): that projection, if it keeps every other row and the box;
-    None otherwise (OSQP then). An OSQP set-up and solve costs 1-2 ms; this, microseconds."""
+    None otherwise (`nearest_point` then). Microseconds, against 0.3 ms for that."""
     excess = a @ u_nom - b
     broken = np.flatnonzero(excess > _TOLERANCE_M_S2)
     if len(broken) != 1:

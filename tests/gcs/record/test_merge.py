@@ -322,8 +322,10 @@ def test_computed_alone_the_commands_are_the_flights_but_for_the_guards_last_bit
                 differs = [k for k in keys if a.get(k) != b.get(k)]
                 rounded += bool(differs)
                 compared += 1
-                for k in differs:
-                    assert np.max(np.abs(np.subtract(a[k], b[k]))) <= 1e-15, (topic, a["t_s"], k)
+                for k in differs:  # the last bit: 1e-15, or one unit in the last place of the larger
+                    x, y = np.asarray(a[k], dtype=float), np.asarray(b[k], dtype=float)
+                    bound = np.maximum(1e-15, np.spacing(np.maximum(np.abs(x), np.abs(y))))
+                    assert (np.abs(x - y) <= bound).all(), (topic, a["t_s"], k, x - y)
     assert compared == 2 * len(NAMES) * len(lockstep_recording()[1].trace.t_s)
     assert rounded <= compared // 100
 

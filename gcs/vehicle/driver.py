@@ -171,8 +171,8 @@ class RealtimeDriver(_Driver):
 
     A period never starts before the event loop has read what the sockets hold: a loop behind
     its schedule would otherwise start every period at once, never await, and so never read
-    (measured: the 11-aircraft triangle on PX4 SIH, its mission periods costing 25-35 ms on two
-    cores beside 11 PX4s, read no frame for 3 s and lost every link). Reading a backlog takes
+    (measured: the 11-aircraft triangle on PX4 SIH, its mission periods 32 ms apart on two cores
+    beside 11 PX4s, read no frame for 3 s and lost every link). Reading a backlog takes
     at most one period of the clock, so a flood cannot stop the loop.
     """
 

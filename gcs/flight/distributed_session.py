@@ -128,7 +128,8 @@ def fleet_table(stage: str, statuses: dict[str, AgentStatus], names: tuple[str, 
         if s is None:
             table.add_row(name, "[dim]not heard[/dim]", "", "", "", "", "", "")
             continue
-        tau = "" if s.mission_start_s is None else f"{s.t_s - s.mission_start_s:.1f} s"
+        flying = s.mission_start_s is not None and s.phase == "mission"  # after it, τ would run on
+        tau = f"{s.t_s - s.mission_start_s:.1f} s" if flying else ""
         link = "" if s.link_quality is None else f"{s.link_quality:.0%}"
         phase = f"[red]{s.phase}[/red]" if s.phase in ("failed", "lost", "unseen") else s.phase
         table.add_row(name, phase, s.gate, tau, link, _error(s), str(s.guard_ticks), f"{s.pid}@{s.host}")

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mcap.exceptions import McapError
+from mcap.reader import make_reader
 from mcap.records import Attachment, Channel, Chunk, Message, Metadata
 from mcap.stream_reader import StreamReader
 
@@ -51,6 +52,23 @@ def read_messages(path: Path, strict: bool = False) -> Iterator[RecordedMessage]
             if strict:
                 last_s = None if last_ns is None else last_ns / 1e9
                 raise RecordingTruncated(path, count, str(exc) or type(exc).__name__, last_s) from exc
+
+
+def read_topic(path: Path, topic: str) -> Iterator[RecordedMessage]:
+    """One channel's messages in file order, through the file's index where it has one (a
+    sparse channel such as /events then costs the chunks that hold it, not the whole file); a
+    file without its summary (cut off) is read whole, to the cut."""
+    with path.open("rb") as f:
+        try:
+            reader = make_reader(f)
+            indexed = reader.get_summary() is not None
+        except (McapError, EOFError, ValueError, KeyError, struct.error):
+            indexed = False
+        if indexed:
+            for _, channel, message in reader.iter_messages(topics=[topic], log_time_order=False):
+                yield RecordedMessage(channel.topic, channel.message_encoding, message.log_time, message.data)
+            return
+    yield from (m for m in read_messages(path) if m.topic == topic)
 
 
 def read_metadata(path: Path) -> dict[str, dict[str, str]]:

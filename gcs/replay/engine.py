@@ -25,7 +25,7 @@ from gcs.control.separation import GuardParams
 from gcs.control.setpoint import attitude_setpoint, thrust_limits
 from gcs.flight.fence_watch import mission_fence
 from gcs.flight.separation_stage import SeparationGuard, guard_tick
-from gcs.record.reader import RecordingTruncated, read_messages
+from gcs.record.reader import RecordingTruncated, read_topic
 from gcs.replay.recorded import RecordedFlight, ReplayError, open_recording, with_gains
 from gcs.replay.ticks import RecordedTick, read_ticks
 
@@ -118,16 +118,15 @@ def _reference_holds(path: Path) -> list[tuple[float, str, str]]:
     accepted ones (`gcs.flight.operator`) and stale telemetry's (`gcs.flight.stale_watch`)."""
     out = []
     with contextlib.suppress(RecordingTruncated):
-        for msg in read_messages(path):
-            if msg.topic == "/events":
-                e = json.loads(msg.data)
-                d = e.get("data", {})
-                if d.get("command") not in ("hold", "resume"):
-                    continue
-                if e["kind"] == "operator" and d.get("accepted"):
-                    out.append((float(d["tau_s"]), d["command"], OPERATOR_HOLD))
-                elif e["kind"] == "reference":
-                    out.append((float(d["tau_s"]), d["command"], d["reason"]))
+        for msg in read_topic(path, "/events"):
+            e = json.loads(msg.data)
+            d = e.get("data", {})
+            if d.get("command") not in ("hold", "resume"):
+                continue
+            if e["kind"] == "operator" and d.get("accepted"):
+                out.append((float(d["tau_s"]), d["command"], OPERATOR_HOLD))
+            elif e["kind"] == "reference":
+                out.append((float(d["tau_s"]), d["command"], d["reason"]))
     return out
 
 

@@ -74,3 +74,7 @@ def test_the_agent_reports_it_and_the_supervisors_table_shows_it():
     console.print(fleet_table("mission", {"f1_1": status, "l1": leader}, ("l0", "l1", "f1_1")))
     text = console.export_text()
     assert "0.04 m/s" in text and "0.50 m" in text and "error" in text
+    done = AgentStatus("l1", 30.0, "done", "open", mission_start_s=7.5)
+    console = Console(width=160, record=True)
+    console.print(fleet_table("landed", {"l1": done}, ("l1",)))
+    assert "22.5 s" not in console.export_text()  # mission time is shown while it runs, not after

@@ -17,7 +17,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common
 from recording_kit import MISSION, lockstep_recording
 
-from gcs.record.reader import RecordingTruncated, read_messages
+from gcs.record.reader import RecordingTruncated, read_messages, read_topic
 
 
 @pytest.fixture(scope="module")
@@ -135,6 +135,18 @@ def test_a_file_cut_mid_way_reads_up_to_the_cut_with_a_clear_message(flight, tmp
     clear = r"truncated or corrupt after \d+ messages, the last at t = \d"
     with pytest.raises(RecordingTruncated, match=clear):
         list(read_messages(cut, strict=True))
+
+
+def test_one_topic_through_the_index_is_the_streams_whole_or_cut(flight, tmp_path):
+    """`read_topic` reads /events through the file's index; cut off, the file has none and is
+    streamed to the cut: the same messages in the same order either way."""
+    whole = flight[0]
+    streamed = [(m.log_time_ns, m.data) for m in read_messages(whole) if m.topic == "/events"]
+    assert streamed and [(m.log_time_ns, m.data) for m in read_topic(whole, "/events")] == streamed
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(whole.read_bytes()[: whole.stat().st_size // 2])
+    before_cut = [(m.log_time_ns, m.data) for m in read_messages(cut) if m.topic == "/events"]
+    assert [(m.log_time_ns, m.data) for m in read_topic(cut, "/events")] == before_cut
 
 
 def _killed_mid_flight(path: Path, writer_too: bool) -> int:

@@ -19,21 +19,27 @@ from gcs.replay.engine import replay
 pytestmark = [pytest.mark.timeout(240), pytest.mark.wall_clock]
 
 
-def test_a_router_restarted_within_the_silent_bound_loses_nobody(tmp_path: Path):
-    """The router down 1.5 s in the mission (on the wall clock, as a real field's would be):
-    agents fly on their last states, the clients meet the restarted router again and nobody
-    lands early; the merged record still replays exactly."""
+def _three_with_the_router_down(tmp_path: Path, duration_s: float, outage: tuple[float, float]):  # type: ignore[no-untyped-def]
+    """l0, l1 and f1_1 flown distributed on the wall clock, the router down (mission time, s)
+    for `outage`: the mission, the merged record and the summary."""
     mission_path = tmp_path / "three.toml"
     mission_path.write_text(generate_mission_toml(1, 1))
     mission = load_mission(str(mission_path))
     record, summary = tmp_path / "outage.mcap", tmp_path / "outage.json"
     settings = FlySettings(
-        lockstep=False, duration_s=5.0, record=record, summary_json=summary,
+        lockstep=False, duration_s=duration_s, record=record, summary_json=summary,
         api_base_port=free_port_run(3), fleet_base_port=free_port_run(3), qgc_link=False,
     )  # fmt: skip
     router = f"tcp/127.0.0.1:{free_tcp_port()}"
-    run_distributed(Console(), mission, str(mission_path), settings, router, router_outage=(1.5, 1.5))
-    s = json.loads(summary.read_text())
+    run_distributed(Console(), mission, str(mission_path), settings, router, router_outage=outage)
+    return mission, record, json.loads(summary.read_text())
+
+
+def test_a_router_restarted_within_the_silent_bound_loses_nobody(tmp_path: Path):
+    """The router down 1.5 s in the mission (on the wall clock, as a real field's would be):
+    agents fly on their last states, the clients meet the restarted router again and nobody
+    lands early; the merged record still replays exactly."""
+    _, record, s = _three_with_the_router_down(tmp_path, duration_s=5.0, outage=(1.5, 1.5))
     assert any("router down" in e for e in s["distributed"]["events"])
     assert any("router up again" in e for e in s["distributed"]["events"])
     assert s["phases"] == {"l0": "done", "l1": "done", "f1_1": "done"}
@@ -50,17 +56,7 @@ def test_a_router_down_past_the_silent_bound_lands_whoever_steers_by_a_silent_pe
     lost_after_s (3 s): l1 (which tracks l0) and f1_1 (which follows l1) hear nobody, fly on their
     last states for that bound, then land; l0, which needs no one, flies its mission to the end.
     Everyone lands, the supervisor gets its verdict once the router is back, the record replays."""
-    mission_path = tmp_path / "three.toml"
-    mission_path.write_text(generate_mission_toml(1, 1))
-    mission = load_mission(str(mission_path))
-    record, summary = tmp_path / "outage.mcap", tmp_path / "outage.json"
-    settings = FlySettings(
-        lockstep=False, duration_s=8.0, record=record, summary_json=summary,
-        api_base_port=free_port_run(3), fleet_base_port=free_port_run(3), qgc_link=False,
-    )  # fmt: skip
-    router = f"tcp/127.0.0.1:{free_tcp_port()}"
-    run_distributed(Console(), mission, str(mission_path), settings, router, router_outage=(1.5, 5.0))
-    s = json.loads(summary.read_text())
+    mission, record, s = _three_with_the_router_down(tmp_path, duration_s=8.0, outage=(1.5, 5.0))
     assert s["phases"] == {"l0": "done", "l1": "done", "f1_1": "done"}
     events = [json.loads(m.data) for m in read_messages(record) if m.topic == "/events"]
     start = next(e["t_s"] for e in events if e["kind"] == "mission_start")

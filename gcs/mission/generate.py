@@ -5,6 +5,9 @@ only the first hearing l0; each cluster's followers form a path graph whose firs
 its leader, in slots stacked along ±y so that no two aircraft share a point. Gains, vehicle,
 reference and disturbance are the triangle mission's; its geofence too, widened by how far the
 formation reaches out, so that every start point is inside it.
+
+With one cluster the ring is a point: (2.3) puts the formation's centre, that one leader, on l0,
+and only the separation guard keeps the two apart (the mission says so in a comment).
 """
 
 from __future__ import annotations
@@ -16,6 +19,10 @@ import re
 from gcs.mission.loader import resolve_mission_path
 
 SLOT_SPACING_M = 1.5
+_ONE_LEADER_NOTE = [
+    "# One leader: (2.3) puts the formation's centre, mean(offset_m) = l1's offset, on l0, so l1",
+    "# tracks l0's own position; only [safety] separation_guard keeps the two apart.",
+]
 
 
 def generate_mission_toml(clusters: int, followers: int, min_spacing_m: float = 1.5) -> str:
@@ -43,6 +50,7 @@ def generate_mission_toml(clusters: int, followers: int, min_spacing_m: float = 
         "alpha1 = 0.8",
         "edges = [" + ", ".join(f'["{a}", "{b}"]' for a, b in itertools.pairwise(names)) + "]",
         "",
+        *_ONE_LEADER_NOTE * (clusters == 1),
     ]
     for i, name in enumerate(names):
         angle = math.pi / 2 + 2 * math.pi * i / clusters  # l1 on top, as in the triangle

@@ -23,6 +23,9 @@ def test_generated_missions_load_and_satisfy_assumption_2_1(tmp_path, clusters, 
         assert np.allclose(h.formation_center_m, 0, atol=1e-9)  # a regular polygon
         d = np.linalg.norm(h.offsets_m[1:] - h.offsets_m[:-1], axis=1)
         assert d.min() >= 1.5 - 1e-9
+    else:  # the ring is a point: l1 sits on l0 by (2.3), and the mission says so
+        assert np.allclose(h.offsets_m[0] - h.formation_center_m, 0.0)
+        assert "One leader" in path.read_text() and mission.safety.separation_guard
 
 
 def test_generated_mission_flies_in_the_ideal_model(tmp_path):

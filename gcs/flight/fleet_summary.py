@@ -71,6 +71,7 @@ def fleet_summary(
     summary["geofence_breaches"] = _union(s.get("geofence_breaches") for s in agents)
     summary["battery_landed"] = _union(s.get("battery_landed") for s in agents)
     summary["stale_telemetry"] = _union(s.get("stale_telemetry") for s in agents)
+    summary["transit_guard"] = _transits([s.get("transit_guard") for s in agents])
     summary["preflight_failures"] = [f for s in agents for f in s.get("preflight_failures") or []]
     signed = {
         n: c
@@ -180,6 +181,18 @@ def _guards(parts: list[dict[str, Any] | None]) -> dict[str, Any]:
 def _union(parts: Iterable[dict[str, Any] | None]) -> dict[str, Any] | None:
     seen = [p for p in parts if p is not None]
     return None if not seen else {k: v for p in seen for k, v in p.items()}
+
+
+def _transits(parts: list[dict[str, Any] | None]) -> dict[str, Any] | None:
+    """Each agent process's transit guard counts (gcs.flight.transit_stage), joined."""
+    seen = [p for p in parts if p is not None]
+    if not seen:
+        return None
+    return {
+        "periods": _union(p["periods"] for p in seen) or {},
+        "infeasible": _union(p["infeasible"] for p in seen) or {},
+        "max_change_m_s": max(p["max_change_m_s"] for p in seen),
+    }
 
 
 def _nothing_recorded(mission: Mission, run: SupervisorRun, autopilot: str) -> dict[str, Any]:

@@ -40,6 +40,7 @@ from gcs.flight.separation_watch import SeparationWatch
 from gcs.flight.silent_peers import SilentPeerWatch
 from gcs.flight.stale_watch import STALE_HOLD, StaleTelemetryWatch
 from gcs.flight.trace_builder import TraceBuilder
+from gcs.flight.transit_stage import TransitGuard
 from gcs.flight.truth_watch import TruthWatch
 from gcs.mission.model import Mission, Prediction
 from gcs.record.flight_log import FlightLog
@@ -110,6 +111,7 @@ class FlightLoop:
             else None
         )
         self.fence_watch = None if fence is None else FenceWatch(fence, self.frame)
+        self.transit_guard = TransitGuard(mission.safety, self.flog) if use_guard else None
         self.gate = None
         self._cleared = False  # the gate let everyone arm
         if opts.preflight_gate:
@@ -166,6 +168,8 @@ class FlightLoop:
             self._stop_if_asked(t)
             self._operator_commands(t)
             tick = await self._mission_tick(t) if s.mission_start_s is not None and not s.landing else None
+            if self.transit_guard is not None:
+                self.transit_guard.apply(t, self.vehicles)
             self.driver.finish_period(t)
             self.link_watch.check(t)
             self.separation.check(t, self.vehicles)
@@ -216,6 +220,7 @@ class FlightLoop:
             preflight_failures=[] if self.gate is None else [str(f) for f in self.gate.failures],
             battery_landed=None if self.battery_watch is None else dict(self.battery_watch.landed),
             stale_telemetry=None if self.stale_watch is None else self.stale_watch.summary(),
+            transit_guard=None if self.transit_guard is None else self.transit_guard.summary(),
         )
 
     def _start_or_abort(self, t: float, phases: dict[str, Phase]) -> None:

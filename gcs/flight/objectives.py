@@ -44,6 +44,7 @@ def flight_summary(
         geofence_breaches=result.geofence_breaches,
         battery_landed=result.battery_landed,
         stale_telemetry=result.stale_telemetry,
+        transit_guard=result.transit_guard,
         preflight_failures=result.preflight_failures,
         signing={"on": True, "received": result.signing} if result.signing else {"on": False},
         lockstep_timeouts=result.lockstep_timeouts,

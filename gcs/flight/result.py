@@ -28,6 +28,7 @@ class FlightResult:
     geofence_breaches: dict[str, object] | None = None  # gcs.flight.fence_watch; None: no fence
     stale_telemetry: dict[str, object] | None = None  # gcs.flight.stale_watch; None: off
     separation_guard: dict[str, object] | None = None  # gcs.flight.separation_stage; None: off
+    transit_guard: dict[str, object] | None = None  # gcs.flight.transit_stage; None: off
     signing: dict[str, dict[str, int]] | None = None  # frames received by verdict; None: unsigned
     # Periods the lockstep mock stepped on before every answer came (its wall-clock timeout):
     # each one makes the flight unrepeatable. None: not the in-process mock in lockstep.

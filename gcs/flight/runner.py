@@ -92,6 +92,8 @@ class FlyOptions:
     # per aircraft, PX4 parameters at boot: the mock's flash, PX4 SIH's PX4_PARAM_<NAME> (a low battery, say)
     autopilot_params: dict[str, dict[str, float]] = field(default_factory=dict)
     kill_at_s: dict[str, float] = field(default_factory=dict)  # mock fleet: power loss
+    # tests: these aircraft spawn here (common NED frame, on the ground), not where the plan says
+    spawn_ned_m: dict[str, tuple[float, float, float]] = field(default_factory=dict)
     discovery_timeout_s: float = 30.0  # an aircraft never heard from this long: UNSEEN, flight over
     link_impairment: LinkImpairment | None = None  # mock fleet: its links impaired (firmware_sim)
     recorder: Any = None  # gcs.record.recorder.FlightRecorder, or None
@@ -102,8 +104,13 @@ class FlyOptions:
 
 
 def fleet_plan(opts: FlyOptions) -> tuple[AircraftPlan, ...]:
-    """The mission's plan with spawn points spaced for these autopilots' take-off wander."""
-    return flight_plan(opts.mission, takeoff_wander_m(opts.autopilot, bool(opts.connect), opts.ideal_mock))
+    """The mission's plan with spawn points spaced for these autopilots' take-off wander (or
+    where the options put them)."""
+    plan = flight_plan(opts.mission, takeoff_wander_m(opts.autopilot, bool(opts.connect), opts.ideal_mock))
+    unknown = set(opts.spawn_ned_m) - {p.name for p in plan}
+    if unknown:
+        raise ValueError(f"spawn points for aircraft not in the mission: {', '.join(sorted(unknown))}")
+    return tuple(dataclasses.replace(p, spawn_ned_m=opts.spawn_ned_m.get(p.name, p.spawn_ned_m)) for p in plan)
 
 
 SLOW_AUTOPILOT_CLOCK = 0.9  # an autopilot clock below this rate of ours is worth a warning

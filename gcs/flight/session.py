@@ -218,6 +218,7 @@ def summary_table(mission: str, summaries: dict[str, dict[str, Any]]) -> Table:
         "follower ticks saturated", *(str(s["saturated_follower_ticks"]) for s in summaries.values())
     )
     table.add_row("separation guard: ticks changed", *(_guard(s) for s in summaries.values()))
+    table.add_row("transit guard: periods changed", *(_transit(s) for s in summaries.values()))
     table.add_row("stale telemetry: periods braked", *(_stale(s) for s in summaries.values()))
     table.add_row("MAVLink signing: frames dropped", *(_signing(s) for s in summaries.values()))
     closest = (_closest(s.get("closest_pair")) for s in summaries.values())
@@ -262,6 +263,18 @@ def _stale(summary: dict[str, Any]) -> str:
     worst = max(spells, key=lambda n: spells[n]["periods"])
     total = sum(s["periods"] for s in spells.values())
     return f"{total} ({len(spells)} aircraft; {worst}: {spells[worst]['longest_s']:.2f} s)"
+
+
+def _transit(summary: dict[str, Any]) -> str:
+    """Periods the transit guard (gcs.flight.transit_stage) changed, all aircraft, and the most changed."""
+    t = summary.get("transit_guard")
+    if t is None:
+        return "off"
+    periods = t["periods"]
+    if not periods:
+        return "0"
+    most = max(periods, key=periods.__getitem__)
+    return f"{sum(periods.values())} ({len(periods)} aircraft; {most}: {periods[most]})"
 
 
 def _slowest_clock(summary: dict[str, Any]) -> str | None:

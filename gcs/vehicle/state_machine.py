@@ -91,6 +91,9 @@ class Vehicle:
         self._disarm_sent = False
         self._attitude_sp: tuple[Quat, float] | None = None
         self.braking = False  # MISSION: velocity zero on the autopilot's estimate, not the setpoint
+        # GOTO_START, READY, CLEARING: fly this velocity (common frame), not the point
+        # (gcs.flight.transit_stage)
+        self.transit_velocity_ned_m_s: Vec3 | None = None
         self._period_ts1_ns: int | None = None  # the request to answer
         self._last_period_ns: int | None = None  # the latest request seen
         self.pending_period_s: float | None = None  # lockstep: period end this vehicle reported
@@ -129,6 +132,14 @@ class Vehicle:
         if stamp is None or not self.clock_sync.synced:
             return 0.0
         return max(0.0, now_s - self.clock_sync.to_local_s(stamp))
+
+    @property
+    def transit_target_ned_m(self) -> Vec3 | None:
+        """The point the autopilot flies it to, common frame: its start point (GOTO_START,
+        READY) or its landing spot (CLEARING); None in the other phases."""
+        if self.phase in (Phase.GOTO_START, Phase.READY):
+            return self.config.start_ned_m
+        return self._land_spot_ned if self.phase is Phase.CLEARING else None
 
     @property
     def active(self) -> bool:
@@ -372,6 +383,8 @@ class Vehicle:
 
     def _hold_start(self, now_s: float) -> bytes:
         assert self.sysid is not None
+        if self.transit_velocity_ned_m_s is not None:
+            return self._transit_velocity(now_s)
         return self._enc.set_position_target_local_ned(
             int(now_s * 1000),
             self.sysid,
@@ -379,6 +392,14 @@ class Vehicle:
             (0.0, 0.0, 0.0),
             self.config.start_yaw_ned_rad,
         )
+
+    def _transit_velocity(self, now_s: float) -> bytes:
+        """The transit guard's velocity, in the vehicle's own frame (its axes may turn a little
+        against the common frame's far from the site)."""
+        v, to_local = self.transit_velocity_ned_m_s, self.frame.to_local
+        assert v is not None and to_local is not None and self.sysid is not None
+        ms, yaw = int(now_s * 1000), self.config.start_yaw_ned_rad
+        return self._enc.set_position_target_local_ned(ms, self.sysid, None, to_local.vector(v), yaw)
 
     # --- phases ----------------------------------------------------------------------------
     def _discover(self, now_s: float) -> list[bytes]:
@@ -505,8 +526,9 @@ class Vehicle:
         tel = self.telemetry
         assert spot is not None and self.sysid is not None and self.frame.to_local is not None
         local = self.frame.to_local.position(spot)
-        out = [self._enc.set_position_target_local_ned(int(now_s * 1000), self.sysid, local, (0.0, 0.0, 0.0),
-                                                       self.config.start_yaw_ned_rad)]  # fmt: skip
+        ms, yaw, still = int(now_s * 1000), self.config.start_yaw_ned_rad, (0.0, 0.0, 0.0)
+        out = [self._transit_velocity(now_s) if self.transit_velocity_ned_m_s is not None
+               else self._enc.set_position_target_local_ned(ms, self.sysid, local, still, yaw)]  # fmt: skip
         if tel.pos_ned_m is not None and tel.speed_m_s is not None:
             off = ((tel.pos_ned_m[0] - spot[0]) ** 2 + (tel.pos_ned_m[1] - spot[1]) ** 2) ** 0.5
             if off <= self.config.clearing_tolerance_m and tel.speed_m_s <= self.config.start_speed_m_s:

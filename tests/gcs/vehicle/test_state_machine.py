@@ -308,3 +308,34 @@ def test_a_braked_vehicle_asks_its_autopilot_for_velocity_zero_until_the_next_at
     vehicle.set_attitude_target((1, 0, 0, 0), 0.5)
     flight.run(2)
     assert ap.setpoints[-1][1] == "SET_ATTITUDE_TARGET" and not vehicle.braking
+
+
+def test_in_transit_a_vehicle_flies_the_transit_guards_velocity_until_it_is_withdrawn():
+    """gcs.flight.transit_stage sets a velocity (common frame): READY sends it, velocity only,
+    in the vehicle's own frame; withdrawn, the start point's position setpoint is back."""
+    from gcs.mavlink.codec import Decoder
+
+    ap = FakeAutopilot(sysid=1)
+    flight = Flight.make([config()], [ap])
+    vehicle = flight.vehicles[0]
+    fly_to_ready(flight)
+    assert vehicle.transit_target_ned_m == vehicle.config.start_ned_m
+    vehicle.transit_velocity_ned_m_s = (0.25, -0.5, 0.125)
+    flight.run(3)
+    decoder = Decoder()
+
+    def last_setpoint():
+        frames = [f for datagram in flight.sent[0][-3:] for f in decoder.decode(datagram)]
+        return [f.msg for f in frames if f.msg_type == "SET_POSITION_TARGET_LOCAL_NED"][-1]
+
+    sp = last_setpoint()
+    assert sp.type_mask & 0b111 == 0b111 and not sp.type_mask & 0b111000  # position ignored, velocity used
+    expected = vehicle.frame.to_local.vector((0.25, -0.5, 0.125))
+    assert math.dist((sp.vx, sp.vy, sp.vz), expected) < 1e-6
+    vehicle.transit_velocity_ned_m_s = None
+    flight.run(3)
+    sp = last_setpoint()
+    assert not sp.type_mask & 0b111 and math.dist((sp.x, sp.y, sp.z), vehicle.frame.to_local.position(
+        vehicle.config.start_ned_m)) < 1e-5  # fmt: skip
+    vehicle.start_mission()
+    assert vehicle.transit_target_ned_m is None

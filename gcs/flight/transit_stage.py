@@ -32,7 +32,7 @@ class TransitGuard:
     def __init__(self, config: SafetyConfig, flog: FlightLog) -> None:
         # Half the mission's γ: PX4's velocity loop answers a setpoint in a few tenths of a
         # second, and at γ a pair sent head-on overshot the barrier by 0.049 m (mock, lockstep);
-        # at γ/2 the same pair stayed 0.78 m apart. Transit has time to spare.
+        # at γ/2 no pair of that flight came closer than 0.776 m. Transit has time to spare.
         self.params = TransitParams(config.barrier_m, config.gamma_1_s / 2, config.range_m)
         self._flog = flog
         self._spells: dict[str, _Spell] = {}

@@ -29,3 +29,16 @@ def test_the_table_says_how_long_stale_telemetry_braked_whom():
         cells[key] = next(line for line in console.export_text().splitlines() if "stale telemetry" in line)
     assert "57 (2 aircraft; l0: 1.00 s)" in cells["braked"]
     assert cells["none"].rstrip(" │").endswith("0") and cells["off"].rstrip(" │").endswith("off")
+
+
+def test_the_table_counts_the_transit_guards_periods():
+    base = {"real_time_factor": 2.0, "saturated_follower_ticks": 0, "phases": {}, "messages": {}}
+    changed = {"periods": {"f3": 164, "l2": 40}, "infeasible": {}, "max_change_m_s": 0.4}
+    unchanged = {"periods": {}, "infeasible": {}, "max_change_m_s": 0.0}
+    cells = {}
+    for key, value in (("changed", changed), ("none", unchanged), ("off", None)):
+        console = Console(width=200, record=True)
+        console.print(_table("triangle", {"finite-time": {**base, "transit_guard": value}}))
+        cells[key] = next(line for line in console.export_text().splitlines() if "transit guard" in line)
+    assert "204 (2 aircraft; f3: 164)" in cells["changed"]
+    assert cells["none"].rstrip(" │").endswith("0") and cells["off"].rstrip(" │").endswith("off")

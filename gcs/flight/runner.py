@@ -110,7 +110,8 @@ def fleet_plan(opts: FlyOptions) -> tuple[AircraftPlan, ...]:
     unknown = set(opts.spawn_ned_m) - {p.name for p in plan}
     if unknown:
         raise ValueError(f"spawn points for aircraft not in the mission: {', '.join(sorted(unknown))}")
-    return tuple(dataclasses.replace(p, spawn_ned_m=opts.spawn_ned_m.get(p.name, p.spawn_ned_m)) for p in plan)
+    spawns = opts.spawn_ned_m
+    return tuple(dataclasses.replace(p, spawn_ned_m=spawns.get(p.name, p.spawn_ned_m)) for p in plan)
 
 
 SLOW_AUTOPILOT_CLOCK = 0.9  # an autopilot clock below this rate of ours is worth a warning

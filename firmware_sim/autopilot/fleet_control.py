@@ -26,6 +26,9 @@ class ControllerGains:
 class FleetController:
     def __init__(self, n: int):
         self.integrator = np.zeros((n, 3))
+        # PX4 filters its velocity's derivative every estimator update, in every mode
+        self.last_vel = np.zeros((n, 3))
+        self.vel_derivative = np.zeros((n, 3))
         self.commands = ActuatorCommands.idle(n)
 
     def update(
@@ -36,6 +39,10 @@ class FleetController:
         dt_s: float,
     ) -> ActuatorCommands:
         n = len(requests)
+        self.vel_derivative = position_control.velocity_derivative(
+            state.vel_ned_m_s, self.last_vel, self.vel_derivative, dt_s
+        )
+        self.last_vel = state.vel_ned_m_s.copy()
         kinds = [r.kind for r in requests]
         cmd = ActuatorCommands.idle(n)
         cmd.q_sp[:] = state.q_body_to_ned
@@ -80,6 +87,7 @@ class FleetController:
         q, thrust, integ = position_control.control(
             state.pos_ned_m[rows],
             state.vel_ned_m_s[rows],
+            self.vel_derivative[rows],
             targets,
             limits,
             self.integrator[rows],

@@ -130,7 +130,7 @@ def test_position_controller_respects_tilt_and_thrust_limits(pos_err, vel, hover
     tilt = np.deg2rad(35.0)
     targets = pc.PositionTargets(np.array([pos_err]), np.full((1, 3), np.nan), np.zeros(1))
     limits = pc.VelocityLimits(np.full(1, 5.0), np.full(1, 3.0), np.full(1, 1.5), np.full(1, tilt))
-    q, thrust, integ = pc.control(np.zeros((1, 3)), np.array([vel]), targets, limits,
+    q, thrust, integ = pc.control(np.zeros((1, 3)), np.array([vel]), np.zeros((1, 3)), targets, limits,
                                   np.zeros((1, 3)), np.full(1, hover), 0.02)
     body_z = quaternion.rotate(q, [0.0, 0.0, 1.0])[0]
     assert np.arccos(np.clip(body_z[2], -1, 1)) <= tilt + 1e-6  # tilt from the down axis

@@ -27,6 +27,7 @@ HELD = (
     "ATTITUDE rate, Hz",
     "SYS_STATUS rate, Hz",
     "HIGHRES_IMU rate, Hz",
+    "velocity across: distance flown on toward the point, m",
 )
 
 

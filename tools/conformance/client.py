@@ -3,8 +3,9 @@
 It talks to one autopilot as a third-party ground station would (pymavlink, its own ports) and
 writes down everything: every message received with its arrival time, every command's result,
 every setpoint it sent. The sequence: connect, wait armable, arm, take off 5 m, offboard with an
-altitude hold, roll steps, a roll sine, a thrust step, setpoint loss, then the autopilot's own
-failsafe to its end (or, in quick mode, a commanded landing), disarm, try to arm again.
+altitude hold, roll steps, a roll sine, a thrust step, position and velocity setpoints, setpoint
+loss, then the autopilot's own failsafe to its end (or, in quick mode, a commanded landing),
+disarm, try to arm again.
 Measurements are made afterwards from the trace (`measures.py`), never during the flight.
 """
 
@@ -27,6 +28,16 @@ TAKEOFF_HEIGHT_M = 5.0
 SETPOINT_PERIOD_S = 0.02
 RATE_WINDOW_S = 5.0
 ROLL_STEPS_DEG = (10.0, 0.0, -10.0, 0.0)  # 1.5 s each
+Vec3 = tuple[float, float, float]
+# The setpoints the transit guard sends (gcs/flight/transit_stage.py): a position 3 m north, then,
+# flying there, a velocity across it, then a stop, then the position it started from.
+GOTO_NORTH_M = 3.0
+GOTO_S = 1.8
+ACROSS_E_M_S = 1.0
+ACROSS_S = 2.0
+STOP_S = 1.5
+POS_VEL_YAW = 0b1001_1100_0000  # SET_POSITION_TARGET_LOCAL_NED: ignore acceleration, yaw rate
+VEL_YAW = POS_VEL_YAW | 0b111  # ... and the position
 
 
 @dataclass
@@ -36,6 +47,7 @@ class Trace:
     messages: list[tuple[float, str, Any]] = field(default_factory=list)
     commands: list[tuple[float, str, int | None]] = field(default_factory=list)  # (t, what, result)
     setpoints: list[tuple[float, float, float, float]] = field(default_factory=list)  # t, roll, pitch, thrust
+    targets: list[tuple[float, Any, Any]] = field(default_factory=list)  # t, position or None, velocity
     marks: dict[str, float] = field(default_factory=dict)  # named instants of the script
     notes: dict[str, Any] = field(default_factory=dict)
 
@@ -111,7 +123,18 @@ class Client:
     _stream: Callable[[float], tuple[float, float, float | None]] | None = None
     _next_sp = 0.0
 
+    _targets: Callable[[float], tuple[Vec3 | None, Vec3]] | None = None
+
     def _tick(self) -> None:
+        if self._targets is not None and self.now() >= self._next_sp:
+            self._next_sp = max(self._next_sp + SETPOINT_PERIOD_S, self.now())
+            pos, vel = self._targets(self.now())
+            mask = VEL_YAW if pos is None else POS_VEL_YAW
+            x, y, z = pos if pos is not None else (0.0, 0.0, 0.0)
+            self.m.mav.set_position_target_local_ned_send(0, self.sysid, 1, 1, mask, x, y, z, *vel,
+                                                          0, 0, 0, 0.0, 0.0)  # fmt: skip
+            self.trace.targets.append((self.now(), pos, vel))
+            return
         if self._stream is None or self.now() < self._next_sp:
             return
         self._next_sp = max(self._next_sp + SETPOINT_PERIOD_S, self.now())
@@ -142,9 +165,35 @@ class Client:
             self._tick()
             self.pump(0.001)
 
-    def stop_stream(self) -> float:
+    def targets_for(self, seconds: float, pos: Vec3 | None, vel: Vec3) -> None:
+        """Stream SET_POSITION_TARGET_LOCAL_NED (position and velocity, or velocity alone)."""
         self._stream = None
-        return self.trace.setpoints[-1][0]
+        self._targets = lambda t: (pos, vel)
+        end = self.now() + seconds
+        while self.now() < end:
+            self._tick()
+            self.pump(0.001)
+
+    def stop_stream(self) -> float:
+        self._stream = self._targets = None
+        sent = self.trace.setpoints[-1:] + [(t, 0, 0, 0) for t, _, _ in self.trace.targets[-1:]]
+        return max(s[0] for s in sent)
+
+    def position_and_velocity_setpoints(self) -> None:
+        """Hold a point, fly to one 3 m north, switch to a velocity across while flying there,
+        stop, fly back: PX4's answers to the setpoints the transit guard sends."""
+        tr, lp = self.trace, self.state["LOCAL_POSITION_NED"]
+        here = (lp.x, lp.y, self.state["hold_z"])
+        still = (0.0, 0.0, 0.0)
+        self.targets_for(3.0, here, still)
+        tr.marks["goto"] = self.now()
+        self.targets_for(GOTO_S, (here[0] + GOTO_NORTH_M, here[1], here[2]), still)
+        tr.marks["across"] = self.now()
+        self.targets_for(ACROSS_S, None, (0.0, ACROSS_E_M_S, 0.0))
+        tr.marks["stop"] = self.now()
+        self.targets_for(STOP_S, None, still)
+        tr.marks["back"] = self.now()
+        self.targets_for(4.0, here, still)
 
     # --- the script -----------------------------------------------------------------------
     def run(self) -> Trace:
@@ -190,6 +239,7 @@ class Client:
         self.stream_for(0.6, lambda t: (0.0, 0.0, self.hover + 0.1))
         tr.marks["thrust_step_end"] = self.now()
         self.stream_for(3.0, lambda t: (0.0, 0.0, None))
+        self.position_and_velocity_setpoints()
         tr.marks["last_setpoint"] = self.stop_stream()
         tr.marks["failsafe_mode"] = self.wait(lambda: self.mode() != (6, 0), 5, "a failsafe mode change")
         if self.quick:

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from tools.conformance.client import RATE_WINDOW_S, ROLL_STEPS_DEG, TAKEOFF_HEIGHT_M, Trace
+from tools.conformance.client import ACROSS_E_M_S, RATE_WINDOW_S, ROLL_STEPS_DEG, TAKEOFF_HEIGHT_M, Trace
 
 STREAMS = (
     "HEARTBEAT", "ATTITUDE", "ATTITUDE_QUATERNION", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT",
@@ -46,7 +46,8 @@ def _modes(tr: Trace, since: float, until: float = math.inf) -> list[tuple[float
 # autopilot's own clock (`clock_rate`) they are its behaviour, whatever its machine's load.
 DURATIONS = (
     "takeoff_s", "offboard_shown_s", "roll_t10_s", "roll_rise_s", "thrust_delay_s",
-    "failsafe_text_s", "failsafe_mode_s",
+    "failsafe_text_s", "failsafe_mode_s", "goto_half_s", "across_north_fall_s", "across_east_rise_s",
+    "stop_s",
 )  # fmt: skip
 
 
@@ -158,6 +159,51 @@ def velocity_consistency(tr: Trace) -> float:
     return float(np.sqrt(np.mean(np.concatenate(diffs) ** 2)))
 
 
+def _ground_velocity(tr: Trace, since: float, until: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t, north, east) velocity from the reported positions' derivative (PX4 SIH's reported
+    velocity carries its EKF's slow error, the table's own row), over three samples."""
+    t, x = _series(tr, "LOCAL_POSITION_NED", since - 0.2, until + 0.2, "x")
+    _, y = _series(tr, "LOCAL_POSITION_NED", since - 0.2, until + 0.2, "y")
+    _, stamp_ms = _series(tr, "LOCAL_POSITION_NED", since - 0.2, until + 0.2, "time_boot_ms")
+    own_s = stamp_ms / 1000.0  # its clock: arrival times jitter by the datagram's path
+    box = np.ones(3) / 3
+    vn, ve = (np.convolve(np.gradient(p, own_s), box, "same") for p in (x, y))
+    sel = (t >= since) & (t <= until)
+    return t[sel], vn[sel], ve[sel]
+
+
+def _first(t: np.ndarray, cond: np.ndarray, start: float) -> float:
+    return float(t[np.argmax(cond)] - start) if cond.any() else math.nan
+
+
+def _overshoot_pct(v: np.ndarray, target: float) -> float:
+    return 100.0 * max(0.0, float(v.max()) / target - 1.0) if len(v) else math.nan
+
+
+def transit_setpoints(tr: Trace) -> dict[str, float]:
+    """Figures of the position/velocity segment (`Client.position_and_velocity_setpoints`):
+    the position setpoint 3 m north (peak speed, time to 0.5 m/s), then the switch to a velocity
+    across (time for the north speed to fall to a fifth of its value at the switch, the north
+    distance flown after it, the east speed's rise to 90 % and its overshoot), then the stop
+    (time until under 0.1 m/s)."""
+    m = tr.marks
+    t, vn, _ = _ground_velocity(tr, m["goto"], m["across"])
+    t2, vn2, ve2 = _ground_velocity(tr, m["across"], m["stop"])
+    _, x = _series(tr, "LOCAL_POSITION_NED", m["across"], m["stop"], "x")
+    t3, vn3, ve3 = _ground_velocity(tr, m["stop"], m["back"])
+    v0 = float(vn2[0]) if len(vn2) else math.nan
+    return {
+        "goto_peak_m_s": float(vn.max()) if len(vn) else math.nan,
+        "goto_half_s": _first(t, vn >= 0.5, m["goto"]),
+        "across_north_at_switch_m_s": v0,
+        "across_north_fall_s": _first(t2, vn2 <= 0.2 * v0, m["across"]),
+        "across_north_after_m": float(x.max() - x[0]) if len(x) else math.nan,
+        "across_east_rise_s": _first(t2, ve2 >= 0.9 * ACROSS_E_M_S, m["across"]),
+        "across_east_overshoot_pct": _overshoot_pct(ve2, ACROSS_E_M_S),
+        "stop_s": _first(t3, np.hypot(vn3, ve3) < 0.1, m["stop"]),
+    }
+
+
 def takeoff(tr: Trace) -> tuple[float, float, float]:
     """(s from NAV_TAKEOFF to AUTO_LOITER shown, height above home 3 s later, its maximum)."""
     home_z = tr.notes["home"].z
@@ -215,7 +261,7 @@ def measure(tr: Trace) -> dict[str, Any]:
         "rearm": RESULTS.get(tr.notes["rearm"], "?"),
         "land_result": RESULTS.get(tr.notes.get("land"), "not sent"),
         "takeoff_height_target_m": TAKEOFF_HEIGHT_M,
-    }
+    } | transit_setpoints(tr)
     # its velocity is in metres per second of its clock, the client's Δt on the wall clock
     return figures | {key: figures[key] * rate for key in DURATIONS} | {"accel_per_thrust": accel / rate}
 

@@ -10,9 +10,20 @@ certificates of Wang, Ames and Egerstedt (IEEE T-RO 2017, Section IV) keep every
 
     n_ij · (v_i − v_j) ≥ −γ (d_ij − D_s).
 
-Two guarded aircraft share a pair's row, each n_ij · v_i ≥ −γ (d_ij − D_s) / 2 (no need for the
-other's velocity); an aircraft flown otherwise (taking off, landing, in the mission) is kept
-clear of with its measured velocity, n_ij · v_i ≥ n_ij · v_j − γ (d_ij − D_s). Where v_nom and
+The autopilot does not fly a velocity at once: PX4 answers a velocity setpoint like a first-order
+lag of time constant τ (`response_s`; docs/px4-conformance.md, the velocity rows). So the rows
+are those of a high-order barrier (Xiao and Belta, CDC 2019) for that lag: with ψ = ḣ + γ h and
+ψ' + ψ/τ ≥ 0, and the lag v' = (u − v)/τ, the row on the command u is the one above with h
+replaced by the distance one time constant ahead at the measured velocities,
+
+    h_τ = d_ij − D_s + τ n_ij · (v_i − v_j),
+
+(dropping ḣ's part from the pair's turning, which only helps), so an aircraft closing fast is
+told to slow down while there is still room to. τ = 0 gives the single-integrator rows.
+
+Two guarded aircraft share a pair's row, each n_ij · u_i ≥ −γ h_τ / 2 (no need for the other's
+command); an aircraft flown otherwise (taking off, landing, in the mission) is kept clear of with
+its measured velocity, n_ij · u_i ≥ n_ij · v_j − γ h_τ. Where v_nom and
 the measured velocity keep every row, nothing changes: the position setpoint flies. Otherwise the
 aircraft flies the velocity nearest v_nom that keeps them (gcs.control.nearest_point), inside a
 box of ±speed_max_m_s per axis.
@@ -44,6 +55,7 @@ class TransitParams:
     range_m: float  # pairs farther apart than this are left alone
     kp_1_s: float = 1.0  # v_nom's gain (PX4's MPC_XY_P is 0.95, MPC_Z_P 1.0)
     speed_max_m_s: float = 1.0  # v_nom's cap and the box: transit is slow, the formation waits
+    response_s: float = 0.5  # τ: PX4 SIH's velocity answer, 2026-12-18 (90 % in 0.9-1.3 s)
 
 
 @dataclass(frozen=True)
@@ -74,7 +86,8 @@ def transit_velocities(
         if len(js) == 0:
             continue
         normals = rel[i, js] / np.maximum(dist[i, js], 1e-9)[:, None]
-        room = params.gamma_1_s * (dist[i, js] - params.barrier_m)
+        opening = np.einsum("kj,kj->k", normals, vel_m_s[i] - vel_m_s[js])
+        room = params.gamma_1_s * (dist[i, js] - params.barrier_m + params.response_s * opening)
         shared = guarded[js]
         floor = np.where(shared, -room / 2.0, np.einsum("kj,kj->k", normals, vel_m_s[js]) - room)
         # rows g v ≤ h with g = −n, h = −floor

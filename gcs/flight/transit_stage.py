@@ -30,9 +30,9 @@ class _Spell:
 
 class TransitGuard:
     def __init__(self, config: SafetyConfig, flog: FlightLog) -> None:
-        # Half the mission's γ: PX4's velocity loop answers a setpoint in a few tenths of a
-        # second, and at γ a pair sent head-on overshot the barrier by 0.049 m (mock, lockstep);
-        # at γ/2 no pair of that flight came closer than 0.776 m. Transit has time to spare.
+        # Half the mission's γ: with the single-integrator rows (τ = 0) a pair sent head-on
+        # overshot the barrier by 0.049 m at γ (mock, lockstep), none at γ/2. Transit has time
+        # to spare. τ (the rows' lag) is TransitParams' default, PX4 SIH's measured answer.
         self.params = TransitParams(config.barrier_m, config.gamma_1_s / 2, config.range_m)
         self._flog = flog
         self._spells: dict[str, _Spell] = {}

@@ -3,10 +3,10 @@ mock, tests/gcs/flight/test_transit_guard_flight.py): five PX4 SIH instances fly
 two-cluster, one-follower mission with l1 and f1_1 spawned so that, after PX4's take-off, each
 flies head-on along the north axis through the other's path to its start point at one height
 (l1 north from 3 m south of its start, f1_1 south past l1's start to its own, 1.5 m south).
-PX4 flies the velocities the guard sends in OFFBOARD and both reach their start points. How
-close they came is measured, not asserted: the guard does not hold the barrier on PX4 in transit
-(0.21-1.05 m apart on the estimates in nine guarded flights of 2026-12-18, 0.121 m unguarded;
-on the mock it holds, docs/safety.md): a test of the barrier here would fail at random."""
+PX4 flies the velocities the guard sends in OFFBOARD; the two stay the mission's
+min_separation_m apart on their estimates and both reach their start points. (With the
+single-integrator rows, before the rows looked one velocity lag ahead, they came 0.21-1.05 m
+apart in nine flights, 0.121 m unguarded, 2026-12-18: docs/safety.md.)"""
 
 from __future__ import annotations
 
@@ -53,11 +53,12 @@ def closest_in_transit(path, a: str, b: str) -> float:
     return min(float(np.linalg.norm(np.subtract(p[a][1], p[b][1]))) for p in both)
 
 
-def test_on_px4_two_aircraft_sent_head_on_are_guarded_and_reach_their_start_points(flown):
-    _, result, summary, path = flown
+def test_on_px4_two_aircraft_sent_head_on_stay_apart_and_reach_their_start_points(flown):
+    mission, result, summary, path = flown
     transit = summary["transit_guard"]
     assert transit["periods"].get("l1", 0) > 0 and transit["periods"].get("f1_1", 0) > 0, transit
     closest = closest_in_transit(path, "l1", "f1_1")
-    log.info("l1/f1_1 closest in transit on the estimates: %.3f m", closest)  # measured, not asserted
+    log.info("l1/f1_1 closest in transit on the estimates: %.3f m", closest)
+    assert closest >= mission.safety.min_separation_m, closest
     assert result.mission_start_s is not None  # both reached their start points
     assert set(result.phases.values()) == {"done"}, result.phases

@@ -37,6 +37,7 @@ from gcs.flight.plan import flight_plan
 from gcs.flight.result import FlightResult, ProgressFn
 from gcs.flight.runner import FlyOptions, message_counts, mission_site, open_vehicle_link, signing_counts
 from gcs.flight.silent_peers import SilentPeerWatch
+from gcs.flight.transit_peers import TransitPeers
 from gcs.flight.zenoh_exchange import ZenohExchange
 from gcs.mission.model import Mission
 from gcs.vehicle.driver import LockstepDriver, RealtimeDriver
@@ -106,6 +107,8 @@ async def fly_agent(
             decisions=decisions, guard_peers=peers if guarded else (), silent_peers=silent,
         )  # fmt: skip
         flight.spot_inputs = _spots_from_the_bus(flight, exchange, names, mission.agent_names)
+        if peers:
+            flight.transit_peers = TransitPeers(exchange, flight.frame, names[0], peers)
         connect = session.config.connect
         log.info("agent for %s on %s, bus %s", ", ".join(names), ", ".join(opts.connect), connect)
         result = await flight.run()

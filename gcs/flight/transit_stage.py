@@ -4,9 +4,9 @@ CLEARING) gets the velocity that keeps it clear of every other aircraft with a p
 None, and then its position setpoint flies as before. On with the separation guard.
 
 Each spell of guarding (an aircraft changed period after period) is an event in the record when
-it ends, with its length and largest change; the summary has the periods per aircraft. Only the
-aircraft flown by this process are seen: an agent process (`gcs agent`) guards its own transit
-against nobody (docs/safety.md).
+it ends, with its length and largest change; the summary has the periods per aircraft. An agent
+process (`gcs agent`) also keeps clear of the aircraft other processes fly, from their states on
+the bus before the mission (gcs.flight.transit_peers); in the mission, of its own only.
 """
 
 from __future__ import annotations
@@ -14,11 +14,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from gcs.control.transit_guard import TransitParams, transit_velocities
 from gcs.mission.model import SafetyConfig
 from gcs.record.flight_log import FlightLog
 from gcs.vehicle.state_machine import Vehicle
+
+F64 = NDArray[np.float64]
 
 
 @dataclass
@@ -40,19 +43,25 @@ class TransitGuard:
         self.infeasible: dict[str, int] = {}  # of them, periods told to stop (no velocity kept every row)
         self.max_change_m_s = 0.0
 
-    def apply(self, t_s: float, vehicles: dict[str, Vehicle]) -> None:
+    def apply(
+        self, t_s: float, vehicles: dict[str, Vehicle], peers: dict[str, tuple[F64, F64]] | None = None
+    ) -> None:
+        """`peers`: (position, velocity) of aircraft other processes fly (gcs.flight.transit_peers),
+        kept clear of as aircraft this process does not steer."""
         seen = [n for n, v in vehicles.items()
                 if v.telemetry.pos_ned_m is not None and v.telemetry.vel_ned_m_s is not None]  # fmt: skip
         targets = {n: vehicles[n].transit_target_ned_m for n in seen}
-        guarded = np.array([targets[n] is not None for n in seen], dtype=bool)
+        others = list((peers or {}).values())
+        guarded = np.array([targets[n] is not None for n in seen] + [False] * len(others), dtype=bool)
         for v in vehicles.values():
             v.transit_velocity_ned_m_s = None
         if not guarded.any():
             self._end_spells(t_s, set())
             return
-        pos = np.array([vehicles[n].telemetry.pos_ned_m for n in seen])
-        vel = np.array([vehicles[n].telemetry.vel_ned_m_s for n in seen])
-        target = np.array([targets[n] if targets[n] is not None else (0.0, 0.0, 0.0) for n in seen])
+        pos = np.array([vehicles[n].telemetry.pos_ned_m for n in seen] + [p for p, _ in others])
+        vel = np.array([vehicles[n].telemetry.vel_ned_m_s for n in seen] + [v for _, v in others])
+        target = np.array([targets[n] if targets[n] is not None else (0.0, 0.0, 0.0) for n in seen]
+                          + [(0.0, 0.0, 0.0)] * len(others))  # fmt: skip
         result = transit_velocities(self.params, pos, vel, target, guarded)
         changed = set()
         for i in np.flatnonzero(result.changed):

@@ -36,8 +36,20 @@ GOTO_S = 1.8
 ACROSS_E_M_S = 1.0
 ACROSS_S = 2.0
 STOP_S = 1.5
-POS_VEL_YAW = 0b1001_1100_0000  # SET_POSITION_TARGET_LOCAL_NED: ignore acceleration, yaw rate
-VEL_YAW = POS_VEL_YAW | 0b111  # ... and the position
+_MAV = mavutil.mavlink
+# SET_POSITION_TARGET_LOCAL_NED's type_mask: position, velocity and yaw used, or velocity and yaw
+POS_VEL_YAW = (
+    _MAV.POSITION_TARGET_TYPEMASK_AX_IGNORE
+    | _MAV.POSITION_TARGET_TYPEMASK_AY_IGNORE
+    | _MAV.POSITION_TARGET_TYPEMASK_AZ_IGNORE
+    | _MAV.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
+)
+VEL_YAW = (
+    POS_VEL_YAW
+    | _MAV.POSITION_TARGET_TYPEMASK_X_IGNORE
+    | _MAV.POSITION_TARGET_TYPEMASK_Y_IGNORE
+    | _MAV.POSITION_TARGET_TYPEMASK_Z_IGNORE
+)
 
 
 @dataclass
@@ -123,12 +135,12 @@ class Client:
     _stream: Callable[[float], tuple[float, float, float | None]] | None = None
     _next_sp = 0.0
 
-    _targets: Callable[[float], tuple[Vec3 | None, Vec3]] | None = None
+    _target: tuple[Vec3 | None, Vec3] | None = None  # streamed instead of attitude while set
 
     def _tick(self) -> None:
-        if self._targets is not None and self.now() >= self._next_sp:
+        if self._target is not None and self.now() >= self._next_sp:
             self._next_sp = max(self._next_sp + SETPOINT_PERIOD_S, self.now())
-            pos, vel = self._targets(self.now())
+            pos, vel = self._target
             mask = VEL_YAW if pos is None else POS_VEL_YAW
             x, y, z = pos if pos is not None else (0.0, 0.0, 0.0)
             self.m.mav.set_position_target_local_ned_send(0, self.sysid, 1, 1, mask, x, y, z, *vel,
@@ -168,16 +180,15 @@ class Client:
     def targets_for(self, seconds: float, pos: Vec3 | None, vel: Vec3) -> None:
         """Stream SET_POSITION_TARGET_LOCAL_NED (position and velocity, or velocity alone)."""
         self._stream = None
-        self._targets = lambda t: (pos, vel)
+        self._target = (pos, vel)
         end = self.now() + seconds
         while self.now() < end:
             self._tick()
             self.pump(0.001)
 
     def stop_stream(self) -> float:
-        self._stream = self._targets = None
-        sent = self.trace.setpoints[-1:] + [(t, 0, 0, 0) for t, _, _ in self.trace.targets[-1:]]
-        return max(s[0] for s in sent)
+        self._stream = self._target = None
+        return max(sent[0] for sent in (*self.trace.setpoints[-1:], *self.trace.targets[-1:]))
 
     def position_and_velocity_setpoints(self) -> None:
         """Hold a point, fly to one 3 m north, switch to a velocity across while flying there,

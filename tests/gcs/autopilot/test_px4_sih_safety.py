@@ -55,10 +55,9 @@ def test_px4s_drained_battery_lands_that_aircraft_and_the_others_fly_on(flown):
 def test_on_px4_hold_stills_the_reference_resume_goes_on_and_abort_ends_it_early(flown):
     _, result, _, _ = flown
     tr = result.trace
-    speed = np.linalg.norm(tr.l0_vel_m_s, axis=1)
-    moving = speed[(tr.t_s > 3.0) & (tr.t_s < HOLD_S)].mean()
-    held = speed[(tr.t_s > HOLD_S + 3.0) & (tr.t_s < RESUME_S)].mean()  # braked onto the held point
-    resumed = speed[(tr.t_s > RESUME_S + 3.0) & (tr.t_s < ABORT_S)].mean()
+    moving = _ground_speed_m_s(tr, 3.0, HOLD_S)
+    held = _ground_speed_m_s(tr, HOLD_S + 3.0, RESUME_S)  # braked onto the held point
+    resumed = _ground_speed_m_s(tr, RESUME_S + 3.0, ABORT_S)
     assert held < 0.4 * moving and held < 0.4 * resumed, (moving, held, resumed)
     assert ABORT_S - 0.1 < tr.t_s[-1] < ABORT_S + 1.0  # the mission ended at the operator's abort
 
@@ -81,6 +80,15 @@ def test_on_px4_abort_lands_at_once_and_disarms_each_aircraft_as_it_touches_down
         own = [(e["kind"], e["detail"]) for t, e in events if t > aborted_ns and e.get("vehicle") == name]
         assert [d for k, d in own if k == "phase"] == ["mission -> landing", "landing -> done"], (name, own)
     assert set(result.phases.values()) == {"done"}, result.phases
+
+
+def _ground_speed_m_s(tr: Any, start_s: float, end_s: float) -> float:
+    """l0's mean speed over [start_s, end_s] from its positions one second apart. Not the mean
+    of its reported speed: PX4 SIH's velocity estimate carries 0.2-0.3 m/s of noise, whose norm
+    alone reads as motion (a held l0 measured 0.25 m/s that way and failed a run)."""
+    t_s = np.arange(start_s, end_s + 1e-9, 1.0)
+    pos_m = np.stack([np.interp(t_s, tr.t_s, tr.l0_pos_m[:, k]) for k in range(3)], axis=1)
+    return float(np.linalg.norm(np.diff(pos_m, axis=0), axis=1).sum() / (t_s[-1] - t_s[0]))
 
 
 def _is_arm_command(m: Any) -> bool:

@@ -4,6 +4,7 @@ the summary and the exit status, as `gcs fly` (`gcs.flight.session`) does for on
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import logging
 import signal
 import time
@@ -55,12 +56,13 @@ def run_distributed(
     console: Console, mission: Mission, mission_ref: str, settings: FlySettings, router: str,
     verbose: bool = False, kill_agent_at_s: dict[str, float] | None = None,
     router_outage: tuple[float, float] | None = None, zenoh_config_dir: Path | None = None,
-    aircraft_per_agent: int = 1,
+    aircraft_per_agent: int = 1, spawn_ned_m: dict[str, tuple[float, float, float]] | None = None,
 ) -> int:  # fmt: skip
     """`zenoh_config_dir`: a secured bus, every role's configuration (gcs.bus.secure_config);
     `aircraft_per_agent`: how many aircraft each agent process flies (in mission order).
     Tests: `kill_agent_at_s`, these agents' processes SIGKILLed at these mission times;
-    `router_outage`, the router closed at a mission time for some seconds."""
+    `router_outage`, the router closed at a mission time for some seconds; `spawn_ned_m`, these
+    aircraft spawned here (FlyOptions.spawn_ned_m: the fleet is the supervisor's)."""
     law = settings.laws[0]
     path = settings.log_path(mission, law)
     work = path.with_name(f"{path.stem}-agents")
@@ -75,7 +77,7 @@ def run_distributed(
         zenoh_config_dir,
         aircraft_per_agent,
     )
-    summary = asyncio.run(_flight(console, mission, law, settings, launch, path))
+    summary = asyncio.run(_flight(console, mission, law, settings, launch, path, spawn_ned_m or {}))
     return _verdict(console, mission, law, settings, summary, f"{path} (agents' own in {work})")
 
 
@@ -96,13 +98,15 @@ def _verdict(
 
 
 async def _flight(
-    console: Console, mission: Mission, law: str, settings: FlySettings, launch: AgentLaunch, path: Path
-) -> dict[str, Any]:
+    console: Console, mission: Mission, law: str, settings: FlySettings, launch: AgentLaunch, path: Path,
+    spawn_ned_m: dict[str, tuple[float, float, float]],
+) -> dict[str, Any]:  # fmt: skip
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, stop.set)
     opts = settings.options(mission, law, None, stop, path)  # PX4 SIH keeps its folders beside the record
+    opts = dataclasses.replace(opts, spawn_ned_m=spawn_ned_m)
     try:
         with Live(
             fleet_table("starting", {}, mission.agent_names), console=console, refresh_per_second=4

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from gcs.bus.inbox import InboxBus
-from gcs.bus.payload import AgentState, check_agent_name, decode
+from gcs.bus.payload import AgentState, check_agent_name, decode, encode
 
 
 class MemoryHub:
@@ -44,3 +44,20 @@ class MemoryBus(InboxBus):
 
     def close(self) -> None:
         self._hub._remove(self)
+
+
+class MemoryTransit:
+    """Stands for the transit keys (gcs.bus.transit_channel) of every process made from it."""
+
+    def __init__(self) -> None:
+        self._latest: dict[str, AgentState] = {}
+
+    def publish(self, state: AgentState) -> None:
+        self._latest[state.name] = decode(encode(state))  # through the wire format, as zenoh's
+
+    def latest(self, name: str) -> AgentState | None:
+        return self._latest.get(name)
+
+    async def states_before(self, names: tuple[str, ...], t_s: float) -> dict[str, AgentState]:
+        """As the zenoh channel's in real time: each one's newest."""
+        return {n: s for n in names if (s := self._latest.get(n)) is not None}

@@ -25,6 +25,7 @@ import numpy as np
 
 from gcs.agents.controllers import build_agents
 from gcs.bus.supervision import OrderServer, who_flies
+from gcs.bus.transit_channel import TransitChannel
 from gcs.bus.wire_time import wire_time_for
 from gcs.bus.zenoh_bus import BusConfig, ZenohSession
 from gcs.clock import SimClock, WallClock
@@ -107,13 +108,21 @@ async def fly_agent(
             decisions=decisions, guard_peers=peers if guarded else (), silent_peers=silent,
         )  # fmt: skip
         flight.spot_inputs = _spots_from_the_bus(flight, exchange, names, mission.agent_names)
+        channel = None
         if peers:
-            flight.transit_peers = TransitPeers(exchange, flight.frame, names[0], peers)
+            wait_s = LOCKSTEP_WAIT_S if opts.lockstep else 0.0
+            channel = TransitChannel(session, names, peers, 1.0 / mission.control_rate_hz, wait_s)
+            stack.callback(channel.close)
+            flight.transit_peers = TransitPeers(channel, flight.frame, peers, session.config.stale_after_s)
         connect = session.config.connect
         log.info("agent for %s on %s, bus %s", ", ".join(names), ", ".join(opts.connect), connect)
         result = await flight.run()
         if opts.lockstep:
-            log.info("%s: periods held for the supervisor's word: %d", ", ".join(names), decisions.word_waits)
+            who = ", ".join(names)
+            log.info("%s: periods held for the supervisor's word: %d", who, decisions.word_waits)
+            if channel is not None:
+                log.info("%s: transit periods that waited for a peer: %d of %d, %.2f s of wall time",
+                         who, channel.waits, channel.reads, channel.waited_s)  # fmt: skip
         for link in links:
             link.channel.close()
         result.messages = {name: message_counts(link) for name, link in zip(names, links, strict=True)}

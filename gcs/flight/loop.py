@@ -139,7 +139,7 @@ class FlightLoop:
         self.guard_peers = guard_peers
         self.spot_inputs = spot_inputs
         self.silent_peers = silent_peers
-        self.transit_peers: TransitPeers | None = None  # `gcs agent`: the others, before the mission
+        self.transit_peers: TransitPeers | None = None  # `gcs agent`: the others, outside the mission
         self.last_tick: TickResult | None = None  # the mission's latest, and its time
         self.last_tick_s = 0.0
 
@@ -171,7 +171,7 @@ class FlightLoop:
             self._operator_commands(t)
             tick = await self._mission_tick(t) if s.mission_start_s is not None and not s.landing else None
             if self.transit_guard is not None:
-                self.transit_guard.apply(t, self.vehicles, self._transit_peers(t))
+                self.transit_guard.apply(t, self.vehicles, await self._transit_peers(t))
             self.driver.finish_period(t)
             self.link_watch.check(t)
             self.separation.check(t, self.vehicles)
@@ -457,12 +457,13 @@ class FlightLoop:
                 for n in steer_by:
                     self.vehicles[n].request_land(spots.get(n))
 
-    def _transit_peers(self, t: float) -> dict[str, Any] | None:
-        """Before the mission, the states of the aircraft other processes fly (and ours to them)."""
+    async def _transit_peers(self, t: float) -> dict[str, Any] | None:
+        """Outside the mission's ticks, the states of the aircraft other processes fly (and ours
+        to them)."""
         s = self.state
-        if self.transit_peers is None or s.mission_start_s is not None or s.landing:
+        if self.transit_peers is None or (s.mission_start_s is not None and not s.landing):
             return None
-        return self.transit_peers.exchange(t, self.vehicles)
+        return await self.transit_peers.exchange(t, self.vehicles)
 
     def _land_if_a_peer_fell_silent(self, t: float) -> None:
         """`gcs.flight.silent_peers`: an agent process lands if an aircraft it steers by is silent."""

@@ -2,8 +2,10 @@
 one agent process per aircraft, f1_1 and f1_2 spawned on each other's ground spots, so after
 take-off each flies 1.5 m at one height straight at the other to reach its start point. Neither
 process flies the other: each sees the other only through the states agents publish before the
-mission (gcs.flight.transit_peers). In one process the same geometry meets unguarded (0.05 m,
-tests/gcs/flight/test_transit_guard_flight.py's twin)."""
+mission and while they land (gcs.flight.transit_peers: their transit keys). With those states
+off, the two came 0.209 m apart in GOTO_START (2026-12-18). After the mission l1 moves aside to
+land (CLEARING) beside aircraft of other processes, and its guard acts on them (it did not while
+those states crossed only before the mission)."""
 
 from __future__ import annotations
 
@@ -44,4 +46,6 @@ def test_two_aircraft_of_two_processes_swapped_on_the_ground_pass_each_other_apa
     assert set(summary["phases"].values()) == {"done"}, summary["phases"]
     events = [json.loads(m.data) for m in read_messages(record) if m.topic == "/events"]
     assert any(e["kind"] == "mission_start" for e in events)  # both reached their start points
-    assert {"f1_1", "f1_2"} <= {e["vehicle"] for e in events if e["kind"] == "transit_guard"}
+    landing_t = next(e["t_s"] for e in events if e["kind"] == "land")
+    spells = [(e["vehicle"], e["t_s"] > landing_t) for e in events if e["kind"] == "transit_guard"]
+    assert {("f1_1", False), ("f1_2", False), ("l1", True)} <= set(spells), spells

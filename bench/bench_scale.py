@@ -131,11 +131,31 @@ def _figures(
               "guard": guard, "messages_lost": report["messages_lost"], "mission_s": mission_s,
               "bench_wall_s": round(time.monotonic() - started, 1)}  # fmt: skip
     p99, med, worst = t["latency_p99_ms"], t["latency_median_ms"], t["latency_max_ms"]
+    if p99 is None:  # no SET_ATTITUDE_TARGET in the mission: every aircraft braked (stale telemetry)
+        latency = Figure(
+            "2 real-time scale",
+            f"{label}: telemetry → setpoint p99",
+            None,
+            "ms",
+            "< 5" if targets else "",
+            False if targets else None,
+            load,
+            {"error": "no attitude setpoint sent in the mission (every aircraft braked?)"},
+        )
+    else:
+        latency = Figure(
+            "2 real-time scale",
+            f"{label}: telemetry → setpoint p99 (median {med:.1f}, max {worst:.1f})",
+            p99,
+            "ms",
+            "< 5" if targets else "",
+            p99 < 5 if targets else None,
+            load,
+        )
     return [
         Figure("2 real-time scale", f"{label}: control rate", t["rate_hz"], "Hz", "50", None, load, detail),
         Figure("2 real-time scale", f"{label}: missed deadlines", t["missed_deadlines"],
                f"of {t['periods']}", "0" if targets else "", t["missed_deadlines"] == 0 if targets else None,
                load),
-        Figure("2 real-time scale", f"{label}: telemetry → setpoint p99 (median {med:.1f}, max {worst:.1f})",
-               p99, "ms", "< 5" if targets else "", p99 < 5 if targets else None, load),
+        latency,
     ]  # fmt: skip

@@ -22,6 +22,7 @@ from rich.table import Table
 
 from bench.common import Figure, cpu_ticks, machine, steal_share
 
+log = logging.getLogger("bench")
 Benchmark = Callable[[bool], list[Figure]]
 
 
@@ -99,7 +100,11 @@ def main() -> None:
         title, bench = registry[name]
         console.rule(f"{name}: {title}")
         start = time.monotonic()
-        got = bench(args.quick)
+        try:
+            got = bench(args.quick)
+        except Exception as exc:  # one benchmark's failure must not lose the others' figures
+            log.exception("benchmark %s failed", name)
+            got = [Figure(name, title, None, "", detail={"error": f"{type(exc).__name__}: {exc}"})]
         seconds[name] = round(time.monotonic() - start, 1)
         figures += got
         console.print(f"{name}: {len(got)} figures in {seconds[name]} s")

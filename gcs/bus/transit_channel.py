@@ -10,14 +10,14 @@ spots would differ between processes.
 
 States are screened as the mission's are (gcs.bus.screen). What a period reads: in real time,
 each peer's newest (nothing waits). In lockstep, each peer's state of two periods before, which
-it put before it answered that period, so before the fleet stepped on twice (of the period just
-before, a router on a loaded machine had not passed it on in ~450 of 2,600 periods of the
-triangle's agents, each then waiting; 2026-12-18); where it has not arrived yet, that peer is
-waited for (bounded) if it put the one before: so a repeated lockstep flight
-reads the same states, and a peer that stopped putting (its process ended) costs one wait, not
-one per period. Not waited for: a peer's first state after a gap (before its first, in the
-mission), which is read if it has arrived; a guard acting on that one period could make two
-runs differ.
+it put before it answered that period, so before the fleet stepped on twice. (Of the period
+just before, the router had not yet passed it on in 378-509 of each triangle agent's ~2,200
+periods, each then waiting; of two before, in 103-155, 1.1-2.4 s of wall time per agent over the
+flight; 2026-12-18.) Where it has not arrived yet, that peer is waited for (bounded) if it put
+the one before: so a repeated lockstep flight reads the same states, and a peer that stopped
+putting (its process ended) costs one wait, not one per period. Not waited for: a peer's first
+state after a gap (before its first, in the mission), which is read if it has arrived; a guard
+acting on that one period could make two runs differ.
 """
 
 from __future__ import annotations

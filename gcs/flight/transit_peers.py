@@ -4,10 +4,10 @@
 mission's ticks (before the mission: take-off and the way to the start point; after it: moving
 aside to land and the descent), each agent process publishes its aircraft's states on their
 transit keys (gcs.bus.transit_channel: the formation frame, no command) and reads every other
-aircraft's state (in lockstep the same in every run: gcs.bus.transit_channel), kept within the
-bus's stale bound; the transit guard keeps clear of those as
-of aircraft it does not steer (their measured velocity, the whole row). In the mission, each
-aircraft's state is on the mission's keys and the separation guard keeps the pairs apart.
+aircraft's state (in lockstep the same in every run), kept within the bus's stale bound; the
+transit guard keeps clear of those as of aircraft it does not steer (their measured velocity,
+the whole row). In the mission each aircraft's state is on the mission's keys, and the
+separation guard keeps the pairs apart.
 """
 
 from __future__ import annotations

@@ -55,9 +55,6 @@ class MemoryTransit:
     def publish(self, state: AgentState) -> None:
         self._latest[state.name] = decode(encode(state))  # through the wire format, as zenoh's
 
-    def latest(self, name: str) -> AgentState | None:
-        return self._latest.get(name)
-
     async def states_before(self, names: tuple[str, ...], t_s: float) -> dict[str, AgentState]:
         """As the zenoh channel's in real time: each one's newest."""
         return {n: s for n in names if (s := self._latest.get(n)) is not None}

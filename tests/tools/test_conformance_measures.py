@@ -5,7 +5,7 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 from tools.conformance.client import Trace
-from tools.conformance.measures import _modes_after, clock_rate, prearm_after_boot_s
+from tools.conformance.measures import _modes_after, clock_rate, failsafe, prearm_after_boot_s
 
 
 def _attitude(t_client_s: float, boot_s: float) -> tuple[float, str, SimpleNamespace]:
@@ -35,3 +35,22 @@ def test_a_heartbeat_still_showing_the_mode_before_the_command_is_not_what_it_le
     late = _modes_after(tr, 10.0, 15.0)
     tr.messages.pop(1)
     assert late == _modes_after(tr, 10.0, 15.0) and len(late) == 2
+
+
+def test_the_failsafe_is_timed_on_the_autopilots_clock_through_a_stall_of_its_process():
+    # 50 Hz stamps; at 0.5 s after the last setpoint the autopilot's process stalls 0.4 s and its
+    # clock resumes where it stopped (the mock's pacer rebases): it acts 1.09 s after on its clock.
+    stall_s, acts_s = 0.4, 1.09
+
+    def client_s(boot_s: float) -> float:
+        return boot_s + (stall_s if boot_s > 10.5 else 0.0)
+
+    boots = [10.0 + k * 0.02 for k in range(150)]
+    tr = Trace(messages=[_attitude(client_s(b), b) for b in boots])
+    acted = client_s(10.0 + acts_s)
+    text = SimpleNamespace(text="Failsafe activated")
+    tr.messages += [(acted + 0.001, "STATUSTEXT", text), _heartbeat(acted + 0.005, 4, 5)]
+    tr.messages.sort(key=lambda row: row[0])
+    tr.marks["last_setpoint"] = 10.0
+    text_s, mode_s, mode = failsafe(tr)
+    assert abs(text_s - acts_s) < 0.01 and abs(mode_s - acts_s) < 0.01 and mode == "AUTO_RTL"

@@ -46,8 +46,7 @@ def _modes(tr: Trace, since: float, until: float = math.inf) -> list[tuple[float
 # autopilot's own clock (`clock_rate`) they are its behaviour, whatever its machine's load.
 DURATIONS = (
     "takeoff_s", "offboard_shown_s", "roll_t10_s", "roll_rise_s", "thrust_delay_s",
-    "failsafe_text_s", "failsafe_mode_s", "goto_half_s", "across_north_fall_s", "across_east_rise_s",
-    "stop_s",
+    "goto_half_s", "across_north_fall_s", "across_east_rise_s", "stop_s",
 )  # fmt: skip
 
 
@@ -60,6 +59,19 @@ def clock_rate(tr: Trace) -> float:
         return 1.0
     (t0, first), (t1, last) = rows[0], rows[-1]
     return (last.time_boot_ms - first.time_boot_ms) / 1000.0 / (t1 - t0)
+
+
+def autopilot_s(tr: Trace, t: float) -> float:
+    """The autopilot's clock at the client's instant t, interpolated between the ATTITUDE stamps
+    received around it. Unlike `clock_rate`, a stall is not averaged away: the mock's clock
+    rebases past 0.25 s of lag (firmware_sim/clock/pacing.py), so a stall of the test's process
+    delays the mock's failsafe on the wall clock though its own clock counted 1.0 s (a CI run of
+    2026-12-18 measured 1.45 s on the wall clock against PX4's 1.03)."""
+    rows = tr.of("ATTITUDE")
+    if not rows:
+        return math.nan
+    client_s = np.array([t for t, _ in rows])
+    return float(np.interp(t, client_s, [m.time_boot_ms / 1000.0 for _, m in rows]))
 
 
 def prearm_after_boot_s(tr: Trace) -> float:
@@ -213,12 +225,15 @@ def takeoff(tr: Trace) -> tuple[float, float, float]:
 
 
 def failsafe(tr: Trace) -> tuple[float, float, str]:
-    """(s from the last setpoint to the failsafe STATUSTEXT, to the new mode in HEARTBEAT, mode)."""
+    """(s from the last setpoint to the failsafe STATUSTEXT, to the new mode in HEARTBEAT, mode),
+    on the autopilot's clock: the failsafe counts COM_OF_LOSS_T on its own."""
     last = tr.marks["last_setpoint"]
     texts = [t for t, m in tr.of("STATUSTEXT", last) if "ailsafe" in m.text]
     modes = _modes(tr, last)
     after = next(((t, name) for t, name in modes if name != "OFFBOARD"), (math.nan, "none"))
-    return (texts[0] - last if texts else math.nan), after[0] - last, after[1]
+    start = autopilot_s(tr, last)
+    text_s = autopilot_s(tr, texts[0]) - start if texts else math.nan
+    return text_s, autopilot_s(tr, after[0]) - start, after[1]
 
 
 def measure(tr: Trace) -> dict[str, Any]:

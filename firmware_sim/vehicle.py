@@ -26,6 +26,7 @@ from firmware_sim.mavlink.streams import GCS_RATES_HZ, ONBOARD_RATES_HZ, StreamS
 from firmware_sim.mavlink.telemetry import BUILDERS, WIRE_FIELDS, Fields
 from firmware_sim.physics.state import FleetState, PhysicalParams
 from flightmath.geodesy import GeoPoint
+from flightmath.quaternion import euler_of
 from mavframe.signing import Signing, SigningGate
 
 log = logging.getLogger(__name__)
@@ -62,16 +63,6 @@ def quaternion_product(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[floa
         aw * by - ax * bz + ay * bw + az * bx,
         aw * bz + ax * by - ay * bx + az * bw,
     )
-
-
-def euler_of(q: tuple[float, ...]) -> tuple[float, float, float]:
-    """ZYX roll, pitch, yaw of one unit quaternion: flightmath.quaternion.to_euler, but in
-    scalar math, which is 40 times faster for a single vehicle's telemetry."""
-    w, x, y, z = q
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
 
 
 class SimVehicle:

@@ -26,10 +26,9 @@ import logging
 import time
 from typing import Any
 
-from pymavlink.dialects.v20 import common as mavlink
-
-from flightmath import quaternion
 from flightmath.geodesy import GeoPoint, MapProjection
+from flightmath.quaternion import euler_of
+from gcs.mavlink.codec import Decoder, Encoder
 
 log = logging.getLogger(__name__)
 
@@ -49,9 +48,9 @@ _MOCAP_SYSID, _MOCAP_COMPID = 200, 197  # MAV_COMP_ID_VISUAL_INERTIAL_ODOMETRY
 
 class _TruthLink(asyncio.DatagramProtocol):
     def __init__(self, mocap: MapProjection | None) -> None:
-        self.parser = mavlink.MAVLink(None)
+        self.decoder = Decoder()
         self.mocap = mocap
-        self.sender = mavlink.MAVLink(None, srcSystem=_MOCAP_SYSID, srcComponent=_MOCAP_COMPID)
+        self.encoder = Encoder(_MOCAP_SYSID, _MOCAP_COMPID)
         self.transport: asyncio.DatagramTransport | None = None
         self.latest: GeoPoint | None = None
         self.frames = 0
@@ -64,19 +63,16 @@ class _TruthLink(asyncio.DatagramProtocol):
         self.transport = transport  # type: ignore[assignment]
 
     def datagram_received(self, data: bytes, addr: Any) -> None:
-        try:
-            messages = self.parser.parse_buffer(data) or []
-        except mavlink.MAVError:  # a corrupt datagram on a loopback link: the next one will do
-            return
-        for m in messages:
-            if m.get_msgId() == mavlink.MAVLINK_MSG_ID_HIL_STATE_QUATERNION:
+        for frame in self.decoder.decode(data):  # a corrupt datagram is dropped: the next will do
+            m = frame.msg
+            if frame.msg_type == "HIL_STATE_QUATERNION":
                 self.latest = GeoPoint.from_mavlink(m.lat, m.lon, m.alt)
                 self.frames += 1
                 if self.mocap is not None:
-                    self._mocap_sample(m, addr)
-            elif m.get_msgId() == mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED and self.mocap is not None:
+                    self._mocap_sample(m, frame.sysid, addr)
+            elif frame.msg_type == "LOCAL_POSITION_NED" and self.mocap is not None:
                 self._watch_fusion((m.x, m.y, m.z))
-            elif m.get_msgId() == mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN and self.mocap is not None:
+            elif frame.msg_type == "GPS_GLOBAL_ORIGIN" and self.mocap is not None:
                 self.origin_known = (m.latitude, m.longitude, m.altitude) == self.mocap.ref.to_mavlink()
 
     def _watch_fusion(self, local_ned_m: tuple[float, float, float]) -> None:
@@ -93,20 +89,18 @@ class _TruthLink(asyncio.DatagramProtocol):
         """The EKF has followed the samples for `FUSED_FOR_S`."""
         return self._fused_since_s is not None and time.monotonic() - self._fused_since_s >= FUSED_FOR_S
 
-    def _mocap_sample(self, m: Any, addr: Any) -> None:
+    def _mocap_sample(self, m: Any, sysid: int, addr: Any) -> None:
         assert self.mocap is not None and self.transport is not None and self.latest is not None
         now = time.monotonic()
         due = self.fused and now - self._origin_sent_s >= _ORIGIN_EVERY_S
         if due and not self.origin_known:
-            lat, lon, alt = self.mocap.ref.to_mavlink()
-            origin = self.sender.set_gps_global_origin_encode(m.get_srcSystem(), lat, lon, alt, 0)
-            self.transport.sendto(origin.pack(self.sender), addr)
+            origin = self.encoder.set_gps_global_origin(sysid, *self.mocap.ref.to_mavlink())
+            self.transport.sendto(origin, addr)
             self._origin_sent_s = now
         north, east, down = self.mocap.project(self.latest)
         self._sent_ned = (north, east, down)
-        roll, pitch, yaw = (float(a) for a in quaternion.to_euler(m.attitude_quaternion))
-        out = self.sender.vision_position_estimate_encode(0, north, east, down, roll, pitch, yaw)
-        self.transport.sendto(out.pack(self.sender), addr)
+        euler = euler_of(tuple(m.attitude_quaternion))
+        self.transport.sendto(self.encoder.vision_position_estimate(0, self._sent_ned, euler), addr)
 
 
 class SihTruthLinks:

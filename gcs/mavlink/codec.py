@@ -27,6 +27,7 @@ _IGNORE_ACC = 64 | 128 | 256
 _IGNORE_YAW_RATE = 2048
 _FORCE_ARM_MAGIC = 21196
 _NAN = float("nan")
+_NO_COVARIANCE = (0.0,) * 21
 
 
 @dataclass(frozen=True)
@@ -136,6 +137,21 @@ class Encoder:
                 yaw_rate=0.0,
             )
         )  # fmt: skip
+
+    def vision_position_estimate(
+        self, usec: int, ned_m: Sequence[float], euler_rad: Sequence[float]
+    ) -> bytes:
+        """A motion-capture sample: position in the mocap frame (NED), ZYX roll, pitch, yaw;
+        covariance left unknown (zeros) as pymavlink's default sends it."""
+        north, east, down = (float(v) for v in ned_m)
+        roll, pitch, yaw = (float(v) for v in euler_rad)
+        return self._pack_hot(
+            mav.MAVLINK_MSG_ID_VISION_POSITION_ESTIMATE,
+            (int(usec), north, east, down, roll, pitch, yaw, *_NO_COVARIANCE, 0),
+        )
+
+    def set_gps_global_origin(self, target_system: int, lat_e7: int, lon_e7: int, alt_mm: int) -> bytes:
+        return self._pack(mav.MAVLink_set_gps_global_origin_message(target_system, lat_e7, lon_e7, alt_mm, 0))
 
     def timesync(self, tc1_ns: int, ts1_ns: int) -> bytes:
         """A TIMESYNC; a response to a request carries our clock in tc1, its ts1 back."""

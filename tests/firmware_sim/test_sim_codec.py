@@ -141,15 +141,6 @@ def test_telemetry_builders_encode_px4_conventions() -> None:
     assert (home.x, home.y, home.z) == pytest.approx((-111.195, 0.0, 0.25))
 
 
-@given(st.floats(-3.1, 3.1), st.floats(-1.5, 1.5), st.floats(-3.1, 3.1))
-def test_scalar_euler_matches_flightmath(roll: float, pitch: float, yaw: float) -> None:
-    from firmware_sim.vehicle import euler_of
-    from flightmath import quaternion
-
-    q = tuple(quaternion.from_euler(roll, pitch, yaw).tolist())
-    assert euler_of(q) == pytest.approx(tuple(float(a) for a in quaternion.to_euler(q)), abs=1e-9)
-
-
 _F32 = st.floats(-1e6, 1e6, width=32) | st.just(0.0)
 
 

@@ -50,3 +50,9 @@ def test_near_level_rows_take_the_short_path_to_the_same_bits(euler):
     short = quaternion.from_rotation_matrix(rot)  # every row picks w
     general = quaternion.from_rotation_matrix(np.concatenate([rot, upside_down[None]]))
     assert np.array_equal(short, general[:-1])
+
+
+@given(st.floats(-3.1, 3.1), st.floats(-1.5, 1.5), st.floats(-3.1, 3.1))
+def test_the_scalar_euler_angles_are_the_vectorised_ones(roll: float, pitch: float, yaw: float) -> None:
+    q = tuple(quaternion.from_euler(roll, pitch, yaw).tolist())
+    assert np.allclose(quaternion.euler_of(q), [float(a) for a in quaternion.to_euler(q)], atol=1e-9)

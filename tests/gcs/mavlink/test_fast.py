@@ -94,6 +94,23 @@ def test_timesync_and_heartbeat_bytes_are_pymavlink_bytes(tc1, ts1):
     assert enc.heartbeat() == bytes(hb.pack(_packer(255, 190, 1)))
 
 
+i16 = st.integers(-(2**15) + 1, 2**15 - 1)
+
+
+@given(st.integers(0, 2**64 - 1), st.lists(f32, min_size=4, max_size=4), i32, i32, i32, i16)
+def test_the_motion_capture_relays_messages_are_pymavlinks(t, q, lat, lon, alt, v):
+    rates = (0.1, 0.2, 0.3)
+    hil = mav.MAVLink_hil_state_quaternion_message(t, q, *rates, lat, lon, alt, v, -v, 0, 7, 9, v, 0, 1)
+    _assert_same(bytes(hil.pack(_packer(4, 1, 9))))
+    enc = Encoder(200, 197)
+    ours = enc.vision_position_estimate(t, q[:3], q[1:])
+    ref = mav.MAVLink_vision_position_estimate_message(t, *q[:3], *q[1:])
+    assert ours == bytes(ref.pack(_packer(200, 197, 0)))
+    _assert_same(ours)
+    origin = mav.MAVLink_set_gps_global_origin_message(4, lat, lon, alt, 0)
+    assert enc.set_gps_global_origin(4, lat, lon, alt) == bytes(origin.pack(_packer(200, 197, 1)))
+
+
 def test_anything_unusual_is_left_to_pymavlink():
     raw = bytes(mav.MAVLink_local_position_ned_message(1, 1.0, 2.0, 3.0, 0, 0, 0).pack(_packer()))
     bad_crc = raw[:-1] + bytes([raw[-1] ^ 0xFF])

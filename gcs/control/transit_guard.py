@@ -55,7 +55,7 @@ class TransitParams:
     range_m: float  # pairs farther apart than this are left alone
     kp_1_s: float = 1.0  # v_nom's gain (PX4's MPC_XY_P is 0.95, MPC_Z_P 1.0)
     speed_max_m_s: float = 1.0  # v_nom's cap and the box: transit is slow, the formation waits
-    response_s: float = 0.5  # τ: PX4 SIH's velocity answer, 2026-12-18 (90 % in 0.9-1.3 s)
+    response_s: float = 0.5  # τ: the mission's `[safety] transit_response_s`
 
 
 @dataclass(frozen=True)

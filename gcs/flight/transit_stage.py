@@ -35,8 +35,10 @@ class TransitGuard:
     def __init__(self, config: SafetyConfig, flog: FlightLog) -> None:
         # Half the mission's γ: with the single-integrator rows (τ = 0) a pair sent head-on
         # overshot the barrier by 0.049 m at γ (mock, lockstep), none at γ/2. Transit has time
-        # to spare. τ (the rows' lag) is TransitParams' default, PX4 SIH's measured answer.
-        self.params = TransitParams(config.barrier_m, config.gamma_1_s / 2, config.range_m)
+        # to spare. τ (the rows' lag) is the mission's, by default PX4 SIH's measured answer.
+        self.params = TransitParams(
+            config.barrier_m, config.gamma_1_s / 2, config.range_m, response_s=config.transit_response_s
+        )
         self._flog = flog
         self._spells: dict[str, _Spell] = {}
         self.periods: dict[str, int] = {}  # periods each aircraft flew the guard's velocity

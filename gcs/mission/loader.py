@@ -240,6 +240,7 @@ def _safety(t: Table) -> SafetyConfig:
         brake_m_s2=t.number("brake_m_s2", d.brake_m_s2, positive=True),
         gamma_1_s=t.number("gamma_1_s", d.gamma_1_s, positive=True),
         range_m=t.number("range_m", d.range_m, positive=True),
+        transit_response_s=t.number("transit_response_s", d.transit_response_s),
         land_below_battery=_fraction(t, "land_below_battery", d.land_below_battery),
         arm_above_battery=_fraction(t, "arm_above_battery", d.arm_above_battery),
         preflight_timeout_s=t.number("preflight_timeout_s", d.preflight_timeout_s, positive=True),
@@ -247,6 +248,9 @@ def _safety(t: Table) -> SafetyConfig:
     )
     if safety.stale_telemetry_s < 0:  # `number` has already refused what is not finite
         raise t.error("stale_telemetry_s", "a time in seconds >= 0 (0: off)", safety.stale_telemetry_s)
+    if safety.transit_response_s < 0:
+        lag = "a time in seconds >= 0 (0: the autopilot flies a velocity setpoint at once)"
+        raise t.error("transit_response_s", lag, safety.transit_response_s)
     return safety
 
 

@@ -176,6 +176,10 @@ class SafetyConfig:
     brake_m_s2: float = 2.0  # what each aircraft of a pair may spend braking (α)
     gamma_1_s: float = 2.0  # how fast a pair may approach its barrier (ḣ ≥ −γ h)
     range_m: float = 5.0  # aircraft further apart do not constrain each other
+    # τ of the transit guard's rows (gcs.control.transit_guard): how late the autopilot's
+    # velocity answers a velocity setpoint, as a first-order lag; PX4 SIH's measured default
+    # (docs/px4-conformance.md: 90 % in 0.9-1.3 s). Another autopilot or tuning: measure it there.
+    transit_response_s: float = 0.5
     # An aircraft reporting less charge than this (SYS_STATUS) lands, with whoever steers by it;
     # the formation goes on without it. 0: off (the autopilot's own failsafe only).
     land_below_battery: float = 0.25

@@ -4,6 +4,7 @@ from pathlib import Path
 import pytest
 
 from gcs.control.graph import GraphError
+from gcs.flight.transit_stage import TransitGuard
 from gcs.mission import MissionConfigError, load_mission, resolve_mission_path
 
 TRIANGLE = resolve_mission_path("triangle")
@@ -119,4 +120,13 @@ def test_stale_telemetry_is_a_time_in_seconds_or_0_for_off(tmp_path):
     assert load_mission(off).safety.stale_telemetry_s == 0.0
     bad = variant(tmp_path, "stale_telemetry_s = 0.5", "stale_telemetry_s = -0.1")
     with pytest.raises(MissionConfigError, match=r"stale_telemetry_s.*a time in seconds >= 0 \(0: off\)"):
+        load_mission(bad)
+
+
+def test_the_transit_guards_lag_is_the_missions_and_a_time_in_seconds(tmp_path):
+    assert load_mission("triangle").safety.transit_response_s == 0.5
+    slower = load_mission(variant(tmp_path, "transit_response_s = 0.5", "transit_response_s = 0.8"))
+    assert TransitGuard(slower.safety, None).params.response_s == 0.8  # type: ignore[arg-type]
+    bad = variant(tmp_path, "transit_response_s = 0.5", "transit_response_s = -0.2")
+    with pytest.raises(MissionConfigError, match=r"transit_response_s.*a time in seconds >= 0"):
         load_mission(bad)

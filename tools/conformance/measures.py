@@ -70,8 +70,8 @@ def autopilot_s(tr: Trace, t: float) -> float:
     rows = tr.of("ATTITUDE")
     if not rows:
         return math.nan
-    client_s = np.array([t for t, _ in rows])
-    return float(np.interp(t, client_s, [m.time_boot_ms / 1000.0 for _, m in rows]))
+    received_s = [at for at, _ in rows]
+    return float(np.interp(t, received_s, [m.time_boot_ms / 1000.0 for _, m in rows]))
 
 
 def prearm_after_boot_s(tr: Trace) -> float:

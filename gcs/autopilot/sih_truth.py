@@ -6,9 +6,9 @@ listens there and keeps each instance's latest true position, for measuring
 (`gcs.flight.truth_watch`).
 
 With `mocap_site` it is also the field's motion-capture system, as an indoor formation flies
-(the ground truth stands in for the cameras): it answers every truth sample with
-VISION_POSITION_ESTIMATE (position and attitude in the mocap frame, north-east-down around
-`mocap_site`) on the same link, and sets each vehicle's EKF origin to `mocap_site`
+(the ground truth stands in for the cameras): it answers every truth sample with an
+external-vision ODOMETRY (position, attitude and velocity in the mocap frame, north-east-down
+around `mocap_site`) on the same link, and sets each vehicle's EKF origin to `mocap_site`
 (SET_GPS_GLOBAL_ORIGIN, once a second until the link's GPS_GLOBAL_ORIGIN stream reports it).
 The origin goes once the EKF fuses the samples (its LOCAL_POSITION_NED, streamed on the same
 link, within `FUSED_WITHIN_M` of the last sample for `FUSED_FOR_S`): an origin taken before that
@@ -27,18 +27,17 @@ import time
 from typing import Any
 
 from flightmath.geodesy import GeoPoint, MapProjection
-from flightmath.quaternion import euler_of
 from gcs.mavlink.codec import Decoder, Encoder
 
 log = logging.getLogger(__name__)
 
-# EKF2 on external vision only: horizontal and vertical position and yaw from it (EKF2_EV_CTRL
-# bits 0, 1, 3), height from it (EKF2_HGT_REF 3), neither GPS (EKF2_GPS_CTRL 0) nor the barometer
-# (EKF2_BARO_CTRL 0) nor SIH's range finder (EKF2_RNG_CTRL 0), as a mocap field flies. Measured
-# on one instance (2026-12-16): its LOCAL_POSITION_NED within 0.01 m of the truth on the ground,
-# pre-arm checks pass.
+# EKF2 on external vision only: horizontal and vertical position, velocity and yaw from it
+# (EKF2_EV_CTRL bits 0-3), height from it (EKF2_HGT_REF 3), neither GPS (EKF2_GPS_CTRL 0) nor the
+# barometer (EKF2_BARO_CTRL 0) nor SIH's range finder (EKF2_RNG_CTRL 0), as a mocap field flies.
+# Velocity too because a mocap system's velocity is what a position-only EKF lacked: fed position
+# alone, its velocity was the noisier for it (the cluster leaders' commands, docs/safety.md).
 MOCAP_PARAMS = {
-    "EKF2_GPS_CTRL": 0, "EKF2_BARO_CTRL": 0, "EKF2_RNG_CTRL": 0, "EKF2_EV_CTRL": 11, "EKF2_HGT_REF": 3,
+    "EKF2_GPS_CTRL": 0, "EKF2_BARO_CTRL": 0, "EKF2_RNG_CTRL": 0, "EKF2_EV_CTRL": 15, "EKF2_HGT_REF": 3,
 }  # fmt: skip
 _ORIGIN_EVERY_S = 1.0
 FUSED_WITHIN_M = 0.05
@@ -99,8 +98,9 @@ class _TruthLink(asyncio.DatagramProtocol):
             self._origin_sent_s = now
         north, east, down = self.mocap.project(self.latest)
         self._sent_ned = (north, east, down)
-        euler = euler_of(tuple(m.attitude_quaternion))
-        self.transport.sendto(self.encoder.vision_position_estimate(0, self._sent_ned, euler), addr)
+        vel_ned_m_s = (m.vx / 100.0, m.vy / 100.0, m.vz / 100.0)  # HIL_STATE_QUATERNION: cm/s
+        sample = self.encoder.vision_odometry(0, self._sent_ned, m.attitude_quaternion, vel_ned_m_s)
+        self.transport.sendto(sample, addr)
 
 
 class SihTruthLinks:

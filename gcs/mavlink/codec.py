@@ -27,7 +27,7 @@ _IGNORE_ACC = 64 | 128 | 256
 _IGNORE_YAW_RATE = 2048
 _FORCE_ARM_MAGIC = 21196
 _NAN = float("nan")
-_NO_COVARIANCE = (0.0,) * 21
+_UNKNOWN_COVARIANCE = (_NAN,) * 21
 
 
 @dataclass(frozen=True)
@@ -138,17 +138,29 @@ class Encoder:
             )
         )  # fmt: skip
 
-    def vision_position_estimate(
-        self, usec: int, ned_m: Sequence[float], euler_rad: Sequence[float]
+    def vision_odometry(
+        self,
+        usec: int,
+        ned_m: Sequence[float],
+        q_wxyz: Sequence[float],
+        vel_ned_m_s: Sequence[float],
     ) -> bytes:
-        """A motion-capture sample: position in the mocap frame (NED), ZYX roll, pitch, yaw;
-        covariance left unknown (zeros) as pymavlink's default sends it."""
+        """An external-vision sample as ODOMETRY: position, attitude (body to the local frame) and
+        velocity, all in one local NED frame (frame and child frame MAV_FRAME_LOCAL_NED, so PX4
+        reads the velocity as NED, not body); body rates and covariances unknown (NaN: PX4's EKF2
+        then takes its EKF2_EV*_NOISE parameters), estimator VISION (the type PX4 routes to EKF2;
+        MOCAP goes to another topic), quality 100."""
         north, east, down = (float(v) for v in ned_m)
-        roll, pitch, yaw = (float(v) for v in euler_rad)
+        qw, qx, qy, qz = (float(v) for v in q_wxyz)
+        vn, ve, vd = (float(v) for v in vel_ned_m_s)
         return self._pack_hot(
-            mav.MAVLINK_MSG_ID_VISION_POSITION_ESTIMATE,
-            (int(usec), north, east, down, roll, pitch, yaw, *_NO_COVARIANCE, 0),
-        )
+            mav.MAVLINK_MSG_ID_ODOMETRY,
+            (
+                int(usec), north, east, down, qw, qx, qy, qz, vn, ve, vd,
+                _NAN, _NAN, _NAN, *_UNKNOWN_COVARIANCE, *_UNKNOWN_COVARIANCE,
+                mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_LOCAL_NED, 0, mav.MAV_ESTIMATOR_TYPE_VISION, 100,
+            ),
+        )  # fmt: skip
 
     def set_gps_global_origin(self, target_system: int, lat_e7: int, lon_e7: int, alt_mm: int) -> bytes:
         return self._pack(mav.MAVLink_set_gps_global_origin_message(target_system, lat_e7, lon_e7, alt_mm, 0))

@@ -75,10 +75,10 @@ HOT_TYPES = (
     mav.MAVLink_battery_status_message,
     mav.MAVLink_command_ack_message,
     # The motion-capture relay on PX4 SIH (gcs.autopilot.sih_truth): a truth sample in and a
-    # vision estimate out, 50 Hz per vehicle; through pymavlink the relay was 24.5 % of the
+    # vision sample out, 50 Hz per vehicle; through pymavlink the relay was 24.5 % of the
     # ground station's main-thread samples in the 11-aircraft mocap triangle (py-spy, 2026-12-18).
     mav.MAVLink_hil_state_quaternion_message,
-    mav.MAVLink_vision_position_estimate_message,
+    mav.MAVLink_odometry_message,
 )
 _SPECS: dict[int, _Spec] = {cls.id: _spec(cls) for cls in HOT_TYPES}
 

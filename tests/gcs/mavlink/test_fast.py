@@ -33,7 +33,7 @@ def _assert_same(raw: bytes) -> None:
     msg, name, sysid, compid, seq = got
     ref_name, ref = _pymavlink_fields(raw)
     assert name == ref_name == msg.get_type()
-    assert {f: getattr(msg, f) for f in ref} == ref
+    assert repr({f: getattr(msg, f) for f in ref}) == repr(ref)  # repr: exact, and NaN equals NaN
     assert (sysid, compid, seq) == (raw[5], raw[6], raw[4])
 
 
@@ -103,8 +103,12 @@ def test_the_motion_capture_relays_messages_are_pymavlinks(t, q, lat, lon, alt, 
     hil = mav.MAVLink_hil_state_quaternion_message(t, q, *rates, lat, lon, alt, v, -v, 0, 7, 9, v, 0, 1)
     _assert_same(bytes(hil.pack(_packer(4, 1, 9))))
     enc = Encoder(200, 197)
-    ours = enc.vision_position_estimate(t, q[:3], q[1:])
-    ref = mav.MAVLink_vision_position_estimate_message(t, *q[:3], *q[1:])
+    ours = enc.vision_odometry(t, q[:3], q, q[1:])
+    nan, unknown = float("nan"), [float("nan")] * 21
+    ref = mav.MAVLink_odometry_message(
+        t, mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_LOCAL_NED, *q[:3], q, *q[1:], nan, nan, nan,
+        unknown, unknown, 0, mav.MAV_ESTIMATOR_TYPE_VISION, 100,
+    )  # fmt: skip
     assert ours == bytes(ref.pack(_packer(200, 197, 0)))
     _assert_same(ours)
     origin = mav.MAVLink_set_gps_global_origin_message(4, lat, lon, alt, 0)

@@ -34,10 +34,13 @@ log = logging.getLogger(__name__)
 # EKF2 on external vision only: horizontal and vertical position, velocity and yaw from it
 # (EKF2_EV_CTRL bits 0-3), height from it (EKF2_HGT_REF 3), neither GPS (EKF2_GPS_CTRL 0) nor the
 # barometer (EKF2_BARO_CTRL 0) nor SIH's range finder (EKF2_RNG_CTRL 0), as a mocap field flies.
-# Velocity too because a mocap system's velocity is what a position-only EKF lacked: fed position
-# alone, its velocity was the noisier for it (the cluster leaders' commands, docs/safety.md).
+# Velocity too: fed position alone, the EKF's velocity was noisy enough to shake the cluster
+# leaders' finite-time law (docs/safety.md). Heading from vision alone, the magnetometer off
+# (EKF2_MAG_TYPE 5), as mocap set-ups of PX4 run: with it on, one instance in ~90 failed "heading
+# estimate not stable" until the gate gave up (2026-12-17/18); that this cures it is not shown.
 MOCAP_PARAMS = {
     "EKF2_GPS_CTRL": 0, "EKF2_BARO_CTRL": 0, "EKF2_RNG_CTRL": 0, "EKF2_EV_CTRL": 15, "EKF2_HGT_REF": 3,
+    "EKF2_MAG_TYPE": 5,
 }  # fmt: skip
 _ORIGIN_EVERY_S = 1.0
 FUSED_WITHIN_M = 0.05

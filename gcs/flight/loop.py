@@ -492,10 +492,12 @@ class FlightLoop:
         self.state.landing = True
 
     def _spots(self, landing: list[str]) -> dict[str, tuple[float, float, float]]:
-        """`gcs.flight.landing_spots`: where those of `landing` that fly in OFFBOARD and would
-        land on top of another go first (common frame, at their height); the others land below.
-        (Stopping every aircraft at its spot first was tried: on PX4 SIH two leaders braking
-        back to their spots came 0.37 m apart.)"""
+        """`gcs.flight.landing_spots` for those of `landing` that fly in OFFBOARD (common frame,
+        at their height): each flies to its spot and stops there (CLEARING) before NAV_LAND,
+        the one above another sideways, the others back to where the tick found them. At rest
+        because PX4's AUTO_LAND taken at the formation's 0.6-1.2 m/s overshot by 0.6-1.7 m
+        before it came back (PX4 SIH, mocap, 2026-12-18; docs/safety.md); the transit guard
+        keeps the stops apart (without it, two leaders braking back came 0.37 m apart)."""
         up = {n: v for n, v in self.vehicles.items()
               if v.telemetry.pos_ned_m is not None and not v.phase.terminal}  # fmt: skip
         if self.spot_inputs is not None:  # other processes fly the others: as every agent sees them
@@ -504,15 +506,14 @@ class FlightLoop:
             names = list(up)
             pos = np.array([up[n].telemetry.pos_ned_m for n in names]).reshape(-1, 3)
             moving = np.array([n in landing and up[n].phase in (Phase.READY, Phase.MISSION) for n in names])
-        if len(names) < 2 or not up:
+        if not names or not up:
             return {}
         # a spot counts as reached within the clearing tolerance, by each of two neighbours: the
         # spots are twice that further apart
         tolerance = max(v.config.clearing_tolerance_m for v in self.vehicles.values())
         spots = landing_spots(pos, self.mission.safety.barrier_m + 2 * tolerance, fixed=~moving)
-        moved = np.linalg.norm(spots - pos[:, :2], axis=1) > 0.01
         return {n: (float(spots[i, 0]), float(spots[i, 1]), float(pos[i, 2]))
-                for i, n in enumerate(names) if moved[i] and n in up}  # fmt: skip
+                for i, n in enumerate(names) if moving[i] and n in up}  # fmt: skip
 
 
 def _why(vehicle: Vehicle) -> str:

@@ -57,6 +57,7 @@ class VehicleConfig:
     goto_start_timeout_s: float = 60.0
     disarm_grace_s: float = 3.0  # landed but still armed this long: disarm ourselves
     landing_timeout_s: float = 60.0
-    clearing_tolerance_m: float = 0.1  # this close to the landing spot (horizontally): land
+    clearing_tolerance_m: float = 0.1  # this close to the landing spot (horizontally) ...
+    clearing_speed_m_s: float = 0.15  # ... and this slow: land (PX4's AUTO_LAND wanders less from rest)
     clearing_timeout_s: float = 20.0  # not there by then: land where it is
     landed_height_m: float = 0.15  # above home: landed, when the autopilot reports no landed state

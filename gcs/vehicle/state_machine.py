@@ -531,7 +531,7 @@ class Vehicle:
                else self._enc.set_position_target_local_ned(ms, self.sysid, local, still, yaw)]  # fmt: skip
         if tel.pos_ned_m is not None and tel.speed_m_s is not None:
             off = ((tel.pos_ned_m[0] - spot[0]) ** 2 + (tel.pos_ned_m[1] - spot[1]) ** 2) ** 0.5
-            if off <= self.config.clearing_tolerance_m and tel.speed_m_s <= self.config.start_speed_m_s:
+            if off <= self.config.clearing_tolerance_m and tel.speed_m_s <= self.config.clearing_speed_m_s:
                 self._enter(Phase.LANDING)
                 return out
         if now_s - self._phase_since_s > self.config.clearing_timeout_s:

@@ -5,7 +5,13 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 from tools.conformance.client import Trace
-from tools.conformance.measures import _modes_after, clock_rate, failsafe, prearm_after_boot_s
+from tools.conformance.measures import (
+    _modes_after,
+    clock_rate,
+    failsafe,
+    on_autopilot_clock,
+    prearm_after_boot_s,
+)
 
 
 def _attitude(t_client_s: float, boot_s: float) -> tuple[float, str, SimpleNamespace]:
@@ -54,3 +60,20 @@ def test_the_failsafe_is_timed_on_the_autopilots_clock_through_a_stall_of_its_pr
     tr.marks["last_setpoint"] = 10.0
     text_s, mode_s, mode = failsafe(tr)
     assert abs(text_s - acts_s) < 0.01 and abs(mode_s - acts_s) < 0.01 and mode == "AUTO_RTL"
+
+
+def test_every_instant_moves_onto_the_autopilots_clock_so_a_stall_drops_out_of_durations():
+    # a stall of 0.4 s at 10.5 s on the autopilot's clock: the client saw 1.2 s from the command
+    # to the answer, the autopilot spent 0.8 s; the whole trace's rate would have said ~1.06 s
+    def client_s(boot_s: float) -> float:
+        return boot_s + (0.4 if boot_s > 10.5 else 0.0)
+
+    tr = Trace(messages=[_attitude(client_s(10.0 + k * 0.02), 10.0 + k * 0.02) for k in range(150)])
+    tr.messages.append((client_s(10.8) + 0.001, "HEARTBEAT", SimpleNamespace(custom_mode=0)))
+    tr.marks["command"] = 10.0
+    tr.setpoints.append((10.0, 5.0, 0.0, 0.5))
+    moved = on_autopilot_clock(tr)
+    ((answer, _),) = moved.of("HEARTBEAT")
+    assert abs(answer - moved.marks["command"] - 0.8) < 0.01
+    assert moved.setpoints[0][0] == moved.marks["command"] and moved.setpoints[0][1:] == (5.0, 0.0, 0.5)
+    assert abs((client_s(10.8) - 10.0) * clock_rate(tr) - 0.8) > 0.2  # the old measure missed it

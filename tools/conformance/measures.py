@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -42,14 +43,6 @@ def _modes(tr: Trace, since: float, until: float = math.inf) -> list[tuple[float
     return seen
 
 
-# Durations measured between the client's instants and the autopilot's answers: on the
-# autopilot's own clock (`clock_rate`) they are its behaviour, whatever its machine's load.
-DURATIONS = (
-    "takeoff_s", "offboard_shown_s", "roll_t10_s", "roll_rise_s", "thrust_delay_s",
-    "goto_half_s", "across_north_fall_s", "across_east_rise_s", "stop_s",
-)  # fmt: skip
-
-
 def clock_rate(tr: Trace) -> float:
     """The autopilot's clock against the client's over the trace (ATTITUDE time_boot_ms). PX4
     SIH paces itself to the wall clock only as far as its CPU lets it: 0.86 on a slow 2-core
@@ -61,17 +54,54 @@ def clock_rate(tr: Trace) -> float:
     return (last.time_boot_ms - first.time_boot_ms) / 1000.0 / (t1 - t0)
 
 
-def autopilot_s(tr: Trace, t: float) -> float:
-    """The autopilot's clock at the client's instant t, interpolated between the ATTITUDE stamps
-    received around it. Unlike `clock_rate`, a stall is not averaged away: the mock's clock
-    rebases past 0.25 s of lag (firmware_sim/clock/pacing.py), so a stall of the test's process
-    delays the mock's failsafe on the wall clock though its own clock counted 1.0 s (a CI run of
-    2026-12-18 measured 1.45 s on the wall clock against PX4's 1.03)."""
+def _clock_map(tr: Trace) -> Callable[[list[float]], list[float]] | None:
+    """Client instants to the autopilot's clock, interpolated between the ATTITUDE stamps
+    received around each; before the first and after the last, one second is one second."""
     rows = tr.of("ATTITUDE")
-    if not rows:
-        return math.nan
-    received_s = [at for at, _ in rows]
-    return float(np.interp(t, received_s, [m.time_boot_ms / 1000.0 for _, m in rows]))
+    if len(rows) < 2:
+        return None
+    received = np.array([at for at, _ in rows])
+    stamps = np.array([m.time_boot_ms / 1000.0 for _, m in rows])
+
+    def to(ts: list[float]) -> list[float]:
+        t = np.asarray(ts, dtype=float)
+        out = np.interp(t, received, stamps)
+        before, after = t < received[0], t > received[-1]
+        out[before] = stamps[0] + (t[before] - received[0])
+        out[after] = stamps[-1] + (t[after] - received[-1])
+        return list(out.tolist())
+
+    return to
+
+
+def autopilot_s(tr: Trace, t: float) -> float:
+    """The autopilot's clock at the client's instant t (`_clock_map`). Unlike `clock_rate`, a
+    stall is not averaged away: the mock's clock rebases past 0.25 s of lag
+    (firmware_sim/clock/pacing.py), so a stall of the test's process delays the mock's failsafe
+    on the wall clock though its own clock counted 1.0 s (a CI run of 2026-12-18 measured 1.45 s
+    on the wall clock against PX4's 1.03)."""
+    to = _clock_map(tr)
+    return math.nan if to is None else to([t])[0]
+
+
+def on_autopilot_clock(tr: Trace) -> Trace:
+    """The trace with every instant (receipts, commands, setpoints, targets, marks) moved onto
+    the autopilot's clock (`_clock_map`): a duration measured on it is the autopilot's
+    behaviour whatever the machine's load did to either process, a stall included. (Scaling
+    the client's durations by `clock_rate`, the whole trace's, averaged a stall away: the roll
+    and transit rows were so exposed to the stall that tripped the failsafe row, 2026-12-18.)"""
+    to = _clock_map(tr)
+    if to is None:
+        return tr
+
+    def moved(rows: list[tuple[Any, ...]]) -> list[tuple[Any, ...]]:
+        return [(t, *rest) for t, (_, *rest) in zip(to([r[0] for r in rows]), rows, strict=True)]
+
+    return Trace(
+        messages=moved(tr.messages), commands=moved(tr.commands), setpoints=moved(tr.setpoints),
+        targets=moved(tr.targets), marks=dict(zip(tr.marks, to(list(tr.marks.values())), strict=True)),
+        notes=tr.notes,
+    )  # fmt: skip
 
 
 def prearm_after_boot_s(tr: Trace) -> float:
@@ -147,10 +177,12 @@ def thrust_step(tr: Trace) -> tuple[float, float]:
     start, end = tr.marks["thrust_step"], tr.marks["thrust_step_end"]
     t, vz = _series(tr, "LOCAL_POSITION_NED", start - 0.3, end + 0.1, "vz")
     _, z = _series(tr, "LOCAL_POSITION_NED", start - 0.3, end + 0.1, "z")
+    _, stamp_ms = _series(tr, "LOCAL_POSITION_NED", start - 0.3, end + 0.1, "time_boot_ms")
     up_v, up = -vz, -z
     base = up_v[t < start].mean()
     sel = (t >= start + 0.25) & (t <= end)
-    curvature = np.polyfit(t[sel] - start, up[sel], 2)[0]
+    # the parabola over the samples' own stamps: arrival times jitter by the datagram's path
+    curvature = np.polyfit(stamp_ms[sel] / 1000.0, up[sel], 2)[0]
     moved = t[(t >= start) & (up_v - base > 0.02)]
     return float(2.0 * curvature / 0.1), float(moved[0] - start) if len(moved) else math.nan
 
@@ -236,8 +268,10 @@ def failsafe(tr: Trace) -> tuple[float, float, str]:
     return text_s, autopilot_s(tr, after[0]) - start, after[1]
 
 
-def measure(tr: Trace) -> dict[str, Any]:
-    """Every row's figure, by row key (see `rows.ROWS`)."""
+def measure(received: Trace) -> dict[str, Any]:
+    """Every row's figure, by row key (see `rows.ROWS`): durations, rates and accelerations on
+    the autopilot's clock (`on_autopilot_clock`)."""
+    tr = on_autopilot_clock(received)
     home = tr.notes["home"]
     av = next((m for _, m in tr.of("AUTOPILOT_VERSION")), None)
     sw = av.flight_sw_version if av is not None else 0
@@ -246,10 +280,9 @@ def measure(tr: Trace) -> dict[str, Any]:
     tko_s, tko_h, tko_max = takeoff(tr)
     fs_text, fs_mode_s, fs_mode = failsafe(tr)
     after_takeoff = " → ".join(_modes_after(tr, tr.marks["takeoff"], tr.marks["loiter"] + 0.5))
-    rate = clock_rate(tr)
     figures = {
-        "clock_rate": rate,
-        "rates": {ty: hz / rate for ty, hz in stream_rates(tr).items()},  # per second of its clock
+        "clock_rate": clock_rate(received),
+        "rates": stream_rates(tr),  # per second of its clock
         "prearm_s": prearm_after_boot_s(tr),
         "origin": "sent" if tr.of("GPS_GLOBAL_ORIGIN") else "never",
         "home_offset_m": (home.x, home.y, home.z),
@@ -277,8 +310,7 @@ def measure(tr: Trace) -> dict[str, Any]:
         "land_result": RESULTS.get(tr.notes.get("land"), "not sent"),
         "takeoff_height_target_m": TAKEOFF_HEIGHT_M,
     } | transit_setpoints(tr)
-    # its velocity is in metres per second of its clock, the client's Δt on the wall clock
-    return figures | {key: figures[key] * rate for key in DURATIONS} | {"accel_per_thrust": accel / rate}
+    return figures
 
 
 def _still_armed(tr: Trace) -> bool:

@@ -58,7 +58,7 @@ def test_the_failsafe_is_timed_on_the_autopilots_clock_through_a_stall_of_its_pr
     tr.messages += [(acted + 0.001, "STATUSTEXT", text), _heartbeat(acted + 0.005, 4, 5)]
     tr.messages.sort(key=lambda row: row[0])
     tr.marks["last_setpoint"] = 10.0
-    text_s, mode_s, mode = failsafe(tr)
+    text_s, mode_s, mode = failsafe(on_autopilot_clock(tr))
     assert abs(text_s - acts_s) < 0.01 and abs(mode_s - acts_s) < 0.01 and mode == "AUTO_RTL"
 
 

@@ -56,7 +56,8 @@ def clock_rate(tr: Trace) -> float:
 
 def _clock_map(tr: Trace) -> Callable[[list[float]], list[float]] | None:
     """Client instants to the autopilot's clock, interpolated between the ATTITUDE stamps
-    received around each; before the first and after the last, one second is one second."""
+    received around each; before the first and after the last, one second is one second.
+    Unlike `clock_rate`, a stall is not averaged away."""
     rows = tr.of("ATTITUDE")
     if len(rows) < 2:
         return None
@@ -74,22 +75,14 @@ def _clock_map(tr: Trace) -> Callable[[list[float]], list[float]] | None:
     return to
 
 
-def autopilot_s(tr: Trace, t: float) -> float:
-    """The autopilot's clock at the client's instant t (`_clock_map`). Unlike `clock_rate`, a
-    stall is not averaged away: the mock's clock rebases past 0.25 s of lag
-    (firmware_sim/clock/pacing.py), so a stall of the test's process delays the mock's failsafe
-    on the wall clock though its own clock counted 1.0 s (a CI run of 2026-12-18 measured 1.45 s
-    on the wall clock against PX4's 1.03)."""
-    to = _clock_map(tr)
-    return math.nan if to is None else to([t])[0]
-
-
 def on_autopilot_clock(tr: Trace) -> Trace:
     """The trace with every instant (receipts, commands, setpoints, targets, marks) moved onto
     the autopilot's clock (`_clock_map`): a duration measured on it is the autopilot's
-    behaviour whatever the machine's load did to either process, a stall included. (Scaling
-    the client's durations by `clock_rate`, the whole trace's, averaged a stall away: the roll
-    and transit rows were so exposed to the stall that tripped the failsafe row, 2026-12-18.)"""
+    behaviour whatever the machine's load did to either process, a stall included: the mock's
+    clock rebases past 0.25 s of lag (firmware_sim/clock/pacing.py), so a stall of the test's
+    process delayed its failsafe on the wall clock though its own clock counted 1.0 s (a CI run
+    of 2026-12-18: 1.45 s against PX4's 1.03). Scaling the client's durations by `clock_rate`,
+    the whole trace's, averaged such a stall away."""
     to = _clock_map(tr)
     if to is None:
         return tr
@@ -257,15 +250,15 @@ def takeoff(tr: Trace) -> tuple[float, float, float]:
 
 
 def failsafe(tr: Trace) -> tuple[float, float, str]:
-    """(s from the last setpoint to the failsafe STATUSTEXT, to the new mode in HEARTBEAT, mode),
-    on the autopilot's clock: the failsafe counts COM_OF_LOSS_T on its own."""
+    """(s from the last setpoint to the failsafe STATUSTEXT, to the new mode in HEARTBEAT, mode)
+    of a trace on the autopilot's clock (`on_autopilot_clock`): the failsafe counts COM_OF_LOSS_T
+    on its own."""
     last = tr.marks["last_setpoint"]
     texts = [t for t, m in tr.of("STATUSTEXT", last) if "ailsafe" in m.text]
     modes = _modes(tr, last)
     after = next(((t, name) for t, name in modes if name != "OFFBOARD"), (math.nan, "none"))
-    start = autopilot_s(tr, last)
-    text_s = autopilot_s(tr, texts[0]) - start if texts else math.nan
-    return text_s, autopilot_s(tr, after[0]) - start, after[1]
+    text_s = texts[0] - last if texts else math.nan
+    return text_s, after[0] - last, after[1]
 
 
 def measure(received: Trace) -> dict[str, Any]:

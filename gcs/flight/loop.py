@@ -45,7 +45,7 @@ from gcs.flight.transit_stage import TransitGuard
 from gcs.flight.truth_watch import TruthWatch
 from gcs.mission.model import Mission, Prediction
 from gcs.record.flight_log import FlightLog
-from gcs.vehicle.config import Phase
+from gcs.vehicle.config import LANDING_OR_DOWN, Phase
 from gcs.vehicle.driver import LockstepStalled
 from gcs.vehicle.state_machine import Vehicle
 
@@ -227,7 +227,16 @@ class FlightLoop:
 
     def _start_or_abort(self, t: float, phases: dict[str, Phase]) -> None:
         failed = [n for n, p in phases.items() if p in (Phase.FAILED, Phase.LOST, Phase.UNSEEN)]
-        if failed:
+        # landed before the mission (its battery, the fence): the mission is flown by the whole
+        # fleet or by none, as the pre-flight gate arms all or none (else the others hover at
+        # their start points for ever, waiting for it to be ready)
+        landed = [n for n, p in phases.items() if p in LANDING_OR_DOWN]
+        if landed and not failed:
+            log.error("before the mission: %s landed; the mission needs every aircraft: landing the fleet",
+                      ", ".join(landed))  # fmt: skip
+            self.flog.event(t, "land", None, "an aircraft landed before the mission", landed=landed)
+            self._land_all()
+        elif failed:
             # The aircraft never heard from are named, with their links, by the discovery watch.
             heard = [n for n in failed if phases[n] is not Phase.UNSEEN]
             if heard:

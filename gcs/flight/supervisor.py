@@ -35,6 +35,7 @@ from gcs.flight.agreed_instants import FleetWord, WordSchedule
 from gcs.flight.operator import Ack, OperatorInbox
 from gcs.flight.result import lockstep_timeouts_note
 from gcs.flight.runner import FlyOptions, autopilots_for, fleet_plan
+from gcs.vehicle.config import LANDING_OR_DOWN
 
 # The mock's lockstep waits this long for an agent's answers before it steps on: long enough for
 # agent processes on a loaded 2-core machine (at 500 ms the group and per-aircraft flights of a
@@ -49,6 +50,7 @@ POLL_S = 0.02
 START_LEAD_S = 1.0  # real time (s): the go's lead (lockstep: gcs.flight.agreed_instants.LEAD_S)
 GONE = ("failed", "lost", "unseen")
 TERMINAL = ("done", *GONE)
+LANDED = tuple(p.value for p in LANDING_OR_DOWN)  # not ready again: the mission would wait for ever
 
 
 @dataclass
@@ -364,8 +366,9 @@ async def _drive(
             else:
                 await _say_nothing_yet(run, session, prefix, word, names, words)
         elif stage == _Phases.START:
-            if gone:
-                run.note(f"before the mission: {', '.join(gone)} failed: landing all")
+            why = why_no_start(st)
+            if why is not None:
+                run.note(f"before the mission: {why}: landing all")
                 await _order(run, session, prefix, {"order": "land"}, names)
                 stage = _Phases.LANDING
             elif len(st) == len(names) and all(s.phase == "ready" for s in st.values()):
@@ -382,6 +385,18 @@ async def _drive(
             run.note("the mission has run ten times its length: landing all")
             await _order(run, session, prefix, {"order": "land"}, names)
             stage = _Phases.LANDING
+
+
+def why_no_start(st: dict[str, AgentStatus]) -> str | None:
+    """Between arming and the start, why the fleet lands instead of starting, or None. An
+    aircraft landed by its agent (its battery, the fence) is never ready again: the mission is
+    flown by the whole fleet or by none, as the gate arms all or none (as `gcs fly` in one
+    process, `gcs.flight.loop`)."""
+    gone = [n for n, s in st.items() if s.phase in GONE]
+    landed = [n for n, s in st.items() if s.phase in LANDED]
+    if gone:
+        return f"{', '.join(gone)} failed"
+    return f"{', '.join(landed)} landed" if landed else None
 
 
 def _start_instant(word: FleetWord | None) -> float:

@@ -30,6 +30,10 @@ class Phase(enum.Enum):
         return self in (Phase.DONE, Phase.LOST, Phase.FAILED, Phase.UNSEEN)
 
 
+# landed by the flight's decision (battery, fence, operator), not failed: not ready again
+LANDING_OR_DOWN = (Phase.CLEARING, Phase.LANDING, Phase.DONE)
+
+
 @dataclass(frozen=True)
 class VehicleConfig:
     name: str
@@ -59,5 +63,8 @@ class VehicleConfig:
     landing_timeout_s: float = 60.0
     clearing_tolerance_m: float = 0.1  # this close to the landing spot (horizontally) ...
     clearing_speed_m_s: float = 0.15  # ... and this slow: land (PX4's AUTO_LAND wanders less from rest)
+    # near it (start_tolerance_m, start_speed_m_s) this long after it first came near, and not
+    # yet this still: land (an estimate that wanders, as GPS's, may never be)
+    clearing_settle_s: float = 3.0
     clearing_timeout_s: float = 20.0  # not there by then: land where it is
     landed_height_m: float = 0.15  # above home: landed, when the autopilot reports no landed state

@@ -85,6 +85,7 @@ class Vehicle:
         self._origin_asked_s = float("-inf")  # CONFIGURE: last REQUEST_MESSAGE for the origin
         self._landed_armed_since_s: float | None = None
         self._land_spot_ned: Vec3 | None = None  # CLEARING: where to descend from (common frame)
+        self._near_spot_since_s: float | None = None  # CLEARING: first near it (as READY is judged)
         self._land_hold_local: Vec3 | None = None  # LANDING: held in OFFBOARD until NAV_LAND is taken
         self._disarm_on_touchdown = False  # the operator's abort: no grace once on the ground
         self.cleared_to_arm = True  # the flight's pre-flight gate holds it False until all pass
@@ -172,7 +173,7 @@ class Vehicle:
         vehicle in OFFBOARD (READY, MISSION) flies there first at its height, CLEARING."""
         armed = self.telemetry.armed
         if spot_ned_m is not None and self.phase in (Phase.READY, Phase.MISSION):
-            self._land_spot_ned = spot_ned_m
+            self._land_spot_ned, self._near_spot_since_s = spot_ned_m, None
             self._enter(Phase.CLEARING)
             return
         if self.phase is Phase.DISCOVER and self.telemetry.last_heartbeat_s is None:
@@ -334,6 +335,9 @@ class Vehicle:
         if self.phase in (Phase.READY, Phase.MISSION) and tel.px4_main_mode != ids.PX4_MAIN_MODE_OFFBOARD:
             # A failsafe (PX4: offboard loss -> AUTO_RTL) or a pilot has the vehicle now.
             raise AutopilotTookOver(self.name, tel.px4_main_mode, tel.px4_sub_mode)
+        ours_or_px4s = (ids.PX4_MAIN_MODE_OFFBOARD, ids.PX4_MAIN_MODE_AUTO)  # AUTO: `_clearing` lands it
+        if self.phase is Phase.CLEARING and tel.px4_main_mode not in ours_or_px4s:
+            raise AutopilotTookOver(self.name, tel.px4_main_mode, tel.px4_sub_mode)  # a pilot
 
     def _commands(self, now_s: float) -> tuple[bool, list[bytes]]:
         """Run the phase's command queue one at a time; True once all were accepted."""
@@ -525,20 +529,46 @@ class Vehicle:
         spot = self._land_spot_ned
         tel = self.telemetry
         assert spot is not None and self.sysid is not None and self.frame.to_local is not None
+        if tel.px4_main_mode == ids.PX4_MAIN_MODE_AUTO:
+            # PX4's failsafe took it on the way (its battery: hold, then land; `_check_alive`
+            # hands it to a pilot): the landing goes on, on the spot PX4 holds
+            log.warning("%s: PX4 left OFFBOARD for %s on the way to its landing spot: landing where it is",
+                        self.name, px4_mode_name(tel.px4_main_mode, tel.px4_sub_mode))  # fmt: skip
+            self._enter(Phase.LANDING)
+            return []
         local = self.frame.to_local.position(spot)
         ms, yaw, still = int(now_s * 1000), self.config.start_yaw_ned_rad, (0.0, 0.0, 0.0)
         out = [self._transit_velocity(now_s) if self.transit_velocity_ned_m_s is not None
                else self._enc.set_position_target_local_ned(ms, self.sysid, local, still, yaw)]  # fmt: skip
-        if tel.pos_ned_m is not None and tel.speed_m_s is not None:
-            off = ((tel.pos_ned_m[0] - spot[0]) ** 2 + (tel.pos_ned_m[1] - spot[1]) ** 2) ** 0.5
-            if off <= self.config.clearing_tolerance_m and tel.speed_m_s <= self.config.clearing_speed_m_s:
-                self._enter(Phase.LANDING)
-                return out
+        if self._stopped_at(spot, now_s):
+            self._enter(Phase.LANDING)
+            return out
         if now_s - self._phase_since_s > self.config.clearing_timeout_s:
             log.warning("%s: not at its landing spot after %g s: landing where it is", self.name,
                         self.config.clearing_timeout_s)  # fmt: skip
             self._enter(Phase.LANDING)
         return out
+
+    def _stopped_at(self, spot: Vec3, now_s: float) -> bool:
+        """At rest on its landing spot (within clearing_tolerance_m, under clearing_speed_m_s);
+        or near it as READY is judged, clearing_settle_s after it first came near: on GPS, PX4's
+        hold wanders 0.1-0.6 m at 0.05-0.5 m/s estimated (PX4 SIH, 2026-12-18), and the tight
+        stop may never come."""
+        tel, c = self.telemetry, self.config
+        if tel.pos_ned_m is None or tel.speed_m_s is None:
+            return False
+        off = ((tel.pos_ned_m[0] - spot[0]) ** 2 + (tel.pos_ned_m[1] - spot[1]) ** 2) ** 0.5
+        if off <= c.clearing_tolerance_m and tel.speed_m_s <= c.clearing_speed_m_s:
+            return True
+        if off > c.start_tolerance_m or tel.speed_m_s > c.start_speed_m_s:
+            return False
+        if self._near_spot_since_s is None:
+            self._near_spot_since_s = now_s
+        if now_s - self._near_spot_since_s < c.clearing_settle_s:
+            return False
+        log.info("%s: %.2f m from its landing spot at %.2f m/s, %g s after it first came near: landing",
+                 self.name, off, tel.speed_m_s, c.clearing_settle_s)  # fmt: skip
+        return True
 
     def _landing(self, now_s: float) -> list[bytes]:
         done, out = self._commands(now_s)

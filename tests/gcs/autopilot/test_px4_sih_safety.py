@@ -2,7 +2,7 @@
 elsewhere), in one real-time flight of three PX4 SIH instances (l0, l1 and its follower):
 
 - the follower's battery drains (PX4's own battery_simulator: SIM_BAT_MIN_PCT 0, SIM_BAT_DRAIN
-  40 s), the ground station lands it below the mission's threshold, l0 and l1 fly on;
+  60 s), the ground station lands it below the mission's threshold, l0 and l1 fly on;
 - the operator holds the reference (l0 slows to a hover), resumes it, and aborts: everyone lands
   where it is and the ground station disarms each aircraft as PX4 reports it on the ground, not
   after PX4's own grace (an operator land is the path every flight's end takes: the other PX4
@@ -24,8 +24,11 @@ from gcs.replay.engine import replay
 
 pytestmark = pytest.mark.timeout(240)
 
-HOLD_S, RESUME_S, ABORT_S = 8.0, 13.0, 26.0  # mission time
-DRAINING = {"SIM_BAT_MIN_PCT": 0.0, "SIM_BAT_DRAIN": 40.0}
+HOLD_S, RESUME_S, ABORT_S = 8.0, 13.0, 36.0  # mission time
+# 25 % 45 s after arming on PX4's clock (47-52 s of wall: SIH runs at 0.86-0.95 here), inside
+# the mission while the start takes 17-47 s after arming (measured 20.4 and 27.9 s on
+# 2026-12-18; a CI run's took longer than the 30 s SIM_BAT_DRAIN 40 gave)
+DRAINING = {"SIM_BAT_MIN_PCT": 0.0, "SIM_BAT_DRAIN": 60.0}
 
 
 @pytest.fixture(scope="module")

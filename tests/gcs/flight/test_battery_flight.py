@@ -50,3 +50,12 @@ def test_without_the_ground_stations_threshold_px4s_own_failsafe_lands_it_at_cri
     assert summary["battery_landed"] is None
     # critical (7 %) after 37.2 s of drain, ~26 s into the mission: PX4's LAND takes it out
     assert _last_seen_s(result, "f4") < 28.0 < 29.5 < _last_seen_s(result, "f3")
+
+
+def test_a_battery_low_before_the_mission_lands_the_fleet_instead_of_waiting_for_it_for_ever():
+    """25 % 6 s after arming, before the fleet is at its start points (the mission starts ~11.5 s
+    after arming): the mission is flown by everyone or by none, as the pre-flight gate arms."""
+    result, summary = _fly(MISSION, 24.0, {"f4": {"SIM_BAT_MIN_PCT": 0.0, "SIM_BAT_DRAIN": 8.0}})
+    assert list(summary["battery_landed"]) == ["f4"]
+    assert result.mission_start_s is None
+    assert set(result.phases.values()) == {"done"}, result.phases

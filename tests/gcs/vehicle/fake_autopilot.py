@@ -33,6 +33,7 @@ class FakeAutopilot:
     takeoff_short_m: float = 0.0  # NAV_TAKEOFF's climb stops this far below the altitude asked
     clock_rate: float = 1.0  # its telemetry stamps run at this rate of the simulated time (PX4 SITL, loaded)
     takeoff_to_loiter: bool = False  # at the end of its climb AUTO_TAKEOFF becomes AUTO_LOITER (PX4)
+    position_error_m: tuple[float, float, float] = (0.0, 0.0, 0.0)  # its estimate's, as it reports
     t_s: float = 0.0
     armed: bool = False
     main_mode: int = 4
@@ -80,7 +81,8 @@ class FakeAutopilot:
             self._origin_due = False
             out.append(self._pack(mav.MAVLink_gps_global_origin_message(*self.origin.to_mavlink(), 0)))
         t_ms = round(self.t_s * self.clock_rate * 1000)
-        local, vel = self.to_local.position(tuple(self.pos)), self.to_local.vector(tuple(self.vel))
+        estimate = tuple(p + e for p, e in zip(self.pos, self.position_error_m, strict=True))
+        local, vel = self.to_local.position(estimate), self.to_local.vector(tuple(self.vel))
         out.append(self._pack(mav.MAVLink_local_position_ned_message(t_ms, *local, *vel)))
         out.append(self._pack(mav.MAVLink_attitude_quaternion_message(t_ms, 1, 0, 0, 0, 0, 0, 0)))
         out.append(self._pack(mav.MAVLink_extended_sys_state_message(0, self.landed_state)))

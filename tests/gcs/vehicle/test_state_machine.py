@@ -339,3 +339,44 @@ def test_in_transit_a_vehicle_flies_the_transit_guards_velocity_until_it_is_with
         vehicle.config.start_ned_m)) < 1e-5  # fmt: skip
     vehicle.start_mission()
     assert vehicle.transit_target_ned_m is None
+
+
+def test_on_its_way_to_its_landing_spot_px4s_failsafe_lands_it_there_and_a_pilot_takes_it():
+    """CLEARING flies OFFBOARD; PX4 taking the aircraft out of it on the way (AUTO: its battery
+    failsafe holds, then lands) ends the clearing at once in our landing, not after the
+    clearing's timeout; a manual mode is a pilot's, who keeps it (lost to the flight)."""
+    aps = [FakeAutopilot(sysid=1), FakeAutopilot(sysid=2)]
+    flight = Flight.make([config("a", 1), config("b", 2)], aps)
+    fly_to_ready(flight)
+    for v in flight.vehicles:
+        north, east, down = v.config.start_ned_m
+        v.request_land((north + 100.0, east, down))  # far: it would take seconds to get there
+    flight.run(3)
+    assert [v.phase for v in flight.vehicles] == [Phase.CLEARING, Phase.CLEARING]
+    aps[0].main_mode, aps[0].sub_mode = 4, 3  # AUTO_LOITER: PX4's failsafe hold
+    aps[1].main_mode, aps[1].sub_mode = 3, 0  # POSCTL: a pilot
+    flight.run(60, lambda t: all(v.phase is not Phase.CLEARING for v in flight.vehicles))  # 1 Hz HEARTBEAT
+    failsafe, piloted = flight.vehicles
+    assert failsafe.phase is Phase.LANDING and aps[0].commands[-1][1] == 21  # MAV_CMD_NAV_LAND
+    assert piloted.phase is Phase.LOST and "POSCTL" in str(piloted.error)
+    assert 21 not in [cmd for _, cmd, _, _ in aps[1].commands]
+    flight.run(1500, lambda t: failsafe.phase is Phase.DONE)
+    assert failsafe.phase is Phase.DONE
+
+
+def test_an_estimate_that_never_settles_on_the_landing_spot_lands_once_near_it_for_a_while():
+    """CLEARING's stop is 0.1 m and 0.15 m/s; an estimate 0.2 m off (GPS: PX4's hold wanders
+    0.1-0.6 m) is near as READY is judged (0.3 m, 0.3 m/s): it lands `clearing_settle_s` after
+    it first came near, not after the 20 s clearing timeout."""
+    ap = FakeAutopilot(sysid=1)
+    flight = Flight.make([config()], [ap])
+    vehicle = flight.vehicles[0]
+    fly_to_ready(flight)
+    ap.position_error_m = (0.2, 0.0, 0.0)
+    flight.run(60)  # its 0.2 m reaches us
+    vehicle.request_land(vehicle.config.start_ned_m)
+    assert vehicle.phase is Phase.CLEARING
+    start = flight.run(1, lambda t: False)
+    end = flight.run(1000, lambda t: vehicle.phase is not Phase.CLEARING)
+    assert vehicle.phase is Phase.LANDING
+    assert vehicle.config.clearing_settle_s <= end - start < vehicle.config.clearing_settle_s + 0.1

@@ -341,5 +341,9 @@ class Commander:
                 and all(math.isnan(z) or z >= view.pos_ned_m[2] for z in sp.pos_ned_m[2:])
             ):
                 return IDLE  # nothing asks it to climb: stay down, as PX4 does
-            return ControlRequest(ControlKind.POSITION, sp.pos_ned_m, sp.vel_ned_m_s, yaw)
+            # PX4's position controller limits OFFBOARD's vertical speed as every mode's
+            # (mc_pos_control: MPC_Z_VEL_MAX_UP/DN); without it a 14 m step came down at up to 7 m/s
+            up, down = self.params["MPC_Z_VEL_MAX_UP"], self.params["MPC_Z_VEL_MAX_DN"]
+            return ControlRequest(ControlKind.POSITION, sp.pos_ned_m, sp.vel_ned_m_s, yaw,
+                                  up_limit_m_s=up, down_limit_m_s=down)  # fmt: skip
         return IDLE

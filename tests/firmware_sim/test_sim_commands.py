@@ -170,6 +170,23 @@ def test_offboard_position_setpoints_and_loss_failsafe(sim) -> None:
     assert 1.04 <= (failsafe_us - commander.last_setpoint_us) / 1e6 <= 1.14  # PX4 SIH: 1.04-1.14 s
 
 
+def test_an_offboard_position_step_down_descends_at_px4s_limit(sim) -> None:
+    """PX4's position controller limits OFFBOARD's vertical speed as every mode's (mc_pos_control:
+    MPC_Z_VEL_MAX_DN, 1.5 m/s); the mock once came down a 14 m step at up to 7 m/s."""
+    fleet, client = sim
+    _take_off(fleet, client, alt_m=12.0)
+    with Streamer(lambda: client.send_position_target(0.0, 0.0, -2.0)):
+        fleet.wait_sim(0.5)
+        assert client.set_mode(6) == ACCEPTED
+        client.wait_mode(OFFBOARD)
+        fleet.wait_sim(2.5)
+        down_m_s = []
+        for _ in range(8):
+            fleet.wait_sim(0.25)
+            down_m_s.append(fleet.truth(0).vel_ned_m_s[2])
+    assert max(down_m_s) == pytest.approx(1.5, abs=0.15), down_m_s
+
+
 @pytest.mark.parametrize(
     ("action", "mode", "armed"),
     [(1, RTL, True), (3, RTL, True), (4, LAND, True), (5, LOITER, True),

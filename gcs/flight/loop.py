@@ -231,17 +231,17 @@ class FlightLoop:
         # fleet or by none, as the pre-flight gate arms all or none (else the others hover at
         # their start points for ever, waiting for it to be ready)
         landed = [n for n, p in phases.items() if p in LANDING_OR_DOWN]
-        if landed and not failed:
-            log.error("before the mission: %s landed; the mission needs every aircraft: landing the fleet",
-                      ", ".join(landed))  # fmt: skip
-            self.flog.event(t, "land", None, "an aircraft landed before the mission", landed=landed)
-            self._land_all()
-        elif failed:
+        if failed:
             # The aircraft never heard from are named, with their links, by the discovery watch.
             heard = [n for n in failed if phases[n] is not Phase.UNSEEN]
             if heard:
                 log.error("before the mission: %s", "; ".join(_why(self.vehicles[n]) for n in heard))
             self.flog.event(t, "land", None, "a vehicle failed before the mission", failed=failed)
+            self._land_all()
+        elif landed:
+            log.error("before the mission: %s landed; the mission needs every aircraft: landing the fleet",
+                      ", ".join(landed))  # fmt: skip
+            self.flog.event(t, "land", None, "an aircraft landed before the mission", landed=landed)
             self._land_all()
         elif all(p is Phase.READY for p in phases.values()):
             start = self.decisions.mission_start_s(t)
